@@ -41,10 +41,8 @@ class OpCount:
 
 
 def addend_mults(a: Addend) -> int:
-    d = a.degree
-    if d == 0:
-        return 0
-    return d - 1 + (0 if a.coef in (1, -1) else 1)
+    """Binary multiplications of K·Π X^E: degree − 1, plus one for K ≠ ±1 (none for a constant)."""
+    return a.mults
 
 
 def formula_count(addends: Iterable[Addend]) -> tuple[int, int]:
@@ -53,7 +51,7 @@ def formula_count(addends: Iterable[Addend]) -> tuple[int, int]:
     n = 0
     for a in addends:
         n += 1
-        mult += addend_mults(a)
+        mult += a.mults
     return mult, max(n - 1, 0)
 
 

@@ -64,6 +64,13 @@ class Addend:
 
     coef: Fraction = attrs.field(converter=Fraction)
     factors: tuple[tuple[str, int], ...] = attrs.field(default=(), converter=_factors)
+    mults: int = attrs.field(init=False, eq=False, repr=False)
+    """Its multiplications, as the paper counts them (see :mod:`compiler.counting`)."""
+
+    @mults.default
+    def _mults(self) -> int:
+        d = self.degree
+        return 0 if d == 0 else d - 1 + (0 if self.coef == 1 or self.coef == -1 else 1)
 
     @property
     def degree(self) -> int:
