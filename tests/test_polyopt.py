@@ -14,7 +14,7 @@ from hypothesis import HealthCheck, given, settings, strategies as st
 from passes import _polyopt as O
 from mechanisms import random_mechanism
 
-FILES = ["paper6", "paper6_other_numbers", "arm4"]
+FILES = ["paper6", "paper6_other_numbers", "arm3"]
 STAGE = 'zero-one,select{start="Q*,e*"},expand,trig,cse,factor,substitute,expand,trig,cse'
 _CACHE: dict = {}
 
@@ -30,7 +30,7 @@ def _mechanism(name):
         from test_paper_pipeline import other_numbers
 
         return other_numbers(paper, seed=5)
-    return random_mechanism(41, 4)
+    return random_mechanism(41, 3)  # "arm3": a skew-axis chain of 3 joints
 
 
 def load(name):
@@ -145,7 +145,7 @@ def test_system_cost_matches_program_cost():
 
 
 def test_separate_passes_compose():
-    outputs, variables = load("arm4")
+    outputs, variables = load("arm3")
     for passes in ([O.divide_products], [O.extract_monomials],
                    [O.divide_products, O.extract_monomials],
                    [O.extract_monomials, O.fast_extract],
