@@ -20,8 +20,9 @@ from compiler.graph import CalculatingGraph
 
 from .python import PythonPrinter
 
-CHUNK = 4096
-"""Configurations per block (measured: benches/bench_codegen.py --chunk)."""
+CHUNK = 8192
+"""Configurations per block (measured: benches/bench_codegen.py --chunk; 8192 was 3-5% faster than
+4096 for the paper robot, 16384 no faster)."""
 
 
 class NumpyPrinter(PythonPrinter):

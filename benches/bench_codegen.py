@@ -231,7 +231,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--pipeline", default=default_pipeline(),
                     help="default: paper if examples/pipelines/paper.toml exists, else zero-one")
     ap.add_argument("--batch", type=int, default=100_000, help="N of the NumPy batch")
-    ap.add_argument("--chunk", type=int, nargs="*", default=[4096],
+    ap.add_argument("--chunk", type=int, nargs="*", default=[8192],
                     help="block sizes of the NumPy target to try (the best is reported)")
     ap.add_argument("--repeat", type=int, default=7)
     args = ap.parse_args(argv)
@@ -379,15 +379,17 @@ def _without_c_stores(source: str, name: str) -> str:
     drops what no store needs) without computing C's entries."""
     start = source.index(f"void {name}_model(")
     end = source.index("\n}\n", start)
-    body = "\n".join(line for line in source[start:end].split("\n") if not re.match(r"\s+C\[\d+\] = ", line))
+    body = "\n".join(line for line in source[start:end].split("\n")
+                     if not re.match(r"\s+(C\[\d+\] = |cg_store2\(&C\[)", line))
     return source[:start] + body + source[end:]
 
 
 def _without_trig(source: str) -> str:
     """Diagnosis only (wrong results): cg_sincos that computes nothing."""
-    start = source.index("static void cg_sincos", source.index("#else"))
+    start = source.index("CG_INLINE static inline void cg_sincos", source.index("static const double cg_table"))
     end = source.index("#endif", start)
-    return source[:start] + "static void cg_sincos(double x, double *s, double *c) { *s = x; *c = 1.0 - x; }\n" + source[end:]
+    return (source[:start] + "CG_INLINE static inline void cg_sincos(double x, double *s, double *c)"
+            " { *s = x; *c = 1.0 - x; }\n" + source[end:])
 
 
 def _named(template: str, name: str) -> str:

@@ -185,27 +185,41 @@ TOY_C_TEMPORARIES = """\
 
 
 def test_c_model_printout():
-    assert CPrinter(toy()).filler("model") == """\
+    """The entries two at a time, the constant pairs first, each pair right after the temporaries
+    it needs (the same statements as the level order of TOY_C_TEMPORARIES)."""
+    text = CPrinter(toy()).filler("model")
+    assert text == """\
 void toy_arm_model(const double *restrict q, double *restrict H, double *restrict C, double *restrict hG)
 {
+    cg_store2(&C[4], 0.0, 0.0);
+    cg_store2(&C[6], 0.0, 0.0);
+    const double m = 2.5;
+    const double q_1 = q[0];
+    double S_1, K_1;
+    cg_sincos(q_1, &S_1, &K_1);
+    const double H_1_1 = S_1*S_1*m + 0.3333333333333333;
+    const double q_2 = q[1];
+    const double K_2 = cg_cos(q_2);
+    const double H_1_2 = K_1*K_2;
+    cg_store2(&H[0], H_1_1, H_1_2);
     const double H_2_2 = 0.0;
-""" + TOY_C_TEMPORARIES + """\
-    H[0] = H_1_1;
-    H[1] = H_1_2;
-    H[2] = H_1_2;
-    H[3] = H_2_2;
-    C[0] = 0.0;
-    C[1] = C_1_2_1;
-    C[2] = C_1_2_1;
-    C[3] = 0.0;
-    C[4] = 0.0;
-    C[5] = 0.0;
-    C[6] = 0.0;
-    C[7] = 0.0;
-    hG[0] = 0.0;
-    hG[1] = hG_2;
+    cg_store2(&H[2], H_1_2, H_2_2);
+    const double C_1_2_1 = -K_2*S_1;
+    cg_store2(&C[0], 0.0, C_1_2_1);
+    cg_store2(&C[2], C_1_2_1, 0.0);
+    const double hG_2 = K_2*K_2*K_2*m - 2.0*S_1;
+    cg_store2(&hG[0], 0.0, hG_2);
 }
 """
+    temporaries = [x.strip() for x in TOY_C_TEMPORARIES.splitlines()] + ["const double H_2_2 = 0.0;"]
+    assert sorted(x.strip() for x in text.splitlines()[2:-1] if "cg_store2" not in x) == sorted(temporaries)
+
+
+def test_c_odd_array_ends_with_a_plain_store():
+    """An array of odd size (H of one joint): its last entry is a plain store."""
+    g = parse_graph("q_1 = coordinate(1)\nK = cos(q_1)\nH_1_1 = 2*K\nhG_1 = K\noutputs H_1_1, hG_1\n")
+    assert CPrinter(g).stores("H") == ["H[0] = H_1_1;"]
+    assert CPrinter(g).stores("C") == ["C[0] = 0.0;"]
 
 
 def test_c_tau_printout():
@@ -555,6 +569,48 @@ def test_targets_match_pinocchio(built):
         compare(built["c"].tau(q, qd, qdd), rnea, 1e-9, f"c tau at q={q}")
         compare(built["python"].tau(q, qd, qdd), rnea, 1e-9, f"python tau at q={q}")
         compare(ntau[t], rnea, 1e-9, f"numpy tau at q={q}")
+
+
+@pytest.mark.parametrize("defines", [("-DCALCGRAPH_NO_SIMD",), ("-DCALCGRAPH_LIBM_TRIG",),
+                                     ("-DCALCGRAPH_NO_SIMD", "-DCALCGRAPH_LIBM_TRIG")])
+def test_c_variants_match_the_evaluator(built, defines, tmp_path):
+    """The plain-C stores (-DCALCGRAPH_NO_SIMD: the same values as the SSE2 ones, to the bit) and
+    libm's sine and cosine (-DCALCGRAPH_LIBM_TRIG) compile silently and agree with the evaluator;
+    so do angles beyond 1e5, where the inline sincos falls back to libm."""
+    g, n = built["graph"], built["mech"].n
+    name = module_name(g)
+    cm = CModel(compile_c(built["c_files"], tmp_path, *defines), name, n)
+    Q = np.vstack([_samples(n, 10, 3)[0], np.full((1, n), 2.5e5), np.full((1, n), -1.0e5)])
+    ref = model_arrays(g, Q)
+    for t, q in enumerate(Q):
+        got, fast = cm.model(q), built["c"].model(q)
+        for k, v, w in zip(("H", "C", "hG"), got, fast):
+            compare(v, ref[k][t], 1e-10 * max(1.0, np.abs(ref[k][t]).max()), f"{defines} {k} at {q}")
+            if "-DCALCGRAPH_LIBM_TRIG" not in defines:
+                assert np.array_equal(v, w), (defines, k)
+        compare(cm.inertia(q), ref["H"][t], 1e-10 * max(1.0, np.abs(ref["H"][t]).max()), f"{defines} inertia")
+
+
+def test_c_stores_every_entry_once_in_pairs(built):
+    """NAME_model writes each entry of H, C and h^G exactly once: cg_store2 at even indices (the
+    pair i, i+1) and a plain store only for an odd array's last entry."""
+    g, n = built["graph"], built["mech"].n
+    name = module_name(g)
+    body = c_function(built["c_files"][f"{name}.c"], f"{name}_model")
+    size = {"H": n * n, "C": n ** 3, "hG": n}
+    written: dict[str, list[int]] = {a: [] for a in size}
+    for st in body:
+        pair = re.match(r"cg_store2\(&(\w+)\[(\d+)\], ", st)
+        plain = re.match(r"(\w+)\[(\d+)\] = ", st)
+        if pair:
+            a, i = pair.group(1), int(pair.group(2))
+            assert i % 2 == 0 and i + 1 < size[a], st
+            written[a] += [i, i + 1]
+        elif plain:
+            a, i = plain.group(1), int(plain.group(2))
+            assert i == size[a] - 1 and size[a] % 2 == 1, st
+            written[a].append(i)
+    assert {a: sorted(v) for a, v in written.items()} == {a: list(range(m)) for a, m in size.items()}
 
 
 def test_c_tau_builds_no_c_tensor(built):
