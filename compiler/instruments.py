@@ -64,7 +64,7 @@ class StageReport:
 
     def after_pass(self, p: Any, graph: CalculatingGraph, result: Any, seconds: float) -> None:
         self.stages.append(Stage(str(p), count(graph), seconds, subgraph_count(graph)))
-        self.notes.extend(getattr(result, "notes", ()))
+        self.notes.extend(f"stage {len(self.stages) - 1}, {n}" for n in getattr(result, "notes", ()))
 
     @property
     def final(self) -> OpCount:

@@ -54,6 +54,15 @@ def combo_name(combo: Combo) -> str:
     return "_".join(parts)
 
 
+def combo_text(combo: Combo) -> str:
+    """The angle as the reader writes it: ``q2+q3``, ``2q2+q3``, ``-q2-q3``."""
+    out = ""
+    for i, k in combo:
+        sign = "-" if k < 0 else ("+" if out else "")
+        out += f"{sign}{abs(k) if abs(k) != 1 else ''}q{i + 1}"
+    return out
+
+
 def _add(x: Combo, y: Combo, sign: int) -> Combo:
     acc = dict(x)
     for i, k in y:
@@ -143,7 +152,8 @@ class Trig(Pass):
         self._commit(graph, state)
         return PassResult(changed=sum(1 for c in codes if start.polys[c] != state.polys[c]),
                           created=sum(1 for a in state.angles if a.recipe),
-                          notes=(f"trig: angles {', '.join(combo_name(a.combo) for a in state.angles)}",))
+                          notes=("trig: the expressions' angles are "
+                                 + ", ".join(combo_text(a.combo) for a in state.angles),))
 
     # -- cost -------------------------------------------------------------------------------------
     def _total(self, state: _State) -> int:
