@@ -23,6 +23,7 @@ count of ``--pipeline`` on the same outputs, and its seconds are forming plus th
 Run from the repository root::
 
     python benches/bench_generic.py                       # the paper robot and the Panda
+    python benches/bench_generic.py --pipeline best examples/paper_6dof.toml
     python benches/bench_generic.py tests/fixtures/ur5.urdf --source graph --pipeline zero-one
 """
 
@@ -212,8 +213,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("mechanisms", nargs="*", type=Path, default=DEFAULT_MECHANISMS)
     p.add_argument("--source", choices=("derive", "graph"), default="derive",
                    help="how the CasADi expressions are built (default: derive)")
-    p.add_argument("--pipeline", default="zero-one",
-                   help="calcgraph pipeline for the comparison column (default: zero-one)")
+    p.add_argument("--pipeline", default="large",
+                   help="calcgraph pipeline for the comparison column (default: large, the one that "
+                        "also fits the Panda; zero-one gives the starting graph)")
     p.add_argument("--no-simplify", action="store_true", help="cse only, without CasADi's simplify")
     args = p.parse_args(argv)
     steps = "cse" if args.no_simplify else "simplify + cse"
