@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sqlite3
 import sys
 from pathlib import Path
 from typing import Sequence
@@ -66,8 +67,25 @@ def _stage_table(result) -> str:
     return "\n".join(lines)
 
 
+def _save(graph, path: str) -> None:
+    """The model's database (section 3): the graph in SQLite, written to a temporary file and
+    renamed."""
+    from compiler import store
+
+    target = Path(path)
+    if not target.parent.is_dir():
+        raise InputError("the directory does not exist", file=str(target.parent), key="--save")
+    try:
+        store.save(graph, target)
+    except (OSError, sqlite3.Error) as exc:
+        raise InputError(f"cannot write the database: {getattr(exc, 'strerror', None) or exc}",
+                         file=str(target), key="--save") from None
+
+
 def cmd_build(args: argparse.Namespace) -> int:
     result = build(args.mechanism, args.pipeline, verify=args.verify)
+    if args.save:
+        _save(result.graph, args.save)
     if args.report == "json":
         doc = {"mechanism": result.mechanism.name, "pipeline": str(result.pipeline),
                "stages": [s.as_dict() for s in result.report.stages]}
@@ -106,6 +124,20 @@ def cmd_print(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_passes(args: argparse.Namespace) -> int:
+    import attrs
+
+    from compiler.pipeline import registered_passes
+
+    for name, cls in registered_passes().items():
+        doc = " ".join((cls.__doc__ or "").strip().split("\n\n")[0].split())
+        print(f"{name}: {doc}")
+        for f in attrs.fields(cls):
+            kind = getattr(f.type, "__name__", None) or str(f.type).replace("typing.", "")
+            print(f"    {f.name.replace('_', '-')} ({kind}, default {f.default!r})")
+    return 0
+
+
 def make_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="calcgraph", description="Closed-form dynamic models of robotic mechanisms, "
                 "formed as calculating graphs and reduced by composable passes.")
@@ -119,6 +151,8 @@ def make_parser() -> argparse.ArgumentParser:
     b.add_argument("--report", choices=("text", "json"), default="text")
     b.add_argument("--verify", action="store_true",
                    help="check every output at random configurations before and after each pass")
+    b.add_argument("--save", metavar="FILE.db",
+                   help="store the final model in SQLite, in the paper's EMOC schema (compiler.store)")
     b.set_defaults(func=cmd_build)
 
     e = sub.add_parser("eval", help="evaluate H, C and h^G at one configuration")
@@ -133,6 +167,8 @@ def make_parser() -> argparse.ArgumentParser:
     pr.add_argument("--pipeline", help=pipeline_help)
     pr.add_argument("-o", "--output", help="write to this file instead of stdout")
     pr.set_defaults(func=cmd_print)
+    ps = sub.add_parser("passes", help="list the passes and their options")
+    ps.set_defaults(func=cmd_passes)
     convert.add_parser(sub)
     emit.add_parser(sub)
     compare.add_parser(sub)

@@ -55,6 +55,9 @@ def save(graph: CalculatingGraph, path: str | Path) -> None:
     graph.relevel()
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
     os.close(fd)
+    mask = os.umask(0)
+    os.umask(mask)
+    os.chmod(tmp, 0o666 & ~mask)  # mkstemp makes 0600; a written file gets the usual mode
     try:
         con = sqlite3.connect(tmp)
         with con:

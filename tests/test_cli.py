@@ -61,3 +61,46 @@ def test_console_script_exits_2_without_traceback(tmp_path):
     assert "Traceback" not in r.stderr and "joint 'a'" in r.stderr and "key 'axis'" in r.stderr
     r = subprocess.run([sys.executable, "-m", "calcgraph", "frobnicate"], capture_output=True, text=True)
     assert r.returncode == 2 and "Traceback" not in r.stderr
+
+
+def test_build_saves_the_model_database(paper_path, tmp_path, capsys):
+    """--save stores the final model in SQLite (compiler.store); it loads back with the same
+    count and the same values."""
+    from compiler import store
+    from compiler.counting import count
+    from compiler.evaluate import model_arrays
+
+    db = tmp_path / "model.db"
+    assert main(["build", str(paper_path), "--pipeline", "paper", "--report", "json", "--save", str(db)]) == 0
+    final = json.loads(capsys.readouterr().out)["stages"][-1]
+    g = store.load(db)
+    c = count(g)
+    assert (c.mult, c.add, c.sin, c.cos) == (final["mult"], final["add"], final["sin"], final["cos"])
+    q = np.random.default_rng(1).uniform(-3, 3, (5, 6))
+    ref = PinocchioReference(load_mechanism(paper_path))
+    got = model_arrays(g, q)
+    for t in range(5):
+        np.testing.assert_allclose(got["H"][t], ref.H(q[t]), atol=1e-9)
+    assert [p.name for p in tmp_path.iterdir()] == ["model.db"]  # no temporary left behind
+
+
+@pytest.mark.parametrize("where", ["missing/model.db", "model.db/"])
+def test_build_save_to_a_bad_place(paper_path, tmp_path, capsys, where):
+    target = str(tmp_path / where)
+    if where.endswith("/"):
+        (tmp_path / "model.db").mkdir()
+    assert main(["build", str(paper_path), "--save", target]) == 2
+    err = capsys.readouterr().err
+    assert "--save" in err and "Traceback" not in err
+    leftovers = sorted(p.name for p in tmp_path.rglob("*"))
+    assert leftovers == ([] if where.startswith("missing") else ["model.db"])
+
+
+def test_passes_lists_every_pass_with_its_options(capsys):
+    from compiler.pipeline import registered_passes
+
+    assert main(["passes"]) == 0
+    out = capsys.readouterr().out
+    for name in registered_passes():
+        assert f"\n{name}: " in "\n" + out
+    assert "    max-terms (int, default 100000)" in out and "    start (str, default '*')" in out
