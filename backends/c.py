@@ -11,15 +11,21 @@ SSE2 (``-DCALCGRAPH_NO_SIMD``, or no ``__SSE2__``, gives two plain stores), whic
 that bound the time of ``NAME_model``. The statements are scheduled depth first from these stores
 (:meth:`CPrinter.schedule`): each pair right after the temporaries it needs and each temporary just
 before its first use, so that few are alive at once and gcc keeps them in registers; the statements,
-and so the operations, are those of the level-order walk. ``NAME_tau`` keeps the level order.
+and so the operations, are those of the level-order walk. ``NAME_tau`` keeps the level order
+(but for the sines and cosines, paired and first).
 
 The sine and cosine of each angle come from one call, ``cg_sincos``: a table of sin and cos at
-multiples of 2π/64 and short Taylor polynomials for the remainder (|r| ≤ π/64). It is forced inline
-under gcc (gcc -O2 otherwise calls it, and every xmm register is spilled around each call), with its
-libm path for large angles in a cold out-of-line function; benches/bench_codegen.py prints it
-against glibc (where gcc turns each sin/cos pair into one ``sincos`` call).
-It agrees with libm to 2.3e-16 (tests/test_backends.py). Angles beyond ±1e5 go to libm, and so
-does every angle when the file is compiled with ``-DCALCGRAPH_LIBM_TRIG``.
+multiples of 2π/256 and short Taylor polynomials for the remainder (|r| ≤ π/256). It is forced
+inline under gcc (gcc -O2 otherwise calls it, and every xmm register is spilled around each call),
+with its libm path for large angles in a cold out-of-line function; benches/bench_codegen.py prints
+it against glibc (where gcc turns each sin/cos pair into one ``sincos`` call). The angles of a
+function (each q_i or a sum of angles, so all computable at once) go two by two to
+``cg_sincos2``: the same operations in the two lanes of SSE2 registers, so the same results to the
+bit (one angle after the other with ``-DCALCGRAPH_NO_SIMD`` or without SSE2); an odd one goes to
+``cg_sincos``. They come first in each function, before any store (:meth:`CPrinter.schedule`).
+It agrees with libm to 2.3e-16 (tests/test_backends.py). Angles beyond ±1e5 go to libm (both
+angles of a ``cg_sincos2`` take the scalar way if either is beyond), and so does every angle when
+the file is compiled with ``-DCALCGRAPH_LIBM_TRIG``.
 
 The code is plain C99 (``gcc -std=c99 -O2 -Wall -Wextra -Werror -pedantic`` compiles it silently);
 the header can be included from C++.
@@ -30,8 +36,6 @@ from __future__ import annotations
 import functools
 import math
 import re
-from decimal import Decimal, localcontext
-from fractions import Fraction
 from typing import ClassVar
 
 from compiler.counting import count
@@ -39,46 +43,46 @@ from compiler.graph import CalculatingGraph
 
 from .base import needed
 from ._code import CodePrinter, display_name
+from ._sincos import sincos_constants
 
-TABLE = 64
-"""Entries of the sine/cosine table of ``cg_sincos`` (a power of 2)."""
+TABLE = 256
+"""Entries of the sine/cosine table of ``cg_sincos`` (a power of 2). 256 (4 KB): |r| <= pi/256 needs
+sin r = r + S3 r^3 + S5 r^5 and cos r - 1 = C2 r^2 + C4 r^4 + C6 r^6, two Horner steps fewer than
+with 64 entries (S7, C8), which shortens the chain every other statement waits for; 1024 entries
+(16 KB, one step fewer again) measured hardly faster."""
 
-_PI = Decimal("3.14159265358979323846264338327950288419716939937510582097494459230781640628620899")
+@functools.cache
+def _constants(table: int = TABLE) -> dict[str, str]:
+    """The table's rows and the constants of cg_sincos (:mod:`backends._sincos`), as C text."""
+    k = sincos_constants(table)
+    rows = [f"    {{{s!r}, {c!r}}}" for s, c in k.rows]
+    hi, lo, inv = k.hi, k.lo, k.inv
+    scoef = [repr(c) for c in k.sin_coefs]
+    ccoef = [repr(c) for c in k.cos_coefs]
+
+    def scalar(coefs: list[str]) -> str:
+        return _horner(coefs, lambda a, b: f"{a} + z * ({b})" if " " in b else f"{a} + z * {b}")
+
+    def vector(coefs: list[str]) -> str:
+        return _horner([f"_mm_set1_pd({c})" for c in coefs], lambda a, b: f"_mm_add_pd({a}, _mm_mul_pd(z, {b}))")
+
+    return {"table": str(table), "mask": f"{table - 1}u", "rows": ",\n".join(rows), "hi": repr(hi),
+            "lo": repr(lo), "inv": repr(inv), "spoly": scalar(scoef), "cpoly": scalar(ccoef),
+            "vspoly": vector(scoef), "vcpoly": vector(ccoef)}
 
 
-def _sin_cos(x: Decimal) -> tuple[Decimal, Decimal]:
-    """sin and cos of a Decimal by their series (|x| ≤ 2π, at the context's precision)."""
-    s, c, term, k = Decimal(0), Decimal(0), Decimal(1), 0
-    while True:
-        if k % 2 == 0:
-            c += term if k % 4 == 0 else -term
-        else:
-            s += term if k % 4 == 1 else -term
-        k += 1
-        term = term * x / k
-        if abs(term) < Decimal(10) ** -60:
-            return s, c
+def _horner(coefs: list[str], step) -> str:
+    """c0 + z*(c1 + z*(c2 + ...)), each c + z*(rest) written by ``step(c, rest)``."""
+    out = coefs[-1]
+    for c in reversed(coefs[:-1]):
+        out = step(c, out)
+    return out
 
 
 @functools.cache
-def _trig_helper() -> str:
-    """The C source of ``cg_sincos``, ``cg_sin`` and ``cg_cos``, with correctly rounded constants."""
-    with localcontext() as ctx:
-        ctx.prec = 70
-        step = 2 * _PI / TABLE
-        rows = []
-        for k in range(TABLE):
-            s, c = _sin_cos(step * k)
-            s, c = (0 if abs(v) < Decimal(10) ** -50 else v for v in (s, c))  # the series' residue at k*pi/2
-            rows.append(f"    {{{float(s)!r}, {float(c)!r}}}")
-        m, e = math.frexp(float(step))
-        hi = math.ldexp(math.floor(m * 2**33) / 2**33, e)  # 33 bits: k*hi is exact for |k| < 2^20
-        lo = float(step - Decimal(hi))
-        inv = float(TABLE / (2 * _PI))
-    coef = {name: repr(float(Fraction(num, den))) for name, num, den in
-            [("S3", -1, 6), ("S5", 1, 120), ("S7", -1, 5040),
-             ("C2", -1, 2), ("C4", 1, 24), ("C6", -1, 720), ("C8", 1, 40320)]}
-    table = ",\n".join(rows)
+def _trig_helper(table: int = TABLE) -> str:
+    """The C source of ``cg_sincos``."""
+    k = _constants(table)
     return f"""\
 #if !defined(CALCGRAPH_LIBM_TRIG) && defined(FLT_EVAL_METHOD) && FLT_EVAL_METHOD != 0
 #define CALCGRAPH_LIBM_TRIG /* the rounding trick below needs double arithmetic in double */
@@ -97,28 +101,84 @@ CG_COLD static void cg_sincos_libm(double x, double *s, double *c)
     *c = cos(x);
 }}
 
-/* sin and cos of 2*pi*k/{TABLE}, k = 0..{TABLE - 1} */
-static const double cg_table[{TABLE}][2] = {{
-{table}
+/* sin and cos of 2*pi*k/{k["table"]}, k = 0..{table - 1} */
+static const double cg_table[{k["table"]}][2] = {{
+{k["rows"]}
 }};
 
-/* sin x and cos x: x = 2*pi*k/{TABLE} + r with |r| <= pi/{TABLE} (the 2*pi/{TABLE} in two parts, so r
+/* sin x and cos x: x = 2*pi*k/{table} + r with |r| <= pi/{table} (the 2*pi/{table} in two parts, so r
    is exact to about 1e-16 for |x| < 1e5), Taylor polynomials of sin r and cos r - 1, and the angle
    sum formulas; beyond |x| < 1e5 (and for NaN or infinity), libm. */
 CG_INLINE static inline void cg_sincos(double x, double *s, double *c)
 {{
     if (fabs(x) < 1.0e5) {{
-        const double k = (x * {inv!r} + 0x1.8p52) - 0x1.8p52;
-        const double r = (x - k * {hi!r}) - k * {lo!r};
+        const double k = (x * {k["inv"]} + 0x1.8p52) - 0x1.8p52;
+        const double r = (x - k * {k["hi"]}) - k * {k["lo"]};
         const double z = r * r;
-        const double sr = r + r * z * ({coef["S3"]} + z * ({coef["S5"]} + z * {coef["S7"]}));
-        const double cm = z * ({coef["C2"]} + z * ({coef["C4"]} + z * ({coef["C6"]} + z * {coef["C8"]})));
-        const double *t = cg_table[(unsigned int)(int)k & {TABLE - 1}u];
+        const double sr = r + r * z * ({k["spoly"]});
+        const double cm = z * ({k["cpoly"]});
+        const double *t = cg_table[(unsigned int)(int)k & {k["mask"]}];
         *s = t[0] + (t[0] * cm + t[1] * sr);
         *c = t[1] + (t[1] * cm - t[0] * sr);
     }} else {{
         cg_sincos_libm(x, s, c);
     }}
+}}
+#endif /* CALCGRAPH_LIBM_TRIG */
+"""
+
+
+@functools.cache
+def _trig2_helper(table: int = TABLE) -> str:
+    """The C source of ``cg_sincos2`` (after :func:`_trig_helper`)."""
+    k = _constants(table)
+    return f"""\
+#if defined(__SSE2__) && !defined(CALCGRAPH_NO_SIMD) && !defined(CALCGRAPH_LIBM_TRIG)
+CG_COLD static void cg_sincos2_libm(double x0, double x1, double *s0, double *c0, double *s1, double *c1)
+{{
+    cg_sincos(x0, s0, c0);
+    cg_sincos(x1, s1, c1);
+}}
+
+/* cg_sincos of two angles at once, in the two lanes of SSE2 registers: the same operations, so
+   the same results to the bit; a lane's row {{sin, cos}} of the table is one 16-byte load, k is
+   read from the low bits of k + 1.5*2^52. If either angle is beyond 1e5 (or NaN), both go the
+   scalar way. */
+CG_INLINE static inline void cg_sincos2(double x0, double x1, double *s0, double *c0, double *s1, double *c1)
+{{
+    const __m128d x = _mm_set_pd(x1, x0);
+    if (_mm_movemask_pd(_mm_cmplt_pd(_mm_andnot_pd(_mm_set1_pd(-0.0), x), _mm_set1_pd(1.0e5))) == 3) {{
+        const __m128d big = _mm_set1_pd(0x1.8p52);
+        const __m128d kb = _mm_add_pd(_mm_mul_pd(x, _mm_set1_pd({k["inv"]})), big);
+        const __m128d k = _mm_sub_pd(kb, big);
+        const __m128d r = _mm_sub_pd(_mm_sub_pd(x, _mm_mul_pd(k, _mm_set1_pd({k["hi"]}))),
+                                     _mm_mul_pd(k, _mm_set1_pd({k["lo"]})));
+        const __m128d z = _mm_mul_pd(r, r);
+        const __m128i ki = _mm_castpd_si128(kb);
+        const unsigned int i0 = (unsigned int)_mm_cvtsi128_si32(ki) & {k["mask"]};
+        const unsigned int i1 = (unsigned int)_mm_cvtsi128_si32(_mm_unpackhi_epi64(ki, ki)) & {k["mask"]};
+        const __m128d t0 = _mm_loadu_pd(cg_table[i0]);
+        const __m128d t1 = _mm_loadu_pd(cg_table[i1]);
+        const __m128d ts = _mm_unpacklo_pd(t0, t1);
+        const __m128d tc = _mm_unpackhi_pd(t0, t1);
+        const __m128d sr = _mm_add_pd(r, _mm_mul_pd(_mm_mul_pd(r, z), {k["vspoly"]}));
+        const __m128d cm = _mm_mul_pd(z, {k["vcpoly"]});
+        const __m128d s = _mm_add_pd(ts, _mm_add_pd(_mm_mul_pd(ts, cm), _mm_mul_pd(tc, sr)));
+        const __m128d c = _mm_add_pd(tc, _mm_sub_pd(_mm_mul_pd(tc, cm), _mm_mul_pd(ts, sr)));
+        _mm_store_sd(s0, s);
+        _mm_storeh_pd(s1, s);
+        _mm_store_sd(c0, c);
+        _mm_storeh_pd(c1, c);
+    }} else {{
+        cg_sincos2_libm(x0, x1, s0, c0, s1, c1);
+    }}
+}}
+#else
+/* without SSE2, or with -DCALCGRAPH_NO_SIMD or -DCALCGRAPH_LIBM_TRIG: one angle after the other */
+CG_INLINE static inline void cg_sincos2(double x0, double x1, double *s0, double *c0, double *s1, double *c1)
+{{
+    cg_sincos(x0, s0, c0);
+    cg_sincos(x1, s1, c1);
 }}
 #endif
 """
@@ -181,8 +241,8 @@ class CPrinter(CodePrinter):
     """C99: ``const double`` temporaries, row-major output arrays, restrict pointers."""
 
     reserved: ClassVar[frozenset[str]] = C99_KEYWORDS | MATH_H | frozenset(
-        "q qd qdd H C hG tau B cg_sincos cg_sincos_libm cg_sin cg_cos cg_table cg_store2 CG_INLINE CG_COLD "
-        "CALCGRAPH_LIBM_TRIG CALCGRAPH_NO_SIMD".split())
+        "q qd qdd H C hG tau B cg_sincos cg_sincos_libm cg_sincos2 cg_sincos2_libm cg_sin cg_cos cg_table "
+        "cg_store2 CG_INLINE CG_COLD CALCGRAPH_LIBM_TRIG CALCGRAPH_NO_SIMD".split())
     indent: ClassVar[str] = "    "
 
     def function_names(self) -> set[str]:
@@ -250,13 +310,15 @@ class CPrinter(CodePrinter):
 
     _DEFINES = re.compile(r"const double (\w+) = |double (\w+), (\w+);")
     _WORD = re.compile(r"[A-Za-z_]\w*")
+    PAIR: ClassVar[bool] = True
+    """Whether the sines and cosines of two angles come from one ``cg_sincos2`` (two SSE2 lanes)."""
+    HOIST: ClassVar[bool] = True
+    """Whether the sines and cosines (and the angles they need) go first, before any store: every
+    other temporary waits for them, and the stores of constants are done meanwhile."""
 
-    def schedule(self, body: list[str], stores: list[str]) -> list[str]:
-        """The statements of ``body`` and ``stores`` in the order the stores come, each statement
-        just before the first one that reads it (depth first): the same statements, so the same
-        operations, but few live temporaries, so that gcc keeps them in registers instead of
-        spilling them (the level order of ``body`` keeps every temporary of a level alive until
-        the end). The stores of constants go first, while the sines and cosines are computed."""
+    def _blocks(self, body: list[str]) -> tuple[list[list[str]], dict[str, int]]:
+        """The statements of ``body`` as blocks (a temporary, or the two lines of a sincos) and the
+        block that defines each temporary."""
         blocks: list[list[str]] = []
         defined: dict[str, int] = {}
         for line in body:
@@ -268,30 +330,92 @@ class CPrinter(CodePrinter):
             for ident in filter(None, m.groups()):
                 defined[ident] = len(blocks)
             blocks.append([line])
+        return blocks, defined
 
-        def reads(lines: list[str]) -> list[int]:
-            rhs = " ".join(x.split("=", 1)[1] if x.startswith("const double ") else x for x in lines)
-            return sorted({defined[w] for w in self._WORD.findall(rhs) if w in defined})
+    def _reads(self, defined: dict[str, int], lines: list[str]) -> list[int]:
+        rhs = " ".join(x.split("=", 1)[1] if x.startswith("const double ") else x for x in lines)
+        return sorted({defined[w] for w in self._WORD.findall(rhs) if w in defined})
 
-        varies: list[bool] = []  # whether a block reads q, qd or qdd, maybe through other blocks
-        for b, lines in enumerate(blocks):
-            varies.append(any(f"{a}[" in lines[0] for a in ("q", "qd", "qdd")) or any(varies[d] for d in reads(lines)))
+    def _pair(self, blocks: list[list[str]], defined: dict[str, int], order: list[int]) -> None:
+        """Merge the sincos blocks two by two, in ``order``, into ``cg_sincos2`` calls (in place:
+        the first block of a pair becomes the call, the second is emptied). Only angles whose
+        temporaries need no sine or cosine are paired (all of them, in practice: an angle is q_i or
+        a sum of angles), so that the merged call can go wherever the first one did."""
+        def trig(b: int) -> bool:
+            return any("cg_sin" in x or "cg_cos" in x for x in blocks[b])
+
+        def free(b: int) -> bool:  # the angle of block b and everything it reads computes no trig
+            stack, seen = [d for d in self._reads(defined, blocks[b]) if d != b], {b}
+            while stack:
+                d = stack.pop()
+                if d in seen:
+                    continue
+                if trig(d):
+                    return False
+                seen.add(d)
+                stack.extend(self._reads(defined, blocks[d]))
+            return True
+
+        call = re.compile(r"cg_sincos\((\w+), &(\w+), &(\w+)\);")
+        pairable = [b for b in order if len(blocks[b]) == 2 and call.fullmatch(blocks[b][1]) and free(b)]
+        for a, b in zip(pairable[::2], pairable[1::2]):
+            xa, sa, ca = call.fullmatch(blocks[a][1]).groups()  # type: ignore[union-attr]
+            xb, sb, cb = call.fullmatch(blocks[b][1]).groups()  # type: ignore[union-attr]
+            blocks[a] = [f"double {sa}, {ca}, {sb}, {cb};", f"cg_sincos2({xa}, {xb}, &{sa}, &{ca}, &{sb}, &{cb});"]
+            blocks[b] = []
+            for ident in (sb, cb):
+                defined[ident] = a
+
+    def schedule(self, body: list[str], stores: list[str]) -> list[str]:
+        """The statements of ``body`` and ``stores`` in the order the stores come, each statement
+        just before the first one that reads it (depth first): the same statements, so the same
+        operations, but few live temporaries, so that gcc keeps them in registers instead of
+        spilling them (the level order of ``body`` keeps every temporary of a level alive until
+        the end). The sines and cosines go first (:attr:`HOIST`), then the stores of constants,
+        while they are computed. The sincos calls are paired into ``cg_sincos2`` in the order
+        they come (:attr:`PAIR`), and the statements ordered again."""
+        blocks, defined = self._blocks(body)
+        order = self._order(blocks, defined, stores)
+        if self.PAIR:
+            self._pair(blocks, defined, [b for b in order if isinstance(b, int) and len(blocks[b]) == 2
+                                         and blocks[b][1].startswith("cg_sincos(")])
+            order = self._order(blocks, defined, stores)
+        return [x for b in order for x in ([b] if isinstance(b, str) else blocks[b])]
+
+    def _order(self, blocks: list[list[str]], defined: dict[str, int], stores: list[str]) -> list[int | str]:
+        """The depth-first order of :meth:`schedule`: block indices and the stores themselves."""
+        memo: dict[int, bool] = {}
+
+        def varies(b: int) -> bool:  # whether block b reads q, qd or qdd, maybe through other blocks
+            if b not in memo:
+                memo[b] = (any(f"{a}[" in x for a in ("q", "qd", "qdd") for x in blocks[b])
+                           or any(varies(d) for d in self._reads(defined, blocks[b])))
+            return memo[b]
+
+        for b in range(len(blocks)):  # in body order: no deep recursion
+            varies(b)
         done: set[int] = set()
-        out: list[str] = []
+        out: list[int | str] = []
 
         def emit(b: int) -> None:
             stack = [(b, False)]
             while stack:
                 b, ready = stack.pop()
                 if ready:
-                    out.extend(blocks[b])
+                    out.append(b)
                 elif b not in done:
                     done.add(b)
                     stack.append((b, True))
-                    stack.extend((d, False) for d in reversed(reads(blocks[b])) if d not in done)
+                    stack.extend((d, False) for d in reversed(self._reads(defined, blocks[b])) if d not in done)
 
-        for st in sorted(stores, key=lambda st: any(varies[d] for d in reads([st]))):  # constants first
-            for d in reads([st]):
+        first = [st for st in stores if not any(varies(d) for d in self._reads(defined, [st]))]
+        rest = [st for st in stores if any(varies(d) for d in self._reads(defined, [st]))]
+        if self.HOIST:
+            for b, lines in enumerate(blocks):
+                if any("cg_sin" in x or "cg_cos" in x for x in lines):
+                    emit(b)
+        for st in first + rest:  # constants first
+            for d in self._reads(defined, [st]):
                 emit(d)
             out.append(st)
         for b in range(len(blocks)):  # (none: every temporary of body is read by a store)
@@ -301,6 +425,10 @@ class CPrinter(CodePrinter):
     def tau(self) -> str:
         """``NAME_tau``: P = H q̈ + q̇ᵀ C q̇ + h^G from the output temporaries (eq. (1))."""
         body, forces = self.forces()
+        if self.PAIR:  # the level order, but the sincos two by two
+            blocks, defined = self._blocks(body)
+            self._pair(blocks, defined, [b for b, x in enumerate(blocks) if x[-1].startswith("cg_sincos(")])
+            body = [x for b in self._order(blocks, defined, []) for x in blocks[b]]  # type: ignore[index]
         body += [self.store("tau", i, p) for i, p in enumerate(forces)]
         return self.function("tau", body)
 
@@ -325,6 +453,8 @@ class CPrinter(CodePrinter):
             helpers.append(_STORE2)
         if "cg_sin" in code or "cg_cos" in code:
             helpers.append(_trig_helper())
+            if "cg_sincos2(" in code:
+                helpers.append(_trig2_helper())
             if "cg_sin(" in code:
                 helpers.append(_SINGLE.format(f="sin", v="s"))
             if "cg_cos(" in code:
@@ -335,7 +465,7 @@ class CPrinter(CodePrinter):
                 f" * {self.name}_model costs {cost} (as compiler.counting counts); "
                 "-DCALCGRAPH_LIBM_TRIG takes sin and cos from libm. */",
                 f'#include "{self.name}.h"', "", "#include <float.h>", "#include <math.h>",
-                *([_INCLUDE_SIMD] if "cg_store2" in code else [""])]
+                *([_INCLUDE_SIMD] if "cg_store2" in code or "cg_sincos2(" in code else [""])]
         return "\n".join(head) + ("\n".join(helpers) + "\n" if helpers else "") + code
 
 

@@ -8,7 +8,8 @@ Measured as CPU time of the process, each figure the best of several timings (th
   object file so nothing is hoisted): ns per evaluation of H, C, h^G (``NAME_model``) with the inline
   sincos and with libm (``-DCALCGRAPH_LIBM_TRIG``), of ``NAME_tau`` and ``NAME_inertia``; and, to
   see where the time goes, two deliberately wrong variants of ``NAME_model``: without C (its stores
-  removed, so its entries are not computed either), and with a cg_sincos that computes nothing;
+  removed, so its entries are not computed either), and with a cg_sincos (and cg_sincos2) that
+  computes nothing;
 * per call from Python, the same C through a small CPython extension compiled here (numpy arrays in,
   new numpy arrays out, as Pinocchio's Boost.Python bindings do), against ``pinocchio.rnea`` and
   ``pinocchio.crba``; the binding overhead of both sides is shown by a call that does no work (an
@@ -385,11 +386,15 @@ def _without_c_stores(source: str, name: str) -> str:
 
 
 def _without_trig(source: str) -> str:
-    """Diagnosis only (wrong results): cg_sincos that computes nothing."""
+    """Diagnosis only (wrong results): cg_sincos that computes nothing, and cg_sincos2 as two of
+    them (its SSE2 version left out)."""
     start = source.index("CG_INLINE static inline void cg_sincos", source.index("static const double cg_table"))
-    end = source.index("#endif", start)
-    return (source[:start] + "CG_INLINE static inline void cg_sincos(double x, double *s, double *c)"
-            " { *s = x; *c = 1.0 - x; }\n" + source[end:])
+    end = source.index("#endif /* CALCGRAPH_LIBM_TRIG */", start)
+    source = (source[:start] + "CG_INLINE static inline void cg_sincos(double x, double *s, double *c)"
+              " { *s = x; *c = 1.0 - x; }\n" + source[end:])
+    simd = "#if defined(__SSE2__) && !defined(CALCGRAPH_NO_SIMD) && !defined(CALCGRAPH_LIBM_TRIG)\nCG_COLD"
+    assert source.count(simd) <= 1
+    return source.replace(simd, "#if 0\nCG_COLD")
 
 
 def _named(template: str, name: str) -> str:

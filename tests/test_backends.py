@@ -18,7 +18,7 @@ import pytest
 
 from backends._code import module_name
 from backends.base import needed
-from backends.c import CPrinter, emit_c
+from backends.c import _PREAMBLE, TABLE, CPrinter, _trig2_helper, _trig_helper, emit_c
 from backends.numpy_batch import NumpyPrinter, emit_numpy
 from backends.python import PythonPrinter, emit_python
 from backends.text import print_text
@@ -138,20 +138,29 @@ def c_function(source: str, name: str) -> list[str]:
 
 
 def c_operators(statements: list[str]) -> OpCount:
-    """Operators in C statements: binary * + -, sine and cosine calls (cg_sincos is one of each);
-    unary signs, declarations, loads and stores are free."""
+    """Operators in C statements: binary * + -, sine and cosine calls (cg_sincos is one of each,
+    cg_sincos2 two of each: the sines and cosines of two angles); unary signs, declarations, loads
+    and stores are free. Only the functions' statements are counted, never the helpers' bodies."""
     mult = add = sin = cos = 0
     for st in statements:
         assert "/" not in st, st
         st = re.sub(r"^(const )?double ", "", st)
-        if re.fullmatch(r"\w+(, \w+)*", st):  # double S, C
+        if re.fullmatch(r"\w+(, \w+)*", st):  # double S, C (or S0, C0, S1, C1)
             continue
+        if st.startswith("cg_sincos2("):  # cg_sincos2(x0, x1, &S0, &C0, &S1, &C1): the angles are plain names
+            assert re.fullmatch(r"cg_sincos2\(\w+, \w+(, &\w+){4}\)", st), st
+            sin, cos = sin + 2, cos + 2
+            continue
+        if st.startswith("cg_sincos("):
+            assert re.fullmatch(r"cg_sincos\(\w+(, &\w+){2}\)", st), st
         rhs = st.split("=", 1)[1] if "=" in st else st
         tokens = _C_TOKEN.findall(rhs)
         prev = None
         for tok in tokens:
             if tok == "cg_sincos":
                 sin, cos = sin + 1, cos + 1
+            elif tok.startswith("cg_sincos"):
+                raise AssertionError(f"unknown trig call {tok} in {st}")
             elif tok in ("cg_sin", "sin"):
                 sin += 1
             elif tok in ("cg_cos", "cos"):
@@ -170,36 +179,37 @@ def compare(got, expected, atol, what):
 
 # ------------------------------------------------------------------------------------ printouts
 TOY_C_TEMPORARIES = """\
-    const double m = 2.5;
     const double q_1 = q[0];
-    const double q_2 = q[1];
     double S_1, K_1;
     cg_sincos(q_1, &S_1, &K_1);
+    const double q_2 = q[1];
     const double K_2 = cg_cos(q_2);
+    const double m = 2.5;
     const double C_1_2_1 = -K_2*S_1;
     const double H_1_1 = S_1*S_1*m + 0.3333333333333333;
     const double H_1_2 = K_1*K_2;
     const double hG_2 = K_2*K_2*K_2*m - 2.0*S_1;
 """
-"""The temporaries of the toy in C, in level order; the sine and cosine of q_1 from one call."""
+"""The temporaries of the toy in C: the sines and cosines first (the sine and cosine of q_1 from
+one call), then the level order."""
 
 
 def test_c_model_printout():
-    """The entries two at a time, the constant pairs first, each pair right after the temporaries
-    it needs (the same statements as the level order of TOY_C_TEMPORARIES)."""
+    """The sines and cosines first, then the entries two at a time, the constant pairs first, each
+    pair right after the temporaries it needs (the same statements as TOY_C_TEMPORARIES)."""
     text = CPrinter(toy()).filler("model")
     assert text == """\
 void toy_arm_model(const double *restrict q, double *restrict H, double *restrict C, double *restrict hG)
 {
-    cg_store2(&C[4], 0.0, 0.0);
-    cg_store2(&C[6], 0.0, 0.0);
-    const double m = 2.5;
     const double q_1 = q[0];
     double S_1, K_1;
     cg_sincos(q_1, &S_1, &K_1);
-    const double H_1_1 = S_1*S_1*m + 0.3333333333333333;
     const double q_2 = q[1];
     const double K_2 = cg_cos(q_2);
+    cg_store2(&C[4], 0.0, 0.0);
+    cg_store2(&C[6], 0.0, 0.0);
+    const double m = 2.5;
+    const double H_1_1 = S_1*S_1*m + 0.3333333333333333;
     const double H_1_2 = K_1*K_2;
     cg_store2(&H[0], H_1_1, H_1_2);
     const double H_2_2 = 0.0;
@@ -301,8 +311,7 @@ def model(Q, out=None):
         m = 2.5
         q_1 = _qT[0, _s:_e]
         q_2 = _qT[1, _s:_e]
-        S_1 = np.sin(q_1)
-        K_1 = np.cos(q_1)
+        S_1, K_1 = _sincos(q_1)
         K_2 = np.cos(q_2)
         del q_2
         del q_1
@@ -475,9 +484,9 @@ def test_inline_sincos_agrees_with_libm(tmp_path):
     g.name = "trig"
     files = emit_c(g)
     rng = np.random.default_rng(11)
-    nodes = np.arange(-200, 200) * (2 * np.pi / 64)
+    nodes = np.arange(-200, 200) * (2 * np.pi / TABLE)
     x = np.concatenate([rng.uniform(-4, 4, 4000), rng.uniform(-1e5, 1e5, 2000), nodes,
-                        nodes + 1e-9, nodes - np.pi / 64, [0.0, -0.0, 1e-300, 99999.9, 1e5, -3e7, 1e12]])
+                        nodes + 1e-9, nodes - np.pi / TABLE, [0.0, -0.0, 1e-300, 99999.9, 1e5, -3e7, 1e12]])
     for defines, tol in (((), 2.3e-16), (("-DCALCGRAPH_LIBM_TRIG",), 0.0)):
         cm = CModel(compile_c(files, tmp_path / "trig", *defines), "trig", 1)
         err = 0.0
@@ -485,6 +494,132 @@ def test_inline_sincos_agrees_with_libm(tmp_path):
             H, _, hG = cm.model(np.array([v]))
             err = max(err, abs(H[0, 0] - math.sin(v)), abs(hG[0] - math.cos(v)))
         assert err <= tol, (defines, err)
+
+
+SINCOS2_HARNESS = r"""
+#include <float.h>
+#include <math.h>
+#if defined(__SSE2__) && !defined(CALCGRAPH_NO_SIMD)
+#include <emmintrin.h>
+#endif
+HELPERS
+/* the angles two by two through cg_sincos2, and one by one through cg_sincos */
+void cg_test(long n, const double *x, double *s2, double *c2, double *s1, double *c1)
+{
+    long i;
+    for (i = 0; i + 1 < n; i += 2)
+        cg_sincos2(x[i], x[i + 1], &s2[i], &c2[i], &s2[i + 1], &c2[i + 1]);
+    for (i = 0; i < n; i++)
+        cg_sincos(x[i], &s1[i], &c1[i]);
+}
+"""
+
+
+@pytest.mark.parametrize("defines", [(), ("-DCALCGRAPH_NO_SIMD",)])
+def test_sincos2_agrees_with_libm_and_cg_sincos(tmp_path, defines):
+    """cg_sincos2 (SSE2 lanes, or one angle after the other) over 2*10^5 random angles in
+    [-1e5, 1e5] and [-4, 4] and near the table's nodes, and pairs with one lane beyond 1e5 (or NaN,
+    or infinite): libm to 2.3e-16, and cg_sincos to the bit."""
+    src = SINCOS2_HARNESS.replace("HELPERS", _PREAMBLE + _trig_helper() + _trig2_helper())
+    (tmp_path / "h.c").write_text(src)
+    lib = tmp_path / ("h" + "".join(d.lower() for d in defines) + ".so")
+    r = subprocess.run([*GCC, *defines, "-shared", "-fPIC", str(tmp_path / "h.c"), "-o", str(lib), "-lm"],
+                       capture_output=True, text=True)
+    assert r.returncode == 0 and not r.stderr, r.stderr
+    test = ctypes.CDLL(str(lib)).cg_test
+    rng = np.random.default_rng(23)
+    nodes = np.arange(-500, 500) * (2 * np.pi / TABLE)
+    far = rng.uniform(-1e5, 1e5, 6000)
+    far[::2] = rng.choice([1e5, -1e5, 1.5e5, -3e7, 1e300, np.inf, -np.inf, np.nan], 3000)  # lane 0 out of range
+    x = np.concatenate([rng.uniform(-1e5, 1e5, 150_000), rng.uniform(-4, 4, 50_000), nodes, nodes + 1e-12,
+                        nodes - np.pi / TABLE, far, far[::-1], [0.0, -0.0, 1e-300, -1e-300, 99999.99, -99999.99]])
+    out = [np.full(len(x), np.nan) for _ in range(4)]
+    p = CModel._p
+    test(ctypes.c_long(len(x)), p(x), *(p(a) for a in out))
+    s2, c2, s1, c1 = out
+    assert np.array_equal(s2, s1, equal_nan=True) and np.array_equal(c2, c1, equal_nan=True)
+    finite = np.isfinite(x)
+    assert np.isnan(s2[~finite]).all() and np.isnan(c2[~finite]).all()
+    libm_s = np.array([math.sin(v) for v in x[finite]])
+    libm_c = np.array([math.cos(v) for v in x[finite]])
+    err = max(np.abs(s2[finite] - libm_s).max(), np.abs(c2[finite] - libm_c).max())
+    assert err <= 2.3e-16, err
+    big = finite & (np.abs(x) >= 1e5)  # beyond the limit: libm itself
+    assert np.array_equal(s2[big], libm_s[big[finite]]) and np.array_equal(c2[big], libm_c[big[finite]])
+
+
+ANGLES = """
+q_1 = coordinate(1)
+q_2 = coordinate(2)
+q_3 = coordinate(3)
+Z_12 = q_1 + q_2
+Z_123 = q_3 + Z_12
+S_1 = sin(q_1)
+K_1 = cos(q_1)
+S_2 = sin(q_2)
+K_2 = cos(q_2)
+S_3 = sin(q_3)
+K_3 = cos(q_3)
+S_12 = sin(Z_12)
+K_12 = cos(Z_12)
+S_123 = sin(Z_123)
+K_123 = cos(Z_123)
+H_1_1 = 3*S_1*K_2 + K_12*K_12 + 1
+H_1_2 = S_12*K_3 - 2*S_123
+H_2_2 = K_1*S_2 + S_3*K_123
+H_3_3 = K_123 + 4
+H_1_3 = S_3*S_12
+C_1_2_3 = K_1*S_123 - S_2
+hG_3 := S_1*K_1 + K_2*K_3
+outputs H_1_1, H_1_2, H_2_2, H_3_3, H_1_3, C_1_2_3, hG_3
+"""
+
+
+def test_angles_go_two_by_two(tmp_path):
+    """Five angles (three coordinates and two sums): two cg_sincos2 and one cg_sincos in each
+    function, before any store, with the graph's operator count; compiled with and without
+    -DCALCGRAPH_NO_SIMD and -DCALCGRAPH_LIBM_TRIG, against the evaluator to 1e-10, with angles
+    beyond 1e5 in one lane of a pair only (the SIMD and plain builds agree to the bit)."""
+    g = parse_graph(ANGLES)
+    g.name = "angles"
+    files = emit_c(g)
+    source = files["angles.c"]
+    for function, outputs in (("model", None), ("inertia", g.match(["H_*"]))):
+        body = c_function(source, f"angles_{function}")
+        pairs = [s for s in body if s.startswith("cg_sincos2(")]
+        singles = [s for s in body if s.startswith("cg_sincos(")]
+        assert len(pairs) == 2 and len(singles) == 1, body
+        first_store = next(i for i, s in enumerate(body) if "cg_store2(" in s or re.match(r"\w+\[\d+\] = ", s))
+        assert all(body.index(s) < first_store for s in pairs + singles)
+        expected = count(g) if outputs is None else count(g, needed(g, outputs))
+        assert c_operators(body) == expected
+    tau = c_function(source, "angles_tau")
+    assert len([s for s in tau if s.startswith("cg_sincos2(")]) == 2
+    rng = np.random.default_rng(17)
+    Q = [rng.uniform(-np.pi, np.pi, (12, 3)), rng.uniform(-1e3, 1e3, (4, 3))]
+    for k in range(3):  # one coordinate beyond 1e5: one lane of a pair, and the sums it enters
+        for v in (2.5e5, -1.0e5, 7.0e6):
+            q = rng.uniform(-np.pi, np.pi, (1, 3))
+            q[0, k] = v
+            Q.append(q)
+    Q.append(np.array([[0.5, -1.0e5 - 0.25, 1.0e5 + 0.5]]))  # q_1 + q_2 just within, q_2 beyond
+    Q = np.vstack(Q)
+    ref = model_arrays(g, Q)
+    Qd, Qdd = rng.normal(0, 2, Q.shape), rng.normal(0, 2, Q.shape)
+    results = {}
+    for defines in ((), ("-DCALCGRAPH_NO_SIMD",), ("-DCALCGRAPH_LIBM_TRIG",),
+                    ("-DCALCGRAPH_NO_SIMD", "-DCALCGRAPH_LIBM_TRIG")):
+        cm = CModel(compile_c(files, tmp_path, *defines), "angles", 3)
+        got = results[defines] = [(cm.model(q), cm.inertia(q), cm.tau(q, qd, qdd)) for q, qd, qdd in zip(Q, Qd, Qdd)]
+        for t, ((H, C, hG), Hi, P) in enumerate(got):
+            for k, v in (("H", H), ("C", C), ("hG", hG)):
+                compare(v, ref[k][t], 1e-10, f"{defines} {k} at {Q[t]}")
+            compare(Hi, ref["H"][t], 1e-10, f"{defines} inertia at {Q[t]}")
+            expected = ref["H"][t] @ Qdd[t] + np.einsum("ikl,k,l->i", ref["C"][t], Qd[t], Qd[t]) + ref["hG"][t]
+            compare(P, expected, 1e-10 * max(1.0, np.abs(expected).max()), f"{defines} tau at {Q[t]}")
+    for a, b in zip(results[()], results[("-DCALCGRAPH_NO_SIMD",)]):
+        for x, y in zip(a[0] + (a[1], a[2]), b[0] + (b[1], b[2])):
+            assert np.array_equal(x, y)
 
 
 # ------------------------------------------------------------------------------------ against Pinocchio
@@ -524,9 +659,15 @@ def test_emitted_c_costs_what_the_graph_counts(built):
     source = built["c_files"][f"{name}.c"]
     assert c_operators(c_function(source, f"{name}_model")) == count(g)
     assert c_operators(c_function(source, f"{name}_inertia")) == count(g, needed(g, g.match(["H_*"])))
-    trig = [s for s in c_function(source, f"{name}_model") if "cg_sin" in s or "cg_cos" in s]
-    angles = [re.search(r"\((\w+)", s).group(1) for s in trig]  # type: ignore[union-attr]
-    assert len(angles) == len(set(angles))  # each angle's sine and cosine come from one call
+    for function in ("model", "inertia", "tau"):
+        body = c_function(source, f"{name}_{function}")
+        trig = [s for s in body if "cg_sin" in s or "cg_cos" in s]
+        calls = [re.match(r"\w+\((\w+)(?:, (\w+), &)?", s) for s in trig]
+        angles = [a for m in calls for a in m.groups() if a]  # type: ignore[union-attr]
+        assert len(angles) == len(set(angles))  # each angle's sine and cosine come from one call
+        pairs = [s for s in trig if s.startswith("cg_sincos2(")]
+        assert len([s for s in trig if s.startswith("cg_sincos(")]) <= 1  # the angles two by two
+        assert pairs or len(angles) < 2
 
 
 def _samples(n: int, count: int, seed: int):
