@@ -1,15 +1,17 @@
-"""The NumPy target: a vectorised module ``NAME_batch.py`` that evaluates many configurations at
-once.
+"""The NumPy target: a vectorised module ``NAME_batch.py`` that evaluates many configurations at once.
 
 ``model(Q)`` takes Q of shape (N, n) and returns H (N, n, n), C (N, n, n, n) and h^G (N, n);
 ``inertia(Q)`` returns H, ``tau(Q, Qd, Qdd)`` returns P (N, n) (eq. (1)), and for a closed chain
 ``closure(Q)`` returns B (N, n, 6). Each takes ``out=``, the arrays of an earlier call for as many
 configurations, to fill them again instead of new memory (at N = 100,000, C alone is 173 MB for a
-6-joint mechanism, and first-touching new memory costs more than computing it). The body is the Python target's, one array operation per
-operation of the graph, run over blocks of ``CHUNK`` configurations so that the temporaries stay in
-cache. Each result is filled batch-last (one contiguous row per entry, written once per block; the
-entries that are 0 are never written) and returned as the transposed view: ``H[j]`` is the matrix of
-configuration j; ``np.ascontiguousarray`` gives C order.
+6-joint mechanism, and first-touching new memory costs more than computing it). The body is the
+Python target's, one array operation per operation of the graph, run over blocks of ``CHUNK``
+configurations so that the temporaries stay in cache. The sine and cosine of an angle come from one
+``_sincos`` (the C target's table and Taylor polynomials, :mod:`backends._sincos`, in array
+operations: about 3 times faster than ``np.sin`` and ``np.cos`` together, within 2.3e-16 of them;
+``np.sin``/``np.cos`` beyond |x| ≥ 1e5). Each result is filled batch-last (one contiguous row per
+entry, written once per block; the entries that are 0 are never written) and returned as the
+transposed view: ``H[j]`` is the matrix of configuration j; ``np.ascontiguousarray`` gives C order.
 """
 
 from __future__ import annotations
@@ -18,6 +20,8 @@ from typing import ClassVar
 
 from compiler.graph import CalculatingGraph
 
+from ._sincos import LIMIT, sincos_constants
+from .c import TABLE
 from .python import PythonPrinter
 
 CHUNK = 8192
@@ -51,6 +55,13 @@ class NumpyPrinter(PythonPrinter):
 
     def coordinate(self, array: str, index: int) -> str:
         return f"_{array}T[{index}, _s:_e]"
+
+    def trig(self, arg: str, sin: str | None, cos: str | None) -> list[str]:
+        """``S, K = _sincos(x)`` where both are needed (one range reduction for the two; about 3
+        times faster than ``np.sin`` and ``np.cos`` here), else ``np.sin`` or ``np.cos``."""
+        if sin is not None and cos is not None:
+            return [f"{sin}, {cos} = _sincos({arg})"]
+        return super().trig(arg, sin, cos)
 
     def release(self, idents: list[str]) -> list[str]:
         """``del`` the arrays no later statement reads, so that a block's live temporaries stay
@@ -146,8 +157,56 @@ def _results(out, n, *specs):
 
 
 '''
+        if "_sincos(" in text:
+            helper += _sincos_source()
         first = text.index("\ndef ") + 1
         return text[:first] + helper + text[first:]
+
+
+def _horner_lines(name: str, coefs: tuple[float, ...], last: str) -> list[str]:
+    """In-place Horner: ``name`` = z·(c0 + z·(c1 + …)), then ``name *= last`` where given."""
+    lines = [f"{name} = z * {coefs[-1]!r}"]
+    for c in reversed(coefs[:-1]):
+        lines += [f"{name} += {c!r}", f"{name} *= z"]
+    if last:
+        lines.append(f"{name} *= {last}")
+    return lines
+
+
+def _sincos_source() -> str:
+    """``_sincos(x)``: the C target's method (:mod:`backends._sincos`, the same table size) in
+    array operations, in place where it can."""
+    k = sincos_constants(TABLE)
+    rows = ",\n    ".join(f"({sv!r}, {cv!r})" for sv, cv in k.rows)
+    body = [f"k = np.rint(x * {k.inv!r})", f"r = x - k * {k.hi!r}", f"r -= k * {k.lo!r}", "z = r * r",
+            *_horner_lines("sr", k.sin_coefs, "r"), "sr += r", *_horner_lines("cm", k.cos_coefs, ""),
+            "i = k.astype(np.intp)", f"i &= {TABLE - 1}", "ts = _TABLE_S.take(i)", "tc = _TABLE_C.take(i)",
+            "s = ts * cm", "s += tc * sr", "s += ts", "c = tc * cm", "c -= ts * sr", "c += tc"]
+    code = "\n".join("    " + line for line in body)
+    return f'''_TABLE = np.array([
+    {rows}
+])
+_TABLE_S = np.ascontiguousarray(_TABLE[:, 0])
+_TABLE_C = np.ascontiguousarray(_TABLE[:, 1])
+
+
+def _sincos(x):
+    """sin x and cos x of one block: x = 2*pi*k/{TABLE} + r, |r| <= pi/{TABLE}, Taylor polynomials of
+    sin r and cos r - 1, the table's sin and cos of 2*pi*k/{TABLE}, the angle-sum formulas; np.sin
+    and np.cos where |x| >= {LIMIT:g} or x is not finite."""
+    x0 = x
+    ok = np.abs(x) < {LIMIT!r}
+    far = not ok.all()
+    if far:
+        x = np.where(ok, x, 0.0)
+{code}
+    if far:
+        s[~ok] = np.sin(x0[~ok])
+        c[~ok] = np.cos(x0[~ok])
+    return s, c
+
+
+'''
 
 
 def emit_numpy(graph: CalculatingGraph, name: str | None = None, chunk: int = CHUNK) -> dict[str, str]:
