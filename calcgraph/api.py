@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sqlite3
 import time
 from pathlib import Path
 from typing import Sequence
@@ -62,25 +63,69 @@ load_pipeline = resolve_pipeline
 
 @attrs.frozen
 class BuildResult:
-    mechanism: Mechanism
+    mechanism: Mechanism | None
+    """None for a model read from its database (a ``.db`` file)."""
     graph: CalculatingGraph
     pipeline: Pipeline
     report: StageReport
 
+    @property
+    def name(self) -> str:
+        return self.mechanism.name if self.mechanism is not None else model_name(self.graph)
+
+
+def is_model_file(path: object) -> bool:
+    """A stored model (``.db``, see :mod:`compiler.store`) rather than a mechanism description."""
+    return isinstance(path, (str, Path)) and str(path).endswith(".db")
+
+
+def model_name(graph: CalculatingGraph) -> str:
+    return str(graph.meta.get("mechanism") or graph.name or "model")
+
+
+def load_model(path: str | Path) -> CalculatingGraph:
+    """The calculating graph stored in ``path`` by ``calcgraph build --save``, checked."""
+    from compiler import store
+    from compiler.errors import GraphError
+
+    if not Path(path).is_file():
+        raise InputError("no such model database", file=str(path))
+    try:
+        graph = store.load(path)
+        graph.verify()
+    except (sqlite3.Error, KeyError, ValueError, TypeError, GraphError) as exc:
+        raise InputError(f"not a calcgraph model database ({exc})", file=str(path)) from None
+    return graph
+
+
+def dof(result: BuildResult) -> int:
+    """The number of generalized coordinates of the model."""
+    if result.mechanism is not None:
+        return result.mechanism.n
+    return int(result.graph.meta.get("dof", len(result.graph.coordinates())))  # type: ignore[arg-type]
+
 
 def build(mech: Mechanism | str | Path, pipeline: Pipeline | str | None = None, *,
           verify: bool = False, instruments: Sequence[object] = ()) -> BuildResult:
-    """Form the model of ``mech`` and run ``pipeline`` on it, recording every stage."""
-    if not isinstance(mech, Mechanism):
-        mech = load_mechanism(mech)
+    """Form the model of ``mech`` and run ``pipeline`` on it, recording every stage. ``mech`` may
+    also be a stored model (a ``.db`` file): then the pipeline continues from it."""
+    if pipeline is None and is_model_file(mech):
+        pipeline = Pipeline(())  # a stored model is used as it is, unless a pipeline is given
     if not isinstance(pipeline, Pipeline):
         pipeline = resolve_pipeline(pipeline)
     t0 = time.perf_counter()
-    graph = form_model(mech)
-    report = StageReport("formed", time.perf_counter() - t0)
+    if is_model_file(mech):
+        graph = load_model(mech)  # type: ignore[arg-type]
+        mechanism = None
+        report = StageReport("loaded", time.perf_counter() - t0)
+    else:
+        mechanism = mech if isinstance(mech, Mechanism) else load_mechanism(mech)
+        t0 = time.perf_counter()
+        graph = form_model(mechanism)
+        report = StageReport("formed", time.perf_counter() - t0)
     ins: list[object] = [report]
     if verify:
         ins += [Invariants(), Verify()]
     ins += list(instruments)
     PassManager(pipeline, ins).run(graph)
-    return BuildResult(mech, graph, pipeline, report)
+    return BuildResult(mechanism, graph, pipeline, report)

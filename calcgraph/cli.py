@@ -21,7 +21,7 @@ from compiler.errors import CalcgraphError, InputError
 from compiler.evaluate import model_arrays
 
 from . import __version__, compare, convert, emit
-from .api import build
+from .api import build, dof, is_model_file
 from .io import atomic_write
 
 
@@ -55,7 +55,7 @@ def _stage_table(result) -> str:
     head = f"{'stage':<{width}}  {'mult':>7} {'add':>7} {'sin':>4} {'cos':>4} {'seconds':>8}"
     if sub:
         head += f"   {'subgraph mult':>13} {'add':>6}"
-    lines = [f"{result.mechanism.name}: pipeline {result.pipeline}", head]
+    lines = [f"{result.name}: pipeline {str(result.pipeline) or '(none)'}", head]
     for s in stages:
         c = s.count
         line = f"{s.name:<{width}}  {c.mult:>7} {c.add:>7} {c.sin:>4} {c.cos:>4} {s.seconds:>8.3f}"
@@ -87,7 +87,7 @@ def cmd_build(args: argparse.Namespace) -> int:
     if args.save:
         _save(result.graph, args.save)
     if args.report == "json":
-        doc = {"mechanism": result.mechanism.name, "pipeline": str(result.pipeline),
+        doc = {"mechanism": result.name, "pipeline": str(result.pipeline),
                "stages": [s.as_dict() for s in result.report.stages]}
         print(json.dumps(doc, indent=2))
     else:
@@ -98,9 +98,9 @@ def cmd_build(args: argparse.Namespace) -> int:
 def cmd_eval(args: argparse.Namespace) -> int:
     from compiler.mechanism import load_mechanism
 
-    mech = load_mechanism(args.mechanism)
-    q = _parse_q(args.q, mech.n)
-    result = build(mech, args.pipeline)
+    source = args.mechanism if is_model_file(args.mechanism) else load_mechanism(args.mechanism)
+    result = build(source, args.pipeline)
+    q = _parse_q(args.q, dof(result))
     arrays = model_arrays(result.graph, q)
     doc = {k: v[0].tolist() for k, v in arrays.items()}
     if args.json:
@@ -146,7 +146,7 @@ def make_parser() -> argparse.ArgumentParser:
     pipeline_help = "a pipeline TOML file, a pipeline name in examples/pipelines/, or a one-line spec"
 
     b = sub.add_parser("build", help="form the model, run a pipeline, print the count of each stage")
-    b.add_argument("mechanism", help="mechanism file (.toml or .urdf)")
+    b.add_argument("mechanism", help="mechanism file (.toml or .urdf), or a model database (.db)")
     b.add_argument("--pipeline", help=pipeline_help + " (default: zero-one)")
     b.add_argument("--report", choices=("text", "json"), default="text")
     b.add_argument("--verify", action="store_true",
@@ -156,14 +156,14 @@ def make_parser() -> argparse.ArgumentParser:
     b.set_defaults(func=cmd_build)
 
     e = sub.add_parser("eval", help="evaluate H, C and h^G at one configuration")
-    e.add_argument("mechanism")
+    e.add_argument("mechanism", help="mechanism file (.toml or .urdf), or a model database (.db)")
     e.add_argument("--q", required=True, help="joint coordinates Q1,...,Qn (rad or m)")
     e.add_argument("--pipeline", help=pipeline_help)
     e.add_argument("--json", action="store_true")
     e.set_defaults(func=cmd_eval)
 
     pr = sub.add_parser("print", help="print the model, one expression per line in level order")
-    pr.add_argument("mechanism")
+    pr.add_argument("mechanism", help="mechanism file (.toml or .urdf), or a model database (.db)")
     pr.add_argument("--pipeline", help=pipeline_help)
     pr.add_argument("-o", "--output", help="write to this file instead of stdout")
     pr.set_defaults(func=cmd_print)
@@ -185,6 +185,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     except KeyboardInterrupt:
         return 130
+    except BrokenPipeError:  # the reader went away (calcgraph print ... | head): stop quietly
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
 
 
 if __name__ == "__main__":  # pragma: no cover

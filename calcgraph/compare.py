@@ -19,7 +19,7 @@ from typing import Any
 from compiler.errors import CalcgraphError
 from compiler.pipeline import Pipeline
 
-from .api import build, resolve_pipeline
+from .api import build, is_model_file, load_model, model_name, resolve_pipeline
 
 
 def _run_one(mechanism: str, spec: str, verify: bool) -> dict[str, Any]:
@@ -79,7 +79,10 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from compiler.errors import InputError
     from compiler.mechanism import load_mechanism
 
-    mech = load_mechanism(args.mechanism)  # bad input stops here, before any worker starts
+    if is_model_file(args.mechanism):  # bad input stops here, before any worker starts
+        name = model_name(load_model(args.mechanism))
+    else:
+        name = load_mechanism(args.mechanism).name
     if args.permute:
         if len(args.pipelines) != 1:
             raise InputError("--permute takes exactly one pipeline", file="--pipelines")
@@ -94,15 +97,15 @@ def cmd_compare(args: argparse.Namespace) -> int:
             rows = list(pool.map(_run_one, [args.mechanism] * len(specs), specs, [args.verify] * len(specs)))
     rows = rows_sorted(rows)
     if args.json:
-        print(json.dumps({"mechanism": mech.name, "rows": rows}, indent=2))
+        print(json.dumps({"mechanism": name, "rows": rows}, indent=2))
     else:
-        print(format_table(mech.name, rows))
+        print(format_table(name, rows))
     return 0
 
 
 def add_parser(sub: Any) -> None:
     c = sub.add_parser("compare", help="run several pipelines, or orderings of one, and rank them")
-    c.add_argument("mechanism", help="mechanism file (.toml or .urdf)")
+    c.add_argument("mechanism", help="mechanism file (.toml or .urdf), or a model database (.db)")
     c.add_argument("--pipelines", nargs="+", required=True, metavar="PIPELINE",
                    help="pipeline files, names in examples/pipelines/, or one-line specs")
     c.add_argument("--permute", action="store_true",

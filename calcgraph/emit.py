@@ -57,7 +57,7 @@ def cmd_emit(args: argparse.Namespace) -> int:
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Register ``emit`` on the CLI's subparsers."""
     p = subparsers.add_parser("emit", help="write the model as C, Python, NumPy or text code")
-    p.add_argument("mechanism", help="mechanism file (.toml or .urdf)")
+    p.add_argument("mechanism", help="mechanism file (.toml or .urdf), or a model database (.db)")
     p.add_argument("--pipeline", help="a pipeline TOML file, a pipeline name in examples/pipelines/, "
                    "or a one-line spec (default: zero-one)")
     p.add_argument("--target", action="append", required=True, choices=sorted(TARGETS),

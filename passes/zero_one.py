@@ -22,14 +22,30 @@ from compiler.pipeline import Pass, PassResult
 
 
 def simplify_addends(addends: list[tuple[Fraction, dict[str, int]]]) -> list[Addend]:
-    """Merge addends with equal factors and drop the ones whose coefficient is 0."""
-    merged: dict[tuple[tuple[str, int], ...], Fraction] = {}
+    """Merge addends with equal factors and drop the ones whose coefficient is 0.
+
+    Unit addends (K = ±1) whose sum is no unit, as in X + X, stay apart: merging them would trade
+    additions for a multiplication by the new coefficient (2·X), and the pass never raises a count.
+    """
+    groups: dict[tuple[tuple[str, int], ...], list[Fraction]] = {}
     for coef, factors in addends:
         if coef == 0:
             continue
-        key = tuple(sorted(factors.items()))
-        merged[key] = merged.get(key, Fraction(0)) + coef
-    return [Addend(c, k) for k, c in merged.items() if c != 0]
+        groups.setdefault(tuple(sorted(factors.items())), []).append(coef)
+    out: list[Addend] = []
+    for key, coefs in groups.items():
+        total = sum(coefs, Fraction(0))
+        if total == 0:
+            continue
+        if key and abs(total) != 1 and all(abs(c) == 1 for c in coefs):
+            signs = [c for c in coefs]
+            while len(signs) > abs(total):  # drop the pairs that cancel, keep the rest apart
+                signs.remove(1 if total < 0 else -1)
+                signs.remove(-1 if total < 0 else 1)
+            out += [Addend(c, key) for c in signs]
+        else:
+            out.append(Addend(total, key))
+    return out
 
 
 @attrs.frozen

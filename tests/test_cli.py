@@ -104,3 +104,73 @@ def test_passes_lists_every_pass_with_its_options(capsys):
     for name in registered_passes():
         assert f"\n{name}: " in "\n" + out
     assert "    max-terms (int, default 100000)" in out and "    start (str, default '*')" in out
+
+
+@pytest.fixture()
+def saved_model(paper_path, tmp_path):
+    db = tmp_path / "paper.db"
+    assert main(["build", str(paper_path), "--pipeline", "zero-one", "--save", str(db)]) == 0
+    return db
+
+
+def test_a_stored_model_is_input_everywhere(saved_model, paper_path, tmp_path, capsys):
+    """eval, print, emit, build and compare take the .db of build --save: as it is without
+    --pipeline, and a pipeline continues from it."""
+    capsys.readouterr()
+    q = "0.3,-1.2,0.7,2.0,-0.4,1.1"
+    assert main(["eval", str(saved_model), "--q", q, "--json"]) == 0
+    from_db = json.loads(capsys.readouterr().out)
+    assert main(["eval", str(paper_path), "--q", q, "--json"]) == 0
+    from_mech = json.loads(capsys.readouterr().out)
+    for k in ("H", "C", "hG"):
+        np.testing.assert_allclose(from_db[k], from_mech[k], rtol=1e-12, atol=1e-12)
+
+    assert main(["build", str(saved_model), "--report", "json"]) == 0
+    stages = json.loads(capsys.readouterr().out)["stages"]
+    assert [s["name"] for s in stages] == ["loaded"]
+    assert main(["build", str(saved_model), "--pipeline", "trig,cse", "--report", "json"]) == 0
+    stages = json.loads(capsys.readouterr().out)["stages"]
+    assert [s["name"] for s in stages] == ["loaded", "trig", "cse"]
+
+    assert main(["print", str(saved_model)]) == 0
+    assert capsys.readouterr().out.startswith("# industrial-6dof: 4261 mult / 2334 add")
+    out = tmp_path / "code"
+    out.mkdir()
+    assert main(["emit", str(saved_model), "--target", "python", "-o", str(out)]) == 0
+    assert (out / "industrial_6dof.py").is_file()
+    assert main(["compare", str(saved_model), "--pipelines", "cse", "trig,cse", "--jobs", "1"]) == 0
+    assert "industrial-6dof: 2 pipelines" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("content", [None, b"not a database", b""], ids=["missing", "garbage", "empty"])
+def test_a_bad_model_database_is_a_clear_error(tmp_path, capsys, content):
+    db = tmp_path / "model.db"
+    if content is not None:
+        db.write_bytes(content)
+    assert main(["build", str(db)]) == 2
+    err = capsys.readouterr().err
+    assert str(db) in err and "Traceback" not in err and ("database" in err)
+
+
+def test_zero_one_keeps_unit_addends_apart():
+    """X + X stays one addition: merging it into 2·X would trade it for a multiplication."""
+    from compiler.counting import count
+    from compiler.textio import parse_graph
+    import passes  # noqa: F401
+    from compiler.pipeline import PassManager, parse_pipeline
+
+    g = parse_graph("""
+    q_1 = coordinate(1)
+    S_1 = sin(q_1)
+    K_1 = cos(q_1)
+    Y = K_1*S_1 + K_1*S_1 - S_1 + S_1 + S_1
+    Z = S_1 + S_1 + S_1 - S_1
+    W = S_1 - S_1 + 3*S_1
+    outputs Y, Z, W
+    """)
+    before = count(g)
+    PassManager(parse_pipeline("zero-one"), []).run(g)
+    after = count(g)
+    assert after.mult <= before.mult and after.add <= before.add
+    assert [(a.coef, a.factors) for a in g["Z"].formula] == [(1, (("S_1", 1),)), (1, (("S_1", 1),))]
+    assert [(a.coef, a.factors) for a in g["W"].formula] == [(3, (("S_1", 1),))]
