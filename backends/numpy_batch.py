@@ -54,7 +54,9 @@ class NumpyPrinter(PythonPrinter):
         self.chunk = chunk
 
     def coordinate(self, array: str, index: int) -> str:
-        return f"_{array}T[{index}, _s:_e]"
+        """q is read in place, a strided column of the block (it feeds few operations: cheaper
+        than a transposed copy); q' and q'' from their transposed copies (they feed many)."""
+        return f"_q[_s:_e, {index}]" if array == "q" else f"_{array}T[{index}, _s:_e]"
 
     def trig(self, arg: str, sin: str | None, cos: str | None) -> list[str]:
         """``S, K = _sincos(x)`` where both are needed (one range reduction for the two; about 3
@@ -72,8 +74,10 @@ class NumpyPrinter(PythonPrinter):
         """The block loop: transposed inputs, the batch-last results (new, or those of ``out``),
         the body per block."""
         ind = self.indent
-        lines = [f"_{a}T = _columns({arg}, {arg!r})" for a, arg in inputs]
-        lines.append(f"_N = _{inputs[0][0]}T.shape[1]")
+        assert inputs[0][0] == "q"
+        lines = [f"_q = _columns({inputs[0][1]}, {inputs[0][1]!r}, False)"]
+        lines += [f"_{a}T = _columns({arg}, {arg!r})" for a, arg in inputs[1:]]
+        lines.append("_N = _q.shape[0]")
         specs = ", ".join(f"({self.shape(r)}, {self.zero_rows(r)})" for r in results)
         names = ", ".join("_" + r for r in results) + ("," if len(results) == 1 else "")
         lines.append(f"{names} = _results(out, _N, {specs})")
@@ -130,12 +134,12 @@ class NumpyPrinter(PythonPrinter):
         helper = f'''CHUNK = {self.chunk}
 
 
-def _columns(a, name):
-    """The (N, n) array ``a`` as n contiguous rows of N."""
+def _columns(a, name, transpose=True):
+    """The (N, n) array ``a`` as n contiguous rows of N (or, without ``transpose``, as it is)."""
     a = np.asarray(a, dtype=float)
     if a.ndim != 2 or a.shape[1] != DOF:
         raise ValueError(f"{{name}} must have shape (N, {{DOF}}), not {{a.shape}}")
-    return np.ascontiguousarray(a.T)
+    return np.ascontiguousarray(a.T) if transpose else a
 
 
 def _results(out, n, *specs):

@@ -302,15 +302,15 @@ def model(Q, out=None):
 
     out: what an earlier call returned for as many configurations, to be filled again in place.
     """
-    _qT = _columns(Q, 'Q')
-    _N = _qT.shape[1]
+    _q = _columns(Q, 'Q', False)
+    _N = _q.shape[0]
     _H, _C, _hG = _results(out, _N, ((2, 2), (3,)), ((2, 2, 2), (0, 3, 4, 5, 6, 7)), ((2,), (0,)))
     for _s in range(0, _N, CHUNK):
         _e = _s + CHUNK
         H_2_2 = 0.0
         m = 2.5
-        q_1 = _qT[0, _s:_e]
-        q_2 = _qT[1, _s:_e]
+        q_1 = _q[_s:_e, 0]
+        q_2 = _q[_s:_e, 1]
         S_1, K_1 = _sincos(q_1)
         K_2 = np.cos(q_2)
         del q_2

@@ -71,3 +71,17 @@ def test_model_matches_the_evaluator_near_and_far(mech, tmp_path):
     for k, got in (("H", H), ("C", C), ("hG", hG)):
         scale = max(1.0, np.abs(ref[k]).max())
         assert np.abs(got - ref[k]).max() <= 1e-10 * scale, k
+
+
+def test_model_takes_any_layout_of_Q(paper_batch):
+    """Q is read in place: a strided view, Fortran order or a list of lists give the same result."""
+    graph, nb = paper_batch
+    rng = np.random.default_rng(11)
+    wide = rng.uniform(-np.pi, np.pi, (130, 12))
+    Q = np.ascontiguousarray(wide[:, ::2])
+    want = nb.model(Q)
+    for variant in (wide[:, ::2], np.asfortranarray(Q), Q.tolist()):
+        for a, b in zip(nb.model(variant), want):
+            np.testing.assert_array_equal(a, b)
+    ref = model_arrays(graph, Q)
+    assert np.abs(want[0] - ref["H"]).max() <= 1e-10 * max(1.0, np.abs(ref["H"]).max())
