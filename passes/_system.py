@@ -11,9 +11,10 @@ from __future__ import annotations
 from fractions import Fraction
 
 from compiler.graph import Addend, CalculatingGraph
+from compiler.pipeline import PassResult
 from compiler.poly import poly_from_factors
 
-from ._polyopt import Assignment, System
+from ._polyopt import Assignment, System, optimize_system
 
 PREFIX = "P"
 
@@ -153,3 +154,24 @@ def install_program(graph: CalculatingGraph, program: list[Assignment], codes: l
             graph.add_formula(code, addends)
             created += 1
     return created
+
+
+def extract_in_groups(graph: CalculatingGraph, name: str, max_terms: int, max_expression: int,
+                      method: str, effort: str, **options) -> PassResult:
+    """Form the calculating graph of every pending analytical expression with ``_polyopt``'s
+    ``method``, in bounded groups (:func:`batches`); an expression too large for ``method`` is
+    formed alone by the fast monomial extraction. What ``factor`` and ``monomials`` share."""
+    created = changed = 0
+    notes = []
+    groups = batches(graph, max_terms, max_expression)
+    if len(groups) > 1:
+        notes.append(f"{name}: {sum(len(g) for g, _ in groups)} expressions in {len(groups)} "
+                     f"groups of at most {max_terms} terms")
+    for codes, big in groups:
+        S, codes = gather(graph, codes)
+        program, _ = optimize_system(S, method="monomials-fx" if big else method,
+                                              effort="fast" if big else effort, **options)
+        created += install_program(graph, program, codes)
+        changed += len(codes)
+    removed = graph.prune() if changed else []
+    return PassResult(changed=changed, created=created, removed=len(removed), notes=tuple(notes))

@@ -21,8 +21,7 @@ import attrs
 from compiler.graph import CalculatingGraph
 from compiler.pipeline import Pass, PassResult
 
-from . import _polyopt
-from ._system import batches, gather, install_program
+from ._system import extract_in_groups
 
 
 @attrs.frozen
@@ -35,22 +34,6 @@ class Factor(Pass):
     max_terms: int = 20_000
     max_expression: int = 1_500
 
-    def _options(self) -> dict:
-        return {"seed": self.seed}
-
     def run(self, graph: CalculatingGraph) -> PassResult:
-        created = changed = 0
-        notes = []
-        groups = batches(graph, self.max_terms, self.max_expression)
-        if len(groups) > 1:
-            notes.append(f"{self.name}: {sum(len(g) for g, _ in groups)} expressions in {len(groups)} "
-                         f"groups of at most {self.max_terms} terms")
-        for codes, big in groups:
-            S, codes = gather(graph, codes)
-            method = "monomials-fx" if big else "fx"
-            effort = "fast" if big else self.effort
-            program, _ = _polyopt.optimize_system(S, method=method, effort=effort, **self._options())
-            created += install_program(graph, program, codes)
-            changed += len(codes)
-        removed = graph.prune() if changed else []
-        return PassResult(changed=changed, created=created, removed=len(removed), notes=tuple(notes))
+        return extract_in_groups(graph, self.name, self.max_terms, self.max_expression, "fx",
+                                 self.effort, seed=self.seed)
