@@ -65,47 +65,41 @@ def test_simplifying_passes_keep_outputs_and_never_raise_the_count(simplifying, 
     assert total(g, trig_weight=4) <= cost
 
 
-def test_expand_budget_falls_back_to_a_subgraph():
-    g = parse_graph("""
-        q_1 = coordinate(1)
-        q_2 = coordinate(2)
-        S_1 = sin(q_1)
-        C_2 = cos(q_2)
-        A = S_1 + C_2 + 1
-        B = A*A
-        D = B*B + A
-        outputs D
-    """)
-    before = outputs_at(g)
-    report = []
+BUDGET_GRAPH = """
+    q_1 = coordinate(1)
+    q_2 = coordinate(2)
+    S_1 = sin(q_1)
+    C_2 = cos(q_2)
+    A = S_1 + C_2 + 1
+    B = A*A
+    D = B*B + A
+"""
+"""D expands to 15 terms: too many for a budget of 8."""
+
+
+def run_reported(g, spec: str):
+    """Run ``spec`` on ``g`` and return the stage report (its notes say what the passes did)."""
     from compiler.instruments import StageReport
 
     rep = StageReport()
-    PassManager(parse_pipeline("expand{max-terms=8}"), [rep]).run(g)
+    PassManager(parse_pipeline(spec), [rep]).run(g)
     g.verify()
+    return rep
+
+
+def test_expand_budget_falls_back_to_a_subgraph():
+    g = parse_graph(BUDGET_GRAPH + "outputs D")
+    before = outputs_at(g)
+    rep = run_reported(g, "expand{max-terms=8}")
     assert "D" not in g.analytic and "B" in g.analytic  # D (15 terms) stays a formula over B
     assert any("falling back" in n for n in rep.notes)
     assert_same_outputs(before, outputs_at(g))
 
 
 def test_expand_fallback_expands_down_to_the_named_quantities():
-    g = parse_graph("""
-        q_1 = coordinate(1)
-        q_2 = coordinate(2)
-        S_1 = sin(q_1)
-        C_2 = cos(q_2)
-        A = S_1 + C_2 + 1
-        B = A*A
-        D = B*B + A
-        E = A + S_1
-        outputs D, E
-    """)
+    g = parse_graph(BUDGET_GRAPH + "E = A + S_1\noutputs D, E")
     before = exact_outputs(g)
-    from compiler.instruments import StageReport
-
-    rep = StageReport()
-    PassManager(parse_pipeline('expand{max-terms=8,fallback="A"}'), [rep]).run(g)
-    g.verify()
+    rep = run_reported(g, 'expand{max-terms=8,fallback="A"}')
     # D is too big: every output is expanded down to A instead (D = A^4 + A, E = A + S_1)
     assert set(g.analytic) == {"D", "E"}
     assert g.analytic["D"].variables() == ["A"] and set(g.analytic["E"].variables()) == {"A", "S_1"}
@@ -138,10 +132,7 @@ def test_select_close_adds_what_the_condition_needs():
         Y = R*T
         outputs Y
     """)
-    from compiler.instruments import StageReport
-
-    rep = StageReport()
-    PassManager(parse_pipeline('select{start="R",close=true}'), [rep]).run(g)
+    rep = run_reported(g, 'select{start="R",close=true}')
     assert g.selection.starting_set == ("R", "T")
     assert any("joined the starting set (e.g. T)" in n for n in rep.notes)
 
@@ -160,12 +151,10 @@ def test_substitute_keeps_the_model_when_the_subgraph_got_dearer():
     """)
     before = exact_outputs(g)
     from compiler.counting import count
-    from compiler.instruments import StageReport
     from compiler.textio import dump_graph
 
     text, cost = dump_graph(g), count(g)
-    rep = StageReport()
-    PassManager(parse_pipeline('select{start="Y"},expand,substitute'), [rep]).run(g)
+    rep = run_reported(g, 'select{start="Y"},expand,substitute')
     assert count(g) == cost and dump_graph(g) == text and g.selection is None
     assert any("made the model dearer" in n for n in rep.notes)
     assert exact_outputs(g) == before
@@ -181,11 +170,7 @@ def test_factor_works_in_bounded_groups():
     lines.append("outputs " + ", ".join(f"Y_{k}" for k in range(12)))
     g = parse_graph("\n".join(lines))
     before = exact_outputs(g)
-    from compiler.instruments import StageReport
-
-    rep = StageReport()
-    PassManager(parse_pipeline("expand,factor{max-terms=20,max-expression=5}"), [rep]).run(g)
-    g.verify()
+    rep = run_reported(g, "expand,factor{max-terms=20,max-expression=5}")
     assert not g.analytic
     assert any("groups of at most 20 terms" in n for n in rep.notes)
     assert exact_outputs(g) == before
