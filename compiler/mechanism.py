@@ -165,8 +165,10 @@ class _Where:
 def _number(where: _Where, key: str, value: Any) -> Fraction:
     try:
         return exact(value)
-    except (TypeError, ValueError):
+    except TypeError:
         raise where.error(f"expected a number, got {value!r}", key) from None
+    except ValueError as exc:
+        raise where.error(str(exc), key) from None
 
 
 def _vector(where: _Where, key: str, value: Any) -> Vec3:

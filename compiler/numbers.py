@@ -20,26 +20,33 @@ ONE = Fraction(1)
 IDENTITY: Mat3 = ((ONE, ZERO, ZERO), (ZERO, ONE, ZERO), (ZERO, ZERO, ONE))
 
 
+MAX_MAGNITUDE = 10**15
+"""The largest magnitude of an input number: far beyond any mechanism's (SI units), and small
+enough that squares and products of them stay finite in double precision."""
+
+
 def exact(value: object) -> Fraction:
     """Convert a number read from input (int, Decimal, exact decimal string) into a Fraction.
 
     Floats are converted through their shortest repr, so ``0.1`` becomes 1/10, which is what the
-    user wrote. Booleans are not numbers here.
+    user wrote. Booleans are not numbers here; nor is anything beyond ±MAX_MAGNITUDE.
     """
     if isinstance(value, bool):
         raise TypeError("a boolean is not a number")
     if isinstance(value, Fraction):
         return value
     if isinstance(value, int):
-        return Fraction(value)
+        return _bounded(Fraction(value), value)
     if isinstance(value, Decimal):
         if not value.is_finite():
             raise ValueError(f"{value} is not a finite number")
-        return Fraction(value)
+        if value.adjusted() > 20:  # no Fraction of a huge exponent: it is out of range anyway
+            raise ValueError(f"{value} is too large (the limit is ±{MAX_MAGNITUDE:.0e})")
+        return _bounded(Fraction(value), value)
     if isinstance(value, float):
         if not math.isfinite(value):
             raise ValueError(f"{value} is not a finite number")
-        return Fraction(Decimal(repr(value)))
+        return exact(Decimal(repr(value)))
     if isinstance(value, str):
         try:
             d = Decimal(value.strip())
@@ -47,6 +54,12 @@ def exact(value: object) -> Fraction:
             raise ValueError(f"'{value}' is not a number") from exc
         return exact(d)
     raise TypeError(f"{type(value).__name__} is not a number")
+
+
+def _bounded(x: Fraction, value: object) -> Fraction:
+    if abs(x) > MAX_MAGNITUDE:
+        raise ValueError(f"{value} is too large (the limit is ±{MAX_MAGNITUDE:.0e})")
+    return x
 
 
 def format_exact(x: Fraction) -> str:
