@@ -16,15 +16,19 @@ def test_golden(path):
     run_golden(path, path.parent.name)
 
 
+CONDITION_GRAPH = """
+    q_1 = coordinate(1)
+    S_1 = sin(q_1)
+    T = S_1*S_1
+    R = T + S_1
+    Y = R*T
+    outputs Y
+"""
+"""T is needed by R and by Y: a starting set with R alone breaks the paper's condition."""
+
+
 def test_select_refuses_a_starting_set_needed_outside():
-    g = parse_graph("""
-        q_1 = coordinate(1)
-        S_1 = sin(q_1)
-        T = S_1*S_1
-        R = T + S_1
-        Y = R*T
-        outputs Y
-    """)
+    g = parse_graph(CONDITION_GRAPH)
     with pytest.raises(PassError, match="'T' is inside the subgraph but 'Y' outside it needs it"):
         PassManager(parse_pipeline('select{start="R"}')).run(g)
     PassManager(parse_pipeline('select{start="R,T"}')).run(g)
@@ -124,14 +128,7 @@ def test_pruning_drops_starting_set_quantities_nothing_needs():
 
 
 def test_select_close_adds_what_the_condition_needs():
-    g = parse_graph("""
-        q_1 = coordinate(1)
-        S_1 = sin(q_1)
-        T = S_1*S_1
-        R = T + S_1
-        Y = R*T
-        outputs Y
-    """)
+    g = parse_graph(CONDITION_GRAPH)
     rep = run_reported(g, 'select{start="R",close=true}')
     assert g.selection.starting_set == ("R", "T")
     assert any("joined the starting set (e.g. T)" in n for n in rep.notes)
