@@ -38,11 +38,8 @@ def simplify_addends(addends: list[tuple[Fraction, dict[str, int]]]) -> list[Add
         if total == 0:
             continue
         if key and abs(total) != 1 and all(abs(c) == 1 for c in coefs):
-            signs = [c for c in coefs]
-            while len(signs) > abs(total):  # drop the pairs that cancel, keep the rest apart
-                signs.remove(1 if total < 0 else -1)
-                signs.remove(-1 if total < 0 else 1)
-            out += [Addend(c, key) for c in signs]
+            # the pairs +X - X cancel; the |total| addends left (total is an integer) stay apart
+            out += [Addend(1 if total > 0 else -1, key)] * int(abs(total))
         else:
             out.append(Addend(total, key))
     return out
