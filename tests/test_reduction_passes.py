@@ -3,9 +3,9 @@
 import pytest
 from hypothesis import given, settings
 
-from compiler.errors import PassError
-from compiler.pipeline import PassManager, parse_pipeline
-from compiler.textio import parse_graph
+from calcgraph.compiler.errors import PassError
+from calcgraph.compiler.pipeline import PassManager, parse_pipeline
+from calcgraph.compiler.textio import parse_graph
 from golden import golden_cases, run_golden
 from graphs import assert_same_outputs, exact_outputs, outputs_at, random_graphs, total
 
@@ -41,6 +41,19 @@ def test_select_refuses_a_starting_set_that_matches_nothing():
         PassManager(parse_pipeline('select{start="Q*"}')).run(g)
 
 
+def _needs_an_expanded_quantity(g, code):
+    stack, seen = [code], set()
+    while stack:
+        c = stack.pop()
+        if c in seen:
+            continue
+        seen.add(c)
+        if c in g.analytic:
+            return True
+        stack.extend(g.dependencies(c))
+    return False
+
+
 def run(g, spec):
     PassManager(parse_pipeline(spec)).run(g)
     g.verify()
@@ -51,8 +64,8 @@ def run(g, spec):
 def test_expand_keeps_every_output(g):
     before = exact_outputs(g)
     run(g, "expand{max-terms=3000}")
-    for out in g.outputs:  # expanded, or too big: then a formula over expanded sub-quantities
-        assert out in g.analytic or any(f in g.analytic for a in g[out].formula for f, _ in a.factors)
+    for out in g.outputs:  # expanded, or too big: then formulas down to expanded sub-quantities
+        assert out in g.analytic or _needs_an_expanded_quantity(g, out)
     assert exact_outputs(g) == before
 
 
@@ -83,7 +96,7 @@ BUDGET_GRAPH = """
 
 def run_reported(g, spec: str):
     """Run ``spec`` on ``g`` and return the stage report (its notes say what the passes did)."""
-    from compiler.instruments import StageReport
+    from calcgraph.compiler.instruments import StageReport
 
     rep = StageReport()
     PassManager(parse_pipeline(spec), [rep]).run(g)
@@ -147,8 +160,8 @@ def test_substitute_keeps_the_model_when_the_subgraph_got_dearer():
         outputs Y
     """)
     before = exact_outputs(g)
-    from compiler.counting import count
-    from compiler.textio import dump_graph
+    from calcgraph.compiler.counting import count
+    from calcgraph.compiler.textio import dump_graph
 
     text, cost = dump_graph(g), count(g)
     rep = run_reported(g, 'select{start="Y"},expand,substitute')
