@@ -21,9 +21,9 @@ from typing import ClassVar, Iterable, Mapping, Sequence
 
 import attrs
 
-from compiler.errors import GraphError
-from compiler.evaluate import parse_output
-from compiler.graph import Addend, CalculatingGraph
+from calcgraph.compiler.errors import GraphError
+from calcgraph.compiler.evaluate import parse_output
+from calcgraph.compiler.graph import Addend, CalculatingGraph
 
 from .base import Printer, Step, program
 

@@ -13,8 +13,8 @@ from typing import ClassVar, Iterable, Sequence
 
 import attrs
 
-from compiler.graph import Addend, CalculatingGraph, Func, VarType
-from compiler.numbers import format_exact
+from calcgraph.compiler.graph import Addend, CalculatingGraph, Func, VarType
+from calcgraph.compiler.numbers import format_exact
 
 
 @attrs.frozen

@@ -38,8 +38,8 @@ import math
 import re
 from typing import ClassVar
 
-from compiler.counting import count
-from compiler.graph import CalculatingGraph
+from calcgraph.compiler.counting import count
+from calcgraph.compiler.graph import CalculatingGraph
 
 from .base import needed
 from ._code import CodePrinter, display_name

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from typing import ClassVar
 
-from compiler.graph import CalculatingGraph
+from calcgraph.compiler.graph import CalculatingGraph
 
 from ._sincos import LIMIT, sincos_constants
 from .c import TABLE

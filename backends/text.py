@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from compiler.graph import CalculatingGraph
-from compiler.counting import count
+from calcgraph.compiler.graph import CalculatingGraph
+from calcgraph.compiler.counting import count
 
 from .base import Printer, program
 

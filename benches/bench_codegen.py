@@ -40,13 +40,13 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests"))
 
-from backends._code import module_name  # noqa: E402
-from backends.c import emit_c  # noqa: E402
-from backends.numpy_batch import emit_numpy  # noqa: E402
-from backends.python import emit_python  # noqa: E402
+from calcgraph.backends._code import module_name  # noqa: E402
+from calcgraph.backends.c import emit_c  # noqa: E402
+from calcgraph.backends.numpy_batch import emit_numpy  # noqa: E402
+from calcgraph.backends.python import emit_python  # noqa: E402
 from calcgraph.api import build  # noqa: E402
-from compiler.counting import count  # noqa: E402
-from compiler.mechanism import load_mechanism  # noqa: E402
+from calcgraph.compiler.counting import count  # noqa: E402
+from calcgraph.compiler.mechanism import load_mechanism  # noqa: E402
 
 GCC = ["gcc", "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic"]
 
@@ -222,15 +222,10 @@ def best(fn, repeat: int, target: float = 0.02) -> float:
     return min(timeit.repeat(fn, number=number, repeat=repeat, timer=CPU)) / number
 
 
-def default_pipeline() -> str:
-    return "paper" if (ROOT / "examples" / "pipelines" / "paper.toml").exists() else "zero-one"
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--mechanism", default=str(ROOT / "examples" / "paper_6dof.toml"))
-    ap.add_argument("--pipeline", default=default_pipeline(),
-                    help="default: paper if examples/pipelines/paper.toml exists, else zero-one")
+    ap.add_argument("--pipeline", default="paper")
     ap.add_argument("--batch", type=int, default=100_000, help="N of the NumPy batch")
     ap.add_argument("--chunk", type=int, nargs="*", default=[8192],
                     help="block sizes of the NumPy target to try (the best is reported)")

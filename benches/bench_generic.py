@@ -41,10 +41,10 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from calcgraph.api import build  # noqa: E402
-from compiler.evaluate import model_arrays, parse_output  # noqa: E402
-from compiler.forming import form_model  # noqa: E402
-from compiler.graph import Func, VarType  # noqa: E402
-from compiler.mechanism import BASE, Mechanism, load_mechanism  # noqa: E402
+from calcgraph.compiler.evaluate import model_arrays, parse_output  # noqa: E402
+from calcgraph.compiler.forming import form_model  # noqa: E402
+from calcgraph.compiler.graph import Func, VarType  # noqa: E402
+from calcgraph.compiler.mechanism import BASE, Mechanism, load_mechanism  # noqa: E402
 
 DEFAULT_MECHANISMS = [ROOT / "examples" / "paper_6dof.toml", ROOT / "tests" / "fixtures" / "panda_arm.urdf"]
 MULT_OPS = {ca.OP_MUL, ca.OP_SQ, ca.OP_TWICE}

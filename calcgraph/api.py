@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sqlite3
 import time
 from pathlib import Path
@@ -9,52 +10,46 @@ from typing import Sequence
 
 import attrs
 
-import passes  # noqa: F401  (registers the passes)
-from compiler.errors import InputError
-from compiler.forming import form_model
-from compiler.graph import CalculatingGraph
-from compiler.instruments import Invariants, StageReport, Verify
-from compiler.mechanism import Mechanism, load_mechanism
-from compiler.pipeline import PassManager, Pipeline, parse_pipeline, pipeline_from_toml
+from calcgraph.compiler.errors import InputError
+from calcgraph.compiler.forming import form_model
+from calcgraph.compiler.graph import CalculatingGraph
+from calcgraph.compiler.instruments import Invariants, StageReport, Verify
+from calcgraph.compiler.mechanism import Mechanism, load_mechanism
+from calcgraph.compiler.pipeline import (PassManager, Pipeline, parse_pipeline, pipeline_from_toml,
+                                         pipeline_text_from_toml)
 
 DEFAULT_PIPELINE = "zero-one"
-PIPELINE_DIR = Path(__file__).resolve().parent.parent / "examples" / "pipelines"
 
 
-def pipeline_dirs() -> list[Path]:
-    """Where named pipelines are looked up: ./examples/pipelines, then the project's own."""
-    dirs = [Path.cwd() / "examples" / "pipelines", PIPELINE_DIR]
-    out: list[Path] = []
-    for d in dirs:
-        if d.is_dir() and d.resolve() not in [o.resolve() for o in out]:
-            out.append(d)
-    return out
+def named_pipelines() -> dict[str, str]:
+    """The named pipelines shipped with calcgraph (package data ``calcgraph/pipelines/*.toml``):
+    name → the file's text."""
+    from importlib import resources
 
-
-def named_pipelines() -> dict[str, Path]:
-    found: dict[str, Path] = {}
-    for d in pipeline_dirs():
-        for p in sorted(d.glob("*.toml")):
-            found.setdefault(p.stem, p)
+    found: dict[str, str] = {}
+    for entry in sorted(resources.files("calcgraph.pipelines").iterdir(), key=lambda e: e.name):
+        if entry.name.endswith(".toml") and entry.is_file():
+            found[entry.name[:-5]] = entry.read_text(encoding="utf-8")
     return found
 
 
+def _looks_like_file(text: str) -> bool:
+    return text.endswith(".toml") or "/" in text or (os.sep != "/" and os.sep in text)
+
+
 def resolve_pipeline(text: str | None) -> Pipeline:
-    """A pipeline from a TOML file, the name of a pipeline in examples/pipelines/, or a spec."""
+    """A pipeline from its name (``paper``, ``best``, ``large``, ...: looked up first), from a TOML
+    file (a path with a directory part or a ``.toml`` suffix), or from a one-line spec."""
     if text is None:
         return parse_pipeline(DEFAULT_PIPELINE)
-    path = Path(text)
-    try:
-        is_file = path.is_file()
-    except OSError:  # a long one-line spec is no file name
-        is_file = False
-    if text.endswith(".toml") or is_file:
-        if not path.exists():
-            raise InputError("no such pipeline file", file=text)
-        return pipeline_from_toml(path)
     named = named_pipelines()
     if text in named:
-        return pipeline_from_toml(named[text])
+        return pipeline_text_from_toml(named[text], f"pipeline '{text}'")
+    if _looks_like_file(text):
+        path = Path(text)
+        if not path.is_file():
+            raise InputError("no such pipeline file", file=text)
+        return pipeline_from_toml(path)
     return parse_pipeline(text, where="--pipeline")
 
 
@@ -85,8 +80,8 @@ def model_name(graph: CalculatingGraph) -> str:
 
 def load_model(path: str | Path) -> CalculatingGraph:
     """The calculating graph stored in ``path`` by ``calcgraph build --save``, checked."""
-    from compiler import store
-    from compiler.errors import GraphError
+    from calcgraph.compiler import store
+    from calcgraph.compiler.errors import GraphError
 
     if not Path(path).is_file():
         raise InputError("no such model database", file=str(path))

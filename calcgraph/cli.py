@@ -17,8 +17,8 @@ from typing import Sequence
 
 import numpy as np
 
-from compiler.errors import CalcgraphError, InputError
-from compiler.evaluate import model_arrays
+from calcgraph.compiler.errors import CalcgraphError, InputError
+from calcgraph.compiler.evaluate import model_arrays
 
 from . import __version__, compare, convert, emit
 from .api import build, dof, is_model_file
@@ -70,7 +70,7 @@ def _stage_table(result) -> str:
 def _save(graph, path: str) -> None:
     """The model's database (section 3): the graph in SQLite, written to a temporary file and
     renamed."""
-    from compiler import store
+    from calcgraph.compiler import store
 
     target = Path(path)
     if not target.parent.is_dir():
@@ -96,7 +96,7 @@ def cmd_build(args: argparse.Namespace) -> int:
 
 
 def cmd_eval(args: argparse.Namespace) -> int:
-    from compiler.mechanism import load_mechanism
+    from calcgraph.compiler.mechanism import load_mechanism
 
     source = args.mechanism if is_model_file(args.mechanism) else load_mechanism(args.mechanism)
     result = build(source, args.pipeline)
@@ -113,7 +113,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
 
 
 def cmd_print(args: argparse.Namespace) -> int:
-    from backends.text import print_text
+    from calcgraph.backends.text import print_text
 
     result = build(args.mechanism, args.pipeline)
     text = print_text(result.graph)
@@ -127,7 +127,7 @@ def cmd_print(args: argparse.Namespace) -> int:
 def cmd_passes(args: argparse.Namespace) -> int:
     import attrs
 
-    from compiler.pipeline import registered_passes
+    from calcgraph.compiler.pipeline import registered_passes
 
     for name, cls in registered_passes().items():
         doc = " ".join((cls.__doc__ or "").strip().split("\n\n")[0].split())
@@ -143,7 +143,7 @@ def make_parser() -> argparse.ArgumentParser:
                 "formed as calculating graphs and reduced by composable passes.")
     p.add_argument("--version", action="version", version=f"calcgraph {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    pipeline_help = "a pipeline TOML file, a pipeline name in examples/pipelines/, or a one-line spec"
+    pipeline_help = "a pipeline TOML file, a named pipeline (paper, best, large, ...), a pipeline TOML file, or a one-line spec"
 
     b = sub.add_parser("build", help="form the model, run a pipeline, print the count of each stage")
     b.add_argument("mechanism", help="mechanism file (.toml or .urdf), or a model database (.db)")

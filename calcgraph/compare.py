@@ -16,14 +16,13 @@ import os
 import random
 from typing import Any
 
-from compiler.errors import CalcgraphError
-from compiler.pipeline import Pipeline
+from calcgraph.compiler.errors import CalcgraphError
+from calcgraph.compiler.pipeline import Pipeline
 
 from .api import build, is_model_file, load_model, model_name, resolve_pipeline
 
 
 def _run_one(mechanism: str, spec: str, verify: bool) -> dict[str, Any]:
-    import passes  # noqa: F401  (workers register the passes too)
 
     try:
         result = build(mechanism, spec, verify=verify)
@@ -76,8 +75,8 @@ def format_table(mechanism: str, rows: list[dict[str, Any]]) -> str:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    from compiler.errors import InputError
-    from compiler.mechanism import load_mechanism
+    from calcgraph.compiler.errors import InputError
+    from calcgraph.compiler.mechanism import load_mechanism
 
     if is_model_file(args.mechanism):  # bad input stops here, before any worker starts
         name = model_name(load_model(args.mechanism))
@@ -107,7 +106,7 @@ def add_parser(sub: Any) -> None:
     c = sub.add_parser("compare", help="run several pipelines, or orderings of one, and rank them")
     c.add_argument("mechanism", help="mechanism file (.toml or .urdf), or a model database (.db)")
     c.add_argument("--pipelines", nargs="+", required=True, metavar="PIPELINE",
-                   help="pipeline files, names in examples/pipelines/, or one-line specs")
+                   help="named pipelines, pipeline files, or one-line specs")
     c.add_argument("--permute", action="store_true",
                    help="run orderings of the one pipeline's top-level passes")
     c.add_argument("--max", type=int, default=24, help="at most this many orderings (default 24)")

@@ -27,9 +27,9 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Sequence
 
-from compiler.errors import InputError
-from compiler.mechanism import BASE, Mechanism, load_mechanism
-from compiler.numbers import IDENTITY, Mat3, Vec3, format_exact, rotation_from_rpy
+from calcgraph.compiler.errors import InputError
+from calcgraph.compiler.mechanism import BASE, Mechanism, load_mechanism
+from calcgraph.compiler.numbers import IDENTITY, Mat3, Vec3, format_exact, rotation_from_rpy
 
 from .io import atomic_write
 
@@ -133,7 +133,7 @@ def convert_text(path: str | Path) -> str:
     path = Path(path)
     if path.suffix.lower() != ".urdf":
         return mechanism_to_toml(load_mechanism(path), comments=[f"normalised by calcgraph convert from {path.name}"])
-    from compiler.urdf import read_urdf
+    from calcgraph.compiler.urdf import read_urdf
 
     model = read_urdf(path)
     mech = model.mechanism

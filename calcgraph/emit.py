@@ -9,13 +9,13 @@ import argparse
 from pathlib import Path
 from typing import Callable
 
-from backends._code import module_name
-from backends.c import emit_c
-from backends.numpy_batch import emit_numpy
-from backends.python import emit_python
-from backends.text import print_text
-from compiler.errors import InputError
-from compiler.graph import CalculatingGraph
+from calcgraph.backends._code import module_name
+from calcgraph.backends.c import emit_c
+from calcgraph.backends.numpy_batch import emit_numpy
+from calcgraph.backends.python import emit_python
+from calcgraph.backends.text import print_text
+from calcgraph.compiler.errors import InputError
+from calcgraph.compiler.graph import CalculatingGraph
 
 from .api import build
 from .io import atomic_write_many
@@ -58,7 +58,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     """Register ``emit`` on the CLI's subparsers."""
     p = subparsers.add_parser("emit", help="write the model as C, Python, NumPy or text code")
     p.add_argument("mechanism", help="mechanism file (.toml or .urdf), or a model database (.db)")
-    p.add_argument("--pipeline", help="a pipeline TOML file, a pipeline name in examples/pipelines/, "
+    p.add_argument("--pipeline", help="a named pipeline (paper, best, large, ...), a pipeline TOML file, "
                    "or a one-line spec (default: zero-one)")
     p.add_argument("--target", action="append", required=True, choices=sorted(TARGETS),
                    help="c (NAME.h, NAME.c), python (NAME.py), numpy (NAME_batch.py) or text "

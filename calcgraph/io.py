@@ -7,7 +7,7 @@ import tempfile
 from pathlib import Path
 from typing import Mapping
 
-from compiler.errors import InputError
+from calcgraph.compiler.errors import InputError
 
 
 _UMASK = os.umask(0)

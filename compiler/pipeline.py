@@ -1,7 +1,8 @@
 """Passes and pipelines.
 
 A pass is a small frozen attrs class with a class-level kebab-case ``name``; its attrs fields are
-its typed options. Defining the class registers it, once, under that name. ``run(graph)`` changes
+its typed options. A pass is registered once, explicitly, under that name (:class:`Registry`;
+calcgraph's own passes are listed in ``calcgraph.passes.PASSES``). ``run(graph)`` changes
 the calculating graph in place and returns a :class:`PassResult` that says what it changed.
 
 A pipeline is an ordered list of passes and groups, written as one line of text::
@@ -28,8 +29,11 @@ import attrs
 from .errors import InputError
 from .graph import CalculatingGraph
 
-_REGISTRY: dict[str, type["Pass"]] = {}
 _NAME = re.compile(r"^[a-z][a-z0-9]*(-[a-z0-9]+)*$")
+
+ENTRY_POINT_GROUP = "calcgraph.passes"
+"""Packages that provide passes name a sequence of pass classes in this entry-point group;
+calcgraph's own is ``calcgraph.passes:PASSES``."""
 
 
 @attrs.frozen
@@ -51,17 +55,6 @@ class Pass:
 
     name: ClassVar[str] = ""
 
-    def __init_subclass__(cls, **kwargs: Any) -> None:
-        super().__init_subclass__(**kwargs)
-        name = cls.__dict__.get("name")
-        if not name:
-            return
-        if not _NAME.match(name):
-            raise ValueError(f"pass name '{name}' is not kebab-case")
-        if name in _REGISTRY and _REGISTRY[name].__qualname__ != cls.__qualname__:
-            raise ValueError(f"two passes are named '{name}'")
-        _REGISTRY[name] = cls
-
     def run(self, graph: CalculatingGraph) -> PassResult:  # pragma: no cover - interface
         raise NotImplementedError
 
@@ -80,8 +73,58 @@ class Pass:
         return self.name + ("{" + ",".join(opts) + "}" if opts else "")
 
 
+class Registry:
+    """The passes a pipeline may name, each registered once under its class's ``name``.
+
+    The default registry loads, on first use, every pass class listed in the entry-point group
+    :data:`ENTRY_POINT_GROUP`, so the core parses any pipeline without importing a pass package
+    itself."""
+
+    def __init__(self, load_entry_points: bool = True) -> None:
+        self._passes: dict[str, type[Pass]] = {}
+        self._pending = load_entry_points
+
+    def register(self, cls: type[Pass]) -> type[Pass]:
+        """Add a pass class (usable as a decorator). Its ``name`` must be kebab-case and new."""
+        name = cls.__dict__.get("name")
+        if not isinstance(name, str) or not _NAME.match(name):
+            raise ValueError(f"pass class {cls.__qualname__} has no kebab-case name")
+        old = self._passes.get(name)
+        if old is not None and old is not cls:
+            raise ValueError(f"two passes are named '{name}': {old.__qualname__} and {cls.__qualname__}")
+        self._passes[name] = cls
+        return cls
+
+    def _load(self) -> None:
+        if not self._pending:
+            return
+        self._pending = False
+        from importlib.metadata import entry_points
+
+        for ep in entry_points(group=ENTRY_POINT_GROUP):
+            for cls in ep.load():
+                self.register(cls)
+
+    def get(self, name: str) -> type[Pass] | None:
+        self._load()
+        return self._passes.get(name)
+
+    def all(self) -> dict[str, type[Pass]]:
+        self._load()
+        return dict(sorted(self._passes.items()))
+
+
+REGISTRY = Registry()
+"""The default registry (calcgraph's passes and any installed package's)."""
+
+
+def register(cls: type[Pass]) -> type[Pass]:
+    """Register a pass class in the default registry."""
+    return REGISTRY.register(cls)
+
+
 def registered_passes() -> dict[str, type[Pass]]:
-    return dict(sorted(_REGISTRY.items()))
+    return REGISTRY.all()
 
 
 def _print_value(v: Any) -> str:
@@ -97,9 +140,9 @@ def _print_value(v: Any) -> str:
 
 def make_pass(name: str, options: dict[str, Any], where: str = "pipeline") -> Pass:
     """Instantiate the registered pass ``name`` with typed ``options``."""
-    cls = _REGISTRY.get(name)
+    cls = REGISTRY.get(name)
     if cls is None:
-        raise InputError(f"unknown pass '{name}' (known: {', '.join(sorted(_REGISTRY))})", file=where)
+        raise InputError(f"unknown pass '{name}' (known: {', '.join(REGISTRY.all())})", file=where)
     fields = {f.name: f for f in cls.options()}
     hints = typing.get_type_hints(cls) if fields else {}
     kwargs = {}
@@ -300,13 +343,25 @@ def pipeline_from_toml(path: str | Path) -> Pipeline:
     path = Path(path)
     file = str(path)
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise InputError("no such file", file=file) from None
     except (UnicodeDecodeError, IsADirectoryError):
         raise InputError("not a text file", file=file) from None
+    except OSError as exc:
+        raise InputError(f"cannot read: {exc.strerror}", file=file) from None
+    return pipeline_text_from_toml(text, file)
+
+
+def pipeline_text_from_toml(text: str, file: str) -> Pipeline:
+    """A pipeline from the text of a pipeline file (see :func:`pipeline_from_toml`); ``file``
+    names it in errors."""
+    try:
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"not valid TOML: {exc}", file=file) from None
+    except RecursionError:
+        raise InputError("nested too deeply", file=file) from None
     unknown = set(data) - {"pipeline", "pass", "description", "name"}
     if unknown:
         raise InputError("unknown key", file=file, key=sorted(unknown)[0])

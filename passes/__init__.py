@@ -1,6 +1,20 @@
-"""The reduction passes. Importing this package registers every pass."""
+"""The reduction passes (section 2.2.2), one module per pass.
 
-from . import zero_one  # noqa: F401
-from . import select, expand, trig, substitute  # noqa: F401,E401
-from . import cse  # noqa: F401,E402
-from . import products, monomials, factor  # noqa: F401,E402,E401
+``PASSES`` lists them; the package's entry point (group ``calcgraph.passes``) names this tuple, so
+:data:`calcgraph.compiler.pipeline.REGISTRY` knows every pass without importing this package by
+name.
+"""
+
+from .cse import Cse
+from .expand import Expand
+from .factor import Factor
+from .monomials import Monomials
+from .products import Products
+from .select import Select
+from .substitute import Substitute
+from .trig import Trig
+from .zero_one import ZeroOne
+
+PASSES = (ZeroOne, Select, Expand, Trig, Cse, Products, Monomials, Factor, Substitute)
+
+__all__ = ["PASSES", *(cls.__name__ for cls in PASSES)]

@@ -10,9 +10,9 @@ from __future__ import annotations
 
 from fractions import Fraction
 
-from compiler.graph import Addend, CalculatingGraph
-from compiler.pipeline import PassResult
-from compiler.poly import poly_from_factors
+from calcgraph.compiler.graph import Addend, CalculatingGraph
+from calcgraph.compiler.pipeline import PassResult
+from calcgraph.compiler.poly import poly_from_factors
 
 from ._polyopt import Assignment, System, optimize_system
 

@@ -13,8 +13,8 @@ from fractions import Fraction
 
 import attrs
 
-from compiler.graph import Addend, CalculatingGraph, VarType
-from compiler.pipeline import Pass, PassResult
+from calcgraph.compiler.graph import Addend, CalculatingGraph, VarType
+from calcgraph.compiler.pipeline import Pass, PassResult
 
 Key = tuple[tuple[tuple[tuple[str, int], ...], Fraction], ...]
 

@@ -24,9 +24,9 @@ import fnmatch
 
 import attrs
 
-from compiler.graph import CalculatingGraph, VarType
-from compiler.pipeline import Pass, PassResult
-from compiler.poly import Poly, Ring
+from calcgraph.compiler.graph import CalculatingGraph, VarType
+from calcgraph.compiler.pipeline import Pass, PassResult
+from calcgraph.compiler.poly import Poly, Ring
 
 TOO_BIG = None
 

@@ -18,8 +18,8 @@ from typing import Literal
 
 import attrs
 
-from compiler.graph import CalculatingGraph
-from compiler.pipeline import Pass, PassResult
+from calcgraph.compiler.graph import CalculatingGraph
+from calcgraph.compiler.pipeline import Pass, PassResult
 
 from ._system import extract_in_groups
 

@@ -16,8 +16,8 @@ from __future__ import annotations
 
 import attrs
 
-from compiler.graph import CalculatingGraph
-from compiler.pipeline import Pass, PassResult
+from calcgraph.compiler.graph import CalculatingGraph
+from calcgraph.compiler.pipeline import Pass, PassResult
 
 from . import _polyopt
 from ._system import batches, gather, install_analytic

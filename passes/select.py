@@ -13,9 +13,9 @@ from __future__ import annotations
 
 import attrs
 
-from compiler.errors import PassError
-from compiler.graph import CalculatingGraph, Selection, VarType
-from compiler.pipeline import Pass, PassResult
+from calcgraph.compiler.errors import PassError
+from calcgraph.compiler.graph import CalculatingGraph, Selection, VarType
+from calcgraph.compiler.pipeline import Pass, PassResult
 
 
 def subgraph_of(graph: CalculatingGraph, starting_set: list[str]) -> set[str]:

@@ -12,9 +12,9 @@ from __future__ import annotations
 
 import attrs
 
-from compiler.counting import OpCount, count
-from compiler.graph import CalculatingGraph
-from compiler.pipeline import Pass, PassResult
+from calcgraph.compiler.counting import OpCount, count
+from calcgraph.compiler.graph import CalculatingGraph
+from calcgraph.compiler.pipeline import Pass, PassResult
 
 
 def weighted(c: OpCount, trig_cost: int) -> int:

@@ -20,9 +20,9 @@ from typing import Literal
 
 import attrs
 
-from compiler.graph import Addend, CalculatingGraph, Func, VarType
-from compiler.pipeline import Pass, PassResult
-from compiler.poly import Poly, Ring, reduce_squares
+from calcgraph.compiler.graph import Addend, CalculatingGraph, Func, VarType
+from calcgraph.compiler.pipeline import Pass, PassResult
+from calcgraph.compiler.poly import Poly, Ring, reduce_squares
 
 Combo = tuple[tuple[int, int], ...]  # ((coordinate index, multiplicity), ...), sorted, nonzero
 

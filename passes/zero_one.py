@@ -17,8 +17,8 @@ from fractions import Fraction
 
 import attrs
 
-from compiler.graph import Addend, CalculatingGraph, VarType
-from compiler.pipeline import Pass, PassResult
+from calcgraph.compiler.graph import Addend, CalculatingGraph, VarType
+from calcgraph.compiler.pipeline import Pass, PassResult
 
 
 def simplify_addends(addends: list[tuple[Fraction, dict[str, int]]]) -> list[Addend]:

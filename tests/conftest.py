@@ -8,8 +8,6 @@ ROOT = HERE.parent
 sys.path.insert(0, str(HERE))
 pytest.register_assert_rewrite("golden", "graphs", "reference")
 
-import passes  # noqa: E402,F401  (registers the passes)
-
 
 @pytest.fixture(scope="session")
 def root() -> Path:

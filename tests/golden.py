@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from compiler.textio import dump_graph, parse_graph
+from calcgraph.compiler.textio import dump_graph, parse_graph
 from graphs import assert_same_outputs, outputs_at
 
 GOLDEN = Path(__file__).resolve().parent / "golden"
@@ -33,8 +33,8 @@ def case_pipeline(path: Path, default: str) -> str:
 
 def run_golden(path: Path, pipeline: str) -> None:
     """Run ``pipeline`` (or the case's own '# run:' spec) on the input and compare the text."""
-    from compiler.pipeline import PassManager, parse_pipeline
-    from compiler.instruments import Invariants
+    from calcgraph.compiler.pipeline import PassManager, parse_pipeline
+    from calcgraph.compiler.instruments import Invariants
 
     given, expected = read_case(path)
     g = parse_graph(given, str(path))

@@ -7,9 +7,9 @@ from fractions import Fraction as F
 import numpy as np
 from hypothesis import strategies as st
 
-from compiler.counting import count
-from compiler.evaluate import Evaluator
-from compiler.graph import Addend, CalculatingGraph, Func
+from calcgraph.compiler.counting import count
+from calcgraph.compiler.evaluate import Evaluator
+from calcgraph.compiler.graph import Addend, CalculatingGraph, Func
 
 COEFS = [F(1), F(-1), F(2), F(-3), F(1, 2), F(-3, 4), F(5, 7)]
 VALUES = [F(0), F(1), F(-1), F(2), F(1, 3), F(-5, 2)]

@@ -5,8 +5,8 @@ from __future__ import annotations
 import random
 from fractions import Fraction as F
 
-from compiler.mechanism import Mechanism, mechanism_from_dict
-from compiler.numbers import matmul, rotation_from_quaternion, transpose
+from calcgraph.compiler.mechanism import Mechanism, mechanism_from_dict
+from calcgraph.compiler.numbers import matmul, rotation_from_quaternion, transpose
 
 
 def rational(rng: random.Random, lo: float, hi: float, den: int = 1000) -> F:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from compiler.mechanism import BASE, Mechanism
+from calcgraph.compiler.mechanism import BASE, Mechanism
 
 
 def _f(v):
@@ -101,7 +101,7 @@ class PinocchioReference:
 def assert_matches_pinocchio(graph, mech: Mechanism, samples: int = 50, seed: int = 0,
                              atol: float = 1e-9) -> None:
     """H, C and h^G of ``graph`` equal Pinocchio's at ``samples`` random configurations."""
-    from compiler.evaluate import model_arrays
+    from calcgraph.compiler.evaluate import model_arrays
 
     ref = PinocchioReference(mech)
     rng = np.random.default_rng(seed)

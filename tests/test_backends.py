@@ -16,24 +16,24 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from backends._code import module_name
-from backends.base import needed
-from backends.c import _PREAMBLE, TABLE, CPrinter, _trig2_helper, _trig_helper, emit_c
-from backends.numpy_batch import NumpyPrinter, emit_numpy
-from backends.python import PythonPrinter, emit_python
-from backends.text import print_text
+from calcgraph.backends._code import module_name
+from calcgraph.backends.base import needed
+from calcgraph.backends.c import _PREAMBLE, TABLE, CPrinter, _trig2_helper, _trig_helper, emit_c
+from calcgraph.backends.numpy_batch import NumpyPrinter, emit_numpy
+from calcgraph.backends.python import PythonPrinter, emit_python
+from calcgraph.backends.text import print_text
 from calcgraph.api import build
-from compiler.counting import OpCount, count
-from compiler.errors import GraphError
-from compiler.evaluate import model_arrays
-from compiler.mechanism import load_mechanism
-from compiler.textio import parse_graph
+from calcgraph.compiler.counting import OpCount, count
+from calcgraph.compiler.errors import GraphError
+from calcgraph.compiler.evaluate import model_arrays
+from calcgraph.compiler.mechanism import load_mechanism
+from calcgraph.compiler.textio import parse_graph
 from mechanisms import random_mechanism
 from reference import PinocchioReference
 
 ROOT = Path(__file__).resolve().parent.parent
 GCC = ["gcc", "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic"]
-PAPER_PIPELINE = ["paper"] if (ROOT / "examples" / "pipelines" / "paper.toml").exists() else []
+PAPER_PIPELINE = ["paper"]
 REDUCTION = "zero-one,expand,trig,cse,products,monomials"
 """A reduction for the random tree: the paper's pipeline starts from a subgraph (Q*, e*) that is
 closed only for the paper robot."""

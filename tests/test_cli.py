@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from calcgraph.cli import main
-from compiler.mechanism import load_mechanism
+from calcgraph.compiler.mechanism import load_mechanism
 from reference import PinocchioReference
 
 
@@ -66,9 +66,9 @@ def test_console_script_exits_2_without_traceback(tmp_path):
 def test_build_saves_the_model_database(paper_path, tmp_path, capsys):
     """--save stores the final model in SQLite (compiler.store); it loads back with the same
     count and the same values."""
-    from compiler import store
-    from compiler.counting import count
-    from compiler.evaluate import model_arrays
+    from calcgraph.compiler import store
+    from calcgraph.compiler.counting import count
+    from calcgraph.compiler.evaluate import model_arrays
 
     db = tmp_path / "model.db"
     assert main(["build", str(paper_path), "--pipeline", "paper", "--report", "json", "--save", str(db)]) == 0
@@ -97,7 +97,7 @@ def test_build_save_to_a_bad_place(paper_path, tmp_path, capsys, where):
 
 
 def test_passes_lists_every_pass_with_its_options(capsys):
-    from compiler.pipeline import registered_passes
+    from calcgraph.compiler.pipeline import registered_passes
 
     assert main(["passes"]) == 0
     out = capsys.readouterr().out
@@ -154,10 +154,9 @@ def test_a_bad_model_database_is_a_clear_error(tmp_path, capsys, content):
 
 def test_zero_one_keeps_unit_addends_apart():
     """X + X stays one addition: merging it into 2·X would trade it for a multiplication."""
-    from compiler.counting import count
-    from compiler.textio import parse_graph
-    import passes  # noqa: F401
-    from compiler.pipeline import PassManager, parse_pipeline
+    from calcgraph.compiler.counting import count
+    from calcgraph.compiler.textio import parse_graph
+    from calcgraph.compiler.pipeline import PassManager, parse_pipeline
 
     g = parse_graph("""
     q_1 = coordinate(1)

@@ -20,12 +20,12 @@ import pinocchio as pin
 import pytest
 
 from calcgraph.cli import main
-from compiler.closing import loop_sets
-from compiler.errors import InputError
-from compiler.evaluate import Evaluator, model_arrays
-from compiler.forming import form_model
-from compiler.mechanism import BASE, LoopClosure, load_mechanism, loop_chain
-from compiler.numbers import rotation_from_quaternion
+from calcgraph.compiler.closing import loop_sets
+from calcgraph.compiler.errors import InputError
+from calcgraph.compiler.evaluate import Evaluator, model_arrays
+from calcgraph.compiler.forming import form_model
+from calcgraph.compiler.mechanism import BASE, LoopClosure, load_mechanism, loop_chain
+from calcgraph.compiler.numbers import rotation_from_quaternion
 from mechanisms import random_mechanism, vector
 from reference import PinocchioReference, assert_matches_pinocchio
 
@@ -384,7 +384,7 @@ def test_emitted_python_closure_is_B(locomotion, tmp_path):
     """The code printers leave out the eq. (8) copies and emit B Σ's matrix as ``closure(q)``."""
     import importlib.util
 
-    from backends.python import emit_python
+    from calcgraph.backends.python import emit_python
     from calcgraph.api import build
 
     graph = build(locomotion, "zero-one").graph
@@ -487,9 +487,6 @@ def test_bad_loop_is_a_clear_error(tmp_path, capsys, desc, edit, element, key, w
 
 # --------------------------------------------------------------------------- the paper pipeline
 
-PAPER_PIPELINE = ROOT / "examples" / "pipelines" / "paper.toml"
-needs_paper = pytest.mark.skipif(not PAPER_PIPELINE.exists(),
-                                 reason="examples/pipelines/paper.toml (the reduction pipeline) does not exist yet")
 
 
 @pytest.fixture(scope="module")
@@ -499,7 +496,7 @@ def paper_build():
     return build(LOCOMOTION, "paper")
 
 
-@needs_paper
+
 def test_reduced_locomotion_model_equals_the_unreduced_one(paper_build, locomotion):
     reduced = paper_build.graph
     reduced.verify()
@@ -513,7 +510,7 @@ def test_reduced_locomotion_model_equals_the_unreduced_one(paper_build, locomoti
         np.testing.assert_allclose(after[code], before[code], rtol=0, atol=1e-9 * scale, err_msg=code)
 
 
-@needs_paper
+
 def test_locomotion_reduction_ratio_is_reported(paper_build, record_property, capsys):
     """The ratio final/starting (mult + add) is printed; the example's parallel sagittal axes
     must let the paper pipeline reach the paper's order (6.3%): 7.1% measured, bound 10% (the

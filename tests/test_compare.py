@@ -4,7 +4,7 @@ import json
 
 from calcgraph.cli import main
 from calcgraph.compare import orderings
-from compiler.pipeline import parse_pipeline
+from calcgraph.compiler.pipeline import parse_pipeline
 
 
 def test_compare_sorts_by_final_cost_and_reports_errors(paper_path, capsys):

@@ -2,9 +2,9 @@
 
 import pytest
 
-from compiler.forming import form_model
-from compiler.mechanism import load_mechanism
-from compiler.pipeline import PassManager, parse_pipeline
+from calcgraph.compiler.forming import form_model
+from calcgraph.compiler.mechanism import load_mechanism
+from calcgraph.compiler.pipeline import PassManager, parse_pipeline
 from mechanisms import random_mechanism
 from reference import assert_matches_pinocchio
 

@@ -13,10 +13,10 @@ import xml.etree.ElementTree as ET
 
 import pytest
 
-from compiler.errors import CalcgraphError, InputError
-from compiler.forming import form_model
-from compiler.mechanism import mechanism_from_dict
-from compiler.urdf import load_urdf
+from calcgraph.compiler.errors import CalcgraphError, InputError
+from calcgraph.compiler.forming import form_model
+from calcgraph.compiler.mechanism import mechanism_from_dict
+from calcgraph.compiler.urdf import load_urdf
 from conftest import ROOT
 
 VALUES = [None, 0, -1, 1, 0.5, -0.5, 1e308, 1e16, 10**400, float("inf"), float("nan"), "x", "", "base",

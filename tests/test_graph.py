@@ -6,15 +6,15 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 
-from compiler import store
-from compiler.errors import GraphError
-from compiler.forming import form_model
-from compiler.graph import Addend, CalculatingGraph, VarType
-from compiler.mechanism import load_mechanism
-from compiler.poly import poly_from_factors
-from compiler.textio import dump_graph, parse_graph
+from calcgraph.compiler import store
+from calcgraph.compiler.errors import GraphError
+from calcgraph.compiler.forming import form_model
+from calcgraph.compiler.graph import Addend, CalculatingGraph, VarType
+from calcgraph.compiler.mechanism import load_mechanism
+from calcgraph.compiler.poly import poly_from_factors
+from calcgraph.compiler.textio import dump_graph, parse_graph
 from graphs import assert_same_outputs, outputs_at, random_graphs
-from passes.zero_one import ZeroOne
+from calcgraph.passes.zero_one import ZeroOne
 
 
 def small() -> CalculatingGraph:
@@ -93,7 +93,7 @@ def test_store_round_trips_the_paper_model(tmp_path, paper_path):
     back.verify()
     assert dump_graph(back) == dump_graph(g)
     q = np.random.default_rng(0).uniform(-3, 3, (5, 6))
-    from compiler.evaluate import Evaluator
+    from calcgraph.compiler.evaluate import Evaluator
 
     a, b = Evaluator(g).outputs_at(q), Evaluator(back).outputs_at(q)
     for k in a:

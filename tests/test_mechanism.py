@@ -5,8 +5,8 @@ from fractions import Fraction
 import pytest
 
 from calcgraph.cli import main
-from compiler.errors import InputError
-from compiler.mechanism import BASE, JointType, load_mechanism, mechanism_from_dict
+from calcgraph.compiler.errors import InputError
+from calcgraph.compiler.mechanism import BASE, JointType, load_mechanism, mechanism_from_dict
 
 GOOD = """
 name = "two"

@@ -7,11 +7,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from backends.numpy_batch import emit_numpy
+from calcgraph.backends.numpy_batch import emit_numpy
 from calcgraph.api import build
-from compiler.counting import count
-from compiler.evaluate import model_arrays
-from compiler.mechanism import load_mechanism
+from calcgraph.compiler.counting import count
+from calcgraph.compiler.evaluate import model_arrays
+from calcgraph.compiler.mechanism import load_mechanism
 from conftest import ROOT
 from mechanisms import random_mechanism
 from test_backends import import_target

@@ -1,4 +1,4 @@
-"""The paper's reduction (examples/pipelines/paper.toml) on the paper robot, on the same robot
+"""The paper's reduction (calcgraph/pipelines/paper.toml) on the paper robot, on the same robot
 with other numbers, and its correctness."""
 
 import random
@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from calcgraph.api import build
-from compiler.evaluate import model_arrays
-from compiler.forming import form_model
-from compiler.mechanism import load_mechanism
-from compiler.pipeline import PassManager, parse_pipeline
+from calcgraph.compiler.evaluate import model_arrays
+from calcgraph.compiler.forming import form_model
+from calcgraph.compiler.mechanism import load_mechanism
+from calcgraph.compiler.pipeline import PassManager, parse_pipeline
 from mechanisms import rational
 from reference import assert_matches_pinocchio
 

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from calcgraph.cli import main
-from compiler.evaluate import model_arrays
-from compiler.forming import form_model
-from compiler.mechanism import load_mechanism
-from compiler.pipeline import PassManager, parse_pipeline
+from calcgraph.compiler.evaluate import model_arrays
+from calcgraph.compiler.forming import form_model
+from calcgraph.compiler.mechanism import load_mechanism
+from calcgraph.compiler.pipeline import PassManager, parse_pipeline
 from appendix import appendix_outputs, table_i_coordinates
 
 

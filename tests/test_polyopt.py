@@ -11,7 +11,7 @@ from fractions import Fraction
 import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
-from passes import _polyopt as O
+from calcgraph.passes import _polyopt as O
 from mechanisms import random_mechanism
 
 FILES = ["paper6", "paper6_other_numbers", "arm3"]
@@ -20,7 +20,7 @@ _CACHE: dict = {}
 
 
 def _mechanism(name):
-    from compiler.mechanism import load_mechanism
+    from calcgraph.compiler.mechanism import load_mechanism
     from conftest import ROOT
 
     paper = load_mechanism(ROOT / "examples" / "paper_6dof.toml")

@@ -13,11 +13,11 @@ import pytest
 from calcgraph.api import build
 from calcgraph.cli import main
 from calcgraph.convert import convert_text
-from compiler.errors import InputError
-from compiler.evaluate import model_arrays
-from compiler.mechanism import BASE, JointType, load_mechanism
-from compiler.numbers import IDENTITY
-from compiler.urdf import MassPart, combine, load_urdf, rational_unit, read_urdf
+from calcgraph.compiler.errors import InputError
+from calcgraph.compiler.evaluate import model_arrays
+from calcgraph.compiler.mechanism import BASE, JointType, load_mechanism
+from calcgraph.compiler.numbers import IDENTITY
+from calcgraph.compiler.urdf import MassPart, combine, load_urdf, rational_unit, read_urdf
 
 FIXTURES = Path(__file__).resolve().parent / "fixtures"
 ROBOTS = ["ur5.urdf", "panda_arm.urdf", "solo12.urdf"]

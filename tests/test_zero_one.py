@@ -4,7 +4,7 @@ from hypothesis import given, settings
 
 from graphs import exact_outputs, random_graphs, total
 from golden import run_golden, golden_cases
-from passes.zero_one import ZeroOne
+from calcgraph.passes.zero_one import ZeroOne
 
 import pytest
 
