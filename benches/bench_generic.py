@@ -158,6 +158,11 @@ def casadi_count(outs: list[ca.SX], q: ca.SX, simplify: bool = True) -> tuple[di
     """Simplify each output, cse all of them, and count the SX function's instructions."""
     reduced = ca.cse([ca.simplify(e) for e in outs] if simplify else outs)
     f = ca.Function("model", [q], [ca.vertcat(*reduced)])
+    return count_instructions(f), f
+
+
+def count_instructions(f: ca.Function) -> dict[str, int]:
+    """The operations of an SX function by the paper's rules (the module's docstring)."""
     counts = {"mult": 0, "add": 0, "sin": 0, "cos": 0, "other": 0}
     others: dict[str, int] = {}
     for k in range(f.n_instructions()):
@@ -175,7 +180,7 @@ def casadi_count(outs: list[ca.SX], q: ca.SX, simplify: bool = True) -> tuple[di
             others[OP_NAMES.get(op, str(op))] = others.get(OP_NAMES.get(op, str(op)), 0) + 1
     if others:
         print(f"  other CasADi operations: {others}", file=sys.stderr)
-    return counts, f
+    return counts
 
 
 def check_same_model(mech: Mechanism, f: ca.Function, names, samples: int = 5) -> float:

@@ -1,0 +1,568 @@
+"""The native benchmark: calcgraph's generated C, Pinocchio's C++ and CasADi's generated C, side by
+side in one process.
+
+    python benches/bench_native.py                                  # paper robot, UR5, Panda, xArm 7
+    python benches/bench_native.py --robots paper,panda --samples 101 --json out.json
+    python benches/bench_native.py --robots tests/fixtures/ur5.urdf --pipeline best --form tau
+
+For each robot:
+
+* calcgraph's C: ``calcgraph emit ROBOT --pipeline P --target c`` (with ``--form`` and
+  ``--functions`` when given); every function that ``NAME.h`` declares and the benchmark knows is
+  used (``NAME_tau``, ``NAME_inertia``, ``NAME_gravity``, ``NAME_coriolis``, ``NAME_model``), read
+  from the header's prototypes, so new functions are picked up as they come. h^G without
+  ``NAME_gravity`` is ``NAME_tau(q, 0, 0)``, and c + h^G is always ``NAME_tau(q, q̇, 0)``; the
+  table's "via" column says which function each row calls;
+* CasADi's C: the SX dynamics of ``benches/native/sx_dynamics.py`` (Newton–Euler for τ, h^G, c and
+  c + h^G; the composite-rigid-body algorithm for H; ½ ∂c/∂q̇ for the Coriolis matrix, and
+  ½ ∂²c/∂q̇² for the Christoffel symbols of the model), built from the same calcgraph Mechanism,
+  ``casadi.Function`` with ``cse``, then ``CodeGenerator``;
+* Pinocchio: the wheel's ``libpinocchio_default`` (``rnea``, ``crba``,
+  ``computeGeneralizedGravity``, ``nonLinearEffects``, ``computeCoriolisMatrix``), called from
+  ``benches/native/pinocchio_impl.cpp``; the model is ``pinocchio.buildModelFromUrdf`` of a URDF
+  file (the independent reference), or for a mechanism file the model of ``tests/reference.py``.
+
+Both generated C files are compiled once per flag set (``--flags``; by default ``-O3
+-march=native``, the same with ``-ffp-contract=fast``, and ``-O2``, all with ``-std=c99``, which
+turns GCC's floating-point contraction off unless ``-ffp-contract=fast`` turns it back on) into one
+shared library per flag set, loaded by the harness (``benches/native/harness.cpp``). The
+Pinocchio-calling code is compiled with ``-O3`` for the wheel's SSE2 build: it is never mixed with
+``-march=native`` code (Eigen's alignment differs), and only plain ``double *`` arrays cross
+between them.
+
+The harness first checks every implementation of every quantity against Pinocchio at 64 random
+states (relative difference at most ``--tol`` of max(1, max |reference|)) and times only those that
+agree (the others are listed, with their error); then it times all of them interleaved, round
+robin, ``--samples`` rounds of about ``--batch-us`` µs each, q, q̇ and q̈ taken from a table of 128
+states on every call, two entries of each output summed into a volatile sink; it reports the
+minimum and median ns per call (thread CPU time). The "empty" rows are the same loop around a
+function that does nothing; nothing is subtracted. Operations are counted by the paper's rules
+(``compiler/counting.py``): in calcgraph's C, the operators of each function's statements; in
+CasADi's, the instructions of its SX function.
+
+Build artefacts go to a temporary directory (``--keep DIR`` keeps them there instead).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+import sysconfig
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+NATIVE = Path(__file__).resolve().parent / "native"
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "tests"))
+sys.path.insert(0, str(NATIVE))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import casadi as ca  # noqa: E402
+import pinocchio as pin  # noqa: E402
+
+from calcgraph.backends._code import module_name  # noqa: E402
+from calcgraph.compiler.mechanism import Mechanism, load_mechanism  # noqa: E402
+
+import sx_dynamics  # noqa: E402
+from bench_generic import count_instructions  # noqa: E402
+
+
+def cmeel_prefix() -> Path:
+    """The ``cmeel.prefix`` directory of the pin wheel (headers, libpinocchio_default, boost, Eigen)."""
+    for base in {sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"], *sys.path}:
+        p = Path(base) / "cmeel.prefix"
+        if (p / "include" / "pinocchio").is_dir():
+            return p
+    raise SystemExit("bench_native: no cmeel.prefix with Pinocchio's headers (pip install -e '.[bench]')")
+
+
+PREFIX = cmeel_prefix()
+ERD = PREFIX / "share" / "example-robot-data" / "robots"
+ROBOTS = {
+    "paper": (ROOT / "examples" / "paper_6dof.toml", "best"),
+    "ur5": (ROOT / "tests" / "fixtures" / "ur5.urdf", "best"),
+    "panda": (ROOT / "tests" / "fixtures" / "panda_arm.urdf", "large"),
+    "xarm7": (ERD / "xarm_description" / "urdf" / "xarm7.urdf", "large"),
+}
+"""Short names, each with its file and the default pipeline (``large`` for the skew-axis arms,
+where ``best`` runs past its budget)."""
+
+FLAGS = {
+    "O3-native": ["-O3", "-march=native"],
+    "O3-native-fma": ["-O3", "-march=native", "-ffp-contract=fast"],
+    "O2": ["-O2"],
+}
+"""Flag sets for the generated C (each with ``-std=c99 -fPIC``)."""
+C_STD = ["-std=c99", "-fPIC"]
+PIN_FLAGS = ["-std=c++17", "-O3", "-DNDEBUG", "-DPINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION",
+             "-DBOOST_MPL_LIMIT_LIST_SIZE=30", "-DBOOST_MPL_LIMIT_VECTOR_SIZE=30",
+             "-DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS", "-DBOOST_FUSION_INVOKE_MAX_ARITY=12"]
+"""The Pinocchio-calling translation unit: the compile definitions of the wheel's
+``pinocchio::pinocchio_default`` target, no ``-march`` (the library is built for SSE2)."""
+
+QUANTITIES = ("tau", "H", "hG", "nle", "c", "Cmat", "model")
+LABELS = {"tau": "τ", "H": "H", "hG": "h^G", "nle": "c + h^G", "c": "c", "Cmat": "C(q, q̇)",
+          "model": "H, C^i_kl, h^G"}
+FUNCTIONS = {"tau": ("tau", ("tau",)), "inertia": ("H", ("H",)), "gravity": ("hG", ("hG", "g")),
+             "coriolis": ("Cmat", ("Cmat",)), "model": ("model", ("H", "C", "hG"))}
+"""calcgraph's C functions that the benchmark knows: NAME_f → (quantity, the output arguments that
+hold it, in the order of the quantity's layout)."""
+
+
+# ------------------------------------------------------------------------------------ calcgraph
+def emit_calcgraph(path: Path, pipeline: str, out: Path, form: str | None, functions: str | None) -> dict:
+    """Run ``calcgraph emit`` into ``out``; its files, wall seconds and peak memory (MB)."""
+    cmd = [sys.executable, "-m", "calcgraph", "emit", str(path), "--pipeline", pipeline, "--target", "c",
+           "-o", str(out)]
+    if form is not None:
+        cmd += ["--form", form]
+    if functions is not None:
+        cmd += ["--functions", functions]
+    log = out / "emit.log"
+    t0 = time.perf_counter()
+    with open(log, "w") as sink:  # a file, not a pipe: os.wait4 gives the child's own peak memory
+        proc = subprocess.Popen(cmd, stdout=sink, stderr=subprocess.STDOUT)
+        _, status, rusage = os.wait4(proc.pid, 0)
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    seconds = time.perf_counter() - t0
+    written = [Path(x) for x in log.read_text().split() if x.endswith(".h")]
+    header = written[0] if proc.returncode == 0 and written else None
+    if header is None:
+        raise SystemExit(f"bench_native: calcgraph emit failed: {' '.join(cmd)}\n{log.read_text().strip()}")
+    shown = ["calcgraph", *cmd[3:]]
+    shown[2] = _shown_path(path)
+    shown[shown.index("-o") + 1] = "DIR"
+    return {"header": header, "source": header.with_suffix(".c"), "seconds": seconds,
+            "peak_mb": rusage.ru_maxrss / 1024, "command": " ".join(shown)}
+
+
+def _shown_path(path: Path) -> str:
+    """``path`` relative to the repository, or to example-robot-data's robots."""
+    for base, name in ((ERD, "example-robot-data/"), (ROOT, "")):
+        if path.resolve().is_relative_to(base):
+            return name + str(path.resolve().relative_to(base))
+    return str(path)
+
+
+_PROTO = re.compile(r"void\s+(\w+)\s*\(([^)]*)\)\s*;")
+_ARG = re.compile(r"(const\s+)?double\s*\*\s*(?:restrict\s+|__restrict\s+)?(\w+)$")
+
+
+def prototypes(header: str, name: str) -> dict[str, list[tuple[bool, str]]]:
+    """The functions ``NAME_f`` that ``header`` declares: f → [(is input, argument name)]."""
+    out = {}
+    for m in _PROTO.finditer(header):
+        if not m.group(1).startswith(name + "_"):
+            continue
+        args = []
+        for a in m.group(2).split(","):
+            am = _ARG.match(a.strip())
+            if am is None:
+                break
+            args.append((am.group(1) is not None, am.group(2)))
+        else:
+            out[m.group(1)[len(name) + 1:]] = args
+    return out
+
+
+_TOKEN = re.compile(r"\d+\.?\d*(?:[eE][+-]?\d+)?|\.\d+(?:[eE][+-]?\d+)?|[A-Za-z_]\w*|!=|==|->|\S")
+_TYPES = {"double", "const", "casadi_real", "casadi_int", "int", "restrict"}
+
+
+def c_operations(source: str, function: str) -> dict[str, int]:
+    """The operations of one C function's statements, by the paper's rules: each binary * is a
+    mult, each binary + or − an add (unary signs are free), sin and cos calls are counted apart
+    (``cg_sincos`` is one of each, ``cg_sincos2`` two of each). Helpers are not counted (they are
+    separate functions); the inline sine and cosine are counted as the calls they stand for."""
+    start = re.search(rf"\b{re.escape(function)}\s*\([^)]*\)\s*{{", source)
+    if start is None:
+        raise KeyError(function)
+    body = source[start.end():source.index("\n}", start.end())]
+    counts = {"mult": 0, "add": 0, "sin": 0, "cos": 0, "other": 0}
+    for st in body.split(";"):
+        prev = None
+        for tok in _TOKEN.findall(st):
+            if tok in ("cg_sincos", "cg_sincos2"):
+                k = 2 if tok == "cg_sincos2" else 1
+                counts["sin"] += k
+                counts["cos"] += k
+            elif tok in ("sin", "cg_sin"):
+                counts["sin"] += 1
+            elif tok in ("cos", "cg_cos"):
+                counts["cos"] += 1
+            elif tok in ("*", "+", "-", "/") and prev is not None and prev not in _TYPES and (
+                    prev[0].isalnum() or prev[0] in "_.)]"):
+                counts["mult" if tok == "*" else "add" if tok in "+-" else "other"] += 1
+            prev = tok
+    return counts
+
+
+# ------------------------------------------------------------------------------------ CasADi
+def emit_casadi(mech: Mechanism, prefix: str, out: Path) -> dict:
+    """CasADi's C for every quantity of :mod:`sx_dynamics`: file, function names, op counts, seconds."""
+    t0 = time.perf_counter()
+    fs = sx_dynamics.functions(mech, prefix)
+    cg = ca.CodeGenerator(f"{prefix}.c", {"with_header": True, "casadi_real": "double"})
+    for f in fs.values():
+        cg.add(f)
+    cg.generate(str(out) + os.sep)
+    return {"functions": {q: f.name() for q, f in fs.items()},
+            "counts": {q: count_instructions(f) for q, f in fs.items()},
+            "seconds": time.perf_counter() - t0, "source": out / f"{prefix}.c"}
+
+
+# ------------------------------------------------------------------------------------ Pinocchio
+_JOINT_TYPES = {"JointModelRX": "RX", "JointModelRY": "RY", "JointModelRZ": "RZ",
+                "JointModelRevoluteUnaligned": "RU", "JointModelPX": "PX", "JointModelPY": "PY",
+                "JointModelPZ": "PZ", "JointModelPrismaticUnaligned": "PU"}
+
+
+def pinocchio_model(path: Path, mech: Mechanism) -> pin.Model:
+    """Pinocchio's model: ``buildModelFromUrdf`` for a URDF file, else the model that
+    tests/reference.py builds from the Mechanism. Gravity from the mechanism."""
+    if path.suffix.lower() == ".urdf":
+        model = pin.buildModelFromUrdf(str(path))
+    else:
+        from reference import PinocchioReference
+
+        ref = PinocchioReference(mech)
+        if ref.order != list(range(mech.n)):
+            raise SystemExit(f"bench_native: {path}: joints are not in depth-first order")
+        model = ref.model
+    model.gravity.linear = np.array([float(x) for x in mech.gravity])
+    if model.nq != model.nv or model.nv != mech.n:
+        raise SystemExit(f"bench_native: {path}: Pinocchio's model has nq = {model.nq}, nv = {model.nv} "
+                         f"for {mech.n} joints (continuous joints are not supported here)")
+    return model
+
+
+def write_model(model: pin.Model, out: Path) -> None:
+    """The text file that pinocchio_impl.cpp reads. An unaligned revolute or prismatic joint whose
+    axis is exactly +x, +y or +z is written as Pinocchio's RX, RY, RZ (PX, ...) joint, the same
+    joint with the specialised code that buildModelFromUrdf also chooses."""
+    lines = ["# pinocchio model for benches/native/pinocchio_impl.cpp",
+             "gravity " + " ".join(repr(float(x)) for x in model.gravity.linear)]
+    for j in range(1, model.njoints):
+        jm = model.joints[j]
+        kind = _JOINT_TYPES.get(jm.shortname())
+        if kind is None:
+            raise SystemExit(f"bench_native: joint {model.names[j]}: unsupported type {jm.shortname()}")
+        axis = np.zeros(3)
+        if kind in ("RU", "PU"):
+            axis = np.asarray(jm.extract().axis, dtype=float)
+            for k, letter in enumerate("XYZ"):
+                if np.array_equal(axis, np.eye(3)[k]):
+                    kind = kind[0] + letter
+        M = model.jointPlacements[j]
+        I = model.inertias[j]
+        nums = [*axis, *M.rotation.ravel(), *M.translation, I.mass, *I.lever, *I.inertia.ravel()]
+        lines.append(f"{model.parents[j]} {kind} " + " ".join(repr(float(x)) for x in nums))
+    out.write_text("\n".join(lines) + "\n")
+
+
+# ------------------------------------------------------------------------------------ the adapters
+def adapters(cname: str, protos: dict[str, list[tuple[bool, str]]], cas: dict, n: int,
+             casadi_header: str) -> tuple[str, list[dict]]:
+    """The C file that puts calcgraph's and CasADi's functions behind bench.h's interface, and the
+    rows it lists (quantity, implementation, via)."""
+    lines = ['#include "bench.h"', f'#include "{cname}.h"', f'#include "{casadi_header}"', "",
+             f"#define N {n}", "static const double zero[N];",
+             "static double scratch[N * N * N + N * N + N];", ""]
+    rows: list[dict] = []
+    sizes = {"H": n * n, "C": n ** 3, "Cmat": n * n}
+    have: set[str] = set()
+    for func, args in protos.items():
+        if func not in FUNCTIONS:
+            continue
+        quantity, names = FUNCTIONS[func]
+        outputs = [a for inp, a in args if not inp]
+        if not all(any(x in outputs for x in ([nm] if nm != "hG" else ["hG", "g"])) for nm in names
+                   if nm != "g"):
+            continue
+        call, offset = [], 0
+        for inp, a in args:
+            if inp:
+                if a not in ("q", "qd", "qdd"):
+                    break
+                call.append(a)
+            elif a in names:
+                call.append(f"out + {offset}")
+                offset += sizes.get(a, n)
+            else:
+                call.append("scratch")
+        else:
+            lines += [f"static void cg_{func}(const double *q, const double *qd, const double *qdd, double *out)",
+                      "{", "    (void)q; (void)qd; (void)qdd;", f"    {cname}_{func}({', '.join(call)});", "}", ""]
+            rows.append({"quantity": quantity, "impl": "calcgraph", "via": f"{cname}_{func}", "fn": f"cg_{func}",
+                         "counts_of": f"{cname}_{func}"})
+            have.add(quantity)
+    if "tau" in protos:
+        fallbacks = [("nle", "qd", "q̇, 0")] + ([("hG", "zero", "0, 0")] if "hG" not in have else [])
+        for quantity, velocity, text in fallbacks:
+            lines += [f"static void cg_tau_{quantity}(const double *q, const double *qd, const double *qdd, double *out)",
+                      "{", "    (void)qd; (void)qdd;", f"    {cname}_tau(q, {velocity}, zero, out);", "}", ""]
+            rows.append({"quantity": quantity, "impl": "calcgraph", "via": f"{cname}_tau(q, {text})",
+                         "fn": f"cg_tau_{quantity}", "counts_of": f"{cname}_tau"})
+    for quantity, fname in cas["functions"].items():
+        lines += [f"static void cas_{quantity}(const double *q, const double *qd, const double *qdd, double *out)",
+                  "{", f"    const double *arg[{fname}_SZ_ARG] = {{q, qd, qdd}};",
+                  f"    double *res[{fname}_SZ_RES] = {{out}};",
+                  f"    static casadi_int iw[{fname}_SZ_IW + 1];", f"    static double w[{fname}_SZ_W + 1];",
+                  f"    {fname}(arg, res, iw, w, 0);", "}", ""]
+        rows.append({"quantity": quantity, "impl": "casadi", "via": fname, "fn": f"cas_{quantity}"})
+    lines += ["static void empty(const double *q, const double *qd, const double *qdd, double *out)",
+              "{", "    (void)q; (void)qd; (void)qdd; (void)out;", "}", ""]
+    rows.append({"quantity": "empty", "impl": "empty", "via": "a function that does nothing", "fn": "empty"})
+    table = ",\n".join(f'    {{"{r["quantity"]}", "{r["impl"]}", "{r["via"]}", {r["fn"]}}}' for r in rows)
+    lines += ["static const struct bench_impl impls[] = {", table, "};", "",
+              "const struct bench_impl *bench_impls(int *count);",
+              "const struct bench_impl *bench_impls(int *count)", "{",
+              "    *count = (int)(sizeof impls / sizeof impls[0]);", "    return impls;", "}", ""]
+    return "\n".join(lines), rows
+
+
+# ------------------------------------------------------------------------------------ building
+def run(cmd: list[str], what: str) -> None:
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise SystemExit(f"bench_native: {what} failed:\n{' '.join(cmd)}\n{proc.stderr.strip()[-4000:]}")
+
+
+def start_harness_build(build: Path) -> tuple[subprocess.Popen, Path]:
+    """Compile the harness (Pinocchio's TU and the driver) in the background; the executable's path."""
+    inc = [f"-I{PREFIX / 'include'}", f"-I{PREFIX / 'include' / 'eigen3'}", f"-I{NATIVE}"]
+    exe = build / "harness"
+    script = " && ".join([
+        " ".join(["g++", *PIN_FLAGS, *inc, "-c", str(NATIVE / "pinocchio_impl.cpp"), "-o", str(build / "pin.o")]),
+        " ".join(["g++", "-std=c++17", "-O2", f"-I{NATIVE}", "-c", str(NATIVE / "harness.cpp"), "-o",
+                  str(build / "harness.o")]),
+        " ".join(["g++", str(build / "harness.o"), str(build / "pin.o"), "-o", str(exe), f"-L{PREFIX / 'lib'}",
+                  "-lpinocchio_default", f"-Wl,-rpath,{PREFIX / 'lib'}", "-ldl"])])
+    return subprocess.Popen(["/bin/sh", "-c", script], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True), exe
+
+
+def build_library(where: Path, label: str, flags: list[str], sources: list[Path]) -> Path:
+    """The generated C and the adapters, compiled with ``flags``, as one shared library."""
+    objs = []
+    for src in sources:
+        obj = where / f"{src.stem}.{label}.o"
+        run(["gcc", *C_STD, *flags, f"-I{NATIVE}", f"-I{where}", "-c", str(src), "-o", str(obj)],
+            f"compiling {src.name} with {' '.join(flags)}")
+        objs.append(str(obj))
+    lib = where / f"gen.{label}.so"
+    run(["gcc", "-shared", *objs, "-o", str(lib), "-lm"], f"linking {lib.name}")
+    return lib
+
+
+# ------------------------------------------------------------------------------------ one robot
+def prepare_robot(key: str, path: Path, pipeline: str, args, build: Path) -> dict:
+    """Generate calcgraph's and CasADi's C, Pinocchio's model file, the adapters, and compile them."""
+    mech = load_mechanism(path)
+    where = build / re.sub(r"\W", "_", key)
+    where.mkdir()
+    emitted = emit_calcgraph(path, pipeline, where, args.form, args.functions)
+    header = emitted["header"].read_text()
+    cname = emitted["header"].stem
+    protos = prototypes(header, cname)
+    cas = emit_casadi(mech, f"cas_{cname}", where)
+    model_file = where / "pinocchio_model.txt"
+    write_model(pinocchio_model(path, mech), model_file)
+    source, rows = adapters(cname, protos, cas, mech.n, f"cas_{cname}.h")
+    (where / "impl.c").write_text(source)
+    libs = {}
+    t0 = time.perf_counter()
+    for label in args.flags:
+        libs[label] = build_library(where, label, FLAGS[label], [emitted["source"], cas["source"], where / "impl.c"])
+    compile_seconds = time.perf_counter() - t0
+    return {"key": key, "path": path, "pipeline": pipeline, "mech": mech, "emitted": emitted, "protos": protos,
+            "cas": cas, "model_file": model_file, "rows": rows, "libs": libs, "where": where,
+            "compile_seconds": compile_seconds}
+
+
+def measure_robot(prep: dict, args, harness: Path) -> dict:
+    """Run the harness on a prepared robot; its entries with op counts, and what was run."""
+    key, path, pipeline, mech, emitted = prep["key"], prep["path"], prep["pipeline"], prep["mech"], prep["emitted"]
+    protos, cas, rows, where = prep["protos"], prep["cas"], prep["rows"], prep["where"]
+    cmd = [str(harness), str(prep["model_file"]), str(args.samples), str(args.batch_us), repr(args.tol),
+           *[f"{label}={lib}" for label, lib in prep["libs"].items()]]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise SystemExit(f"bench_native: the harness failed on {key}:\n{proc.stderr.strip()}")
+    result = json.loads(proc.stdout)
+    cg_source = emitted["source"].read_text()
+    counts = {r["via"]: c_operations(cg_source, r["counts_of"]) for r in rows if r["impl"] == "calcgraph"}
+    for e in result["entries"]:
+        if e["impl"] == "calcgraph":
+            e["ops"] = counts[e["via"]]
+        elif e["impl"] == "casadi":
+            e["ops"] = cas["counts"][e["quantity"]]
+    return {"robot": key, "mechanism": mech.name, "file": _shown_path(path), "dof": mech.n, "pipeline": pipeline,
+            "form": args.form, "emit": {k: emitted[k] for k in ("seconds", "peak_mb", "command")},
+            "functions": sorted(protos), "casadi_seconds": cas["seconds"], "compile_seconds": prep["compile_seconds"],
+            "flags": {label: " ".join(C_STD[:1] + FLAGS[label]) for label in args.flags},
+            "harness": {k: v for k, v in result.items() if k != "entries"}, "entries": result["entries"]}
+
+
+# ------------------------------------------------------------------------------------ the table
+def _ops(o: dict | None) -> str:
+    if not o:
+        return ""
+    text = f"{o['mult']}/{o['add']}/{o['sin']}/{o['cos']}"
+    return text + (f" +{o['other']}" if o.get("other") else "")
+
+
+def _ns(e: dict | None) -> str:
+    if e is None:
+        return "—"
+    if not e["ok"]:
+        return f"DIFFERS ({e['error']:.1e})"
+    return f"{e['min_ns']:.4g} ({e['median_ns']:.4g})"
+
+
+def table(results: list[dict], flags: str) -> str:
+    """One table for the generated C compiled with ``flags``."""
+    head = ("| robot | quantity | calcgraph via | calcgraph ns | Pinocchio ns | CasADi ns | cg / CasADi | "
+            "cg / Pinocchio | calcgraph ops | CasADi ops |")
+    out = [head, "|" + "---|" * 4 + "---:|" * 5 + "---:|"]
+    for r in results:
+        ent = r["entries"]
+
+        def find(quantity: str, impl: str) -> dict | None:
+            for e in ent:
+                if e["quantity"] == quantity and e["impl"] == impl and (impl == "pinocchio" or e["flags"] == flags):
+                    return e
+            return None
+
+        for quantity in QUANTITIES:
+            cg, pi, cs = find(quantity, "calcgraph"), find(quantity, "pinocchio"), find(quantity, "casadi")
+            if cg is None and pi is None and cs is None:
+                continue
+
+            def ratio(a: dict | None, b: dict | None) -> str:
+                if a is None or b is None or not a["ok"] or not b["ok"]:
+                    return ""
+                return f"{a['min_ns'] / b['min_ns']:.2f}"
+
+            out.append(f"| {r['robot']} ({r['dof']}) | {LABELS[quantity]} | {cg['via'] if cg else '—'} | {_ns(cg)} | "
+                       f"{_ns(pi)} | {_ns(cs)} | {ratio(cg, cs)} | {ratio(cg, pi)} | "
+                       f"{_ops(cg.get('ops') if cg else None)} | {_ops(cs.get('ops') if cs else None)} |")
+        empty = find("empty", "empty")
+        if empty is not None:
+            out.append(f"| {r['robot']} ({r['dof']}) | empty loop | | {_ns(empty)} | | | | | | |")
+    return "\n".join(out)
+
+
+def flags_table(results: list[dict], flags: list[str]) -> str:
+    """calcgraph's and CasADi's minimum ns under each flag set, side by side."""
+    head = "| robot | quantity | " + " | ".join(f"calcgraph `{f}` | CasADi `{f}`" for f in flags) + " |"
+    out = [head, "|---|---|" + "---:|" * (2 * len(flags))]
+    for r in results:
+        for quantity in QUANTITIES:
+            cells, seen = [], False
+            for f in flags:
+                for impl in ("calcgraph", "casadi"):
+                    e = next((e for e in r["entries"] if e["quantity"] == quantity and e["impl"] == impl
+                              and e["flags"] == f), None)
+                    seen |= e is not None and impl == "calcgraph"
+                    cells.append("—" if e is None else f"{e['min_ns']:.4g}" if e["ok"] else "DIFFERS")
+            if seen:
+                out.append(f"| {r['robot']} | {LABELS[quantity]} | " + " | ".join(cells) + " |")
+    return "\n".join(out)
+
+
+def summary(results: list[dict]) -> str:
+    lines = []
+    for r in results:
+        bad = [e for e in r["entries"] if not e["ok"]]
+        lines.append(f"{r['robot']}: {r['mechanism']}, {r['dof']} joints, {r['file']}; "
+                     f"`{r['emit']['command']}` took {r['emit']['seconds']:.1f} s, {r['emit']['peak_mb']:.0f} MB; "
+                     f"functions {', '.join(r['functions'])}; CasADi {r['casadi_seconds']:.1f} s; "
+                     f"compiling {r['compile_seconds']:.1f} s")
+        for e in bad:
+            lines.append(f"  NOT TIMED: {e['impl']} {e['via']} ({e['flags']}) differs from Pinocchio by "
+                         f"{e['error']:.3g} (relative), tolerance {r['harness']['tol']:g}")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--robots", default="paper,ur5,panda,xarm7",
+                   help=f"comma-separated: {', '.join(ROBOTS)} or paths to .toml/.urdf files "
+                        "(default: paper,ur5,panda,xarm7)")
+    p.add_argument("--pipeline", help="calcgraph pipeline for every robot (default: best for paper and "
+                                      "ur5, large for panda, xarm7 and files)")
+    p.add_argument("--form", help="passed to calcgraph emit --form")
+    p.add_argument("--functions", help="passed to calcgraph emit --functions")
+    p.add_argument("--flags", default=",".join(FLAGS), help=f"comma-separated flag sets: {', '.join(FLAGS)}")
+    p.add_argument("--samples", type=int, default=51, help="interleaved rounds (default 51)")
+    p.add_argument("--batch-us", type=float, default=100.0, help="CPU µs per batch of calls (default 100)")
+    p.add_argument("--tol", type=float, default=1e-9, help="relative tolerance of the verification (1e-9)")
+    p.add_argument("--json", type=Path, help="write every measurement as JSON to this file")
+    p.add_argument("--keep", type=Path, help="build in this (new) directory and keep it")
+    args = p.parse_args(argv)
+    args.flags = [f for f in args.flags.split(",") if f]
+    for f in args.flags:
+        if f not in FLAGS:
+            p.error(f"--flags: unknown flag set {f!r} (known: {', '.join(FLAGS)})")
+    robots = []
+    for item in args.robots.split(","):
+        if item in ROBOTS:
+            path, default = ROBOTS[item]
+            robots.append((item, path, args.pipeline or default))
+        elif Path(item).is_file():
+            robots.append((Path(item).stem, Path(item).resolve(), args.pipeline or "large"))
+        else:
+            p.error(f"--robots: {item!r} is neither a known robot ({', '.join(ROBOTS)}) nor a file")
+    if args.keep is not None:
+        args.keep.mkdir(parents=True)
+        build = args.keep.resolve()
+    else:
+        tmp = tempfile.mkdtemp(prefix="bench_native_")
+        build = Path(tmp)
+    try:
+        proc, harness = start_harness_build(build)  # in the background, while the code is generated
+        done = []
+        for key, path, pipeline in robots:
+            prepared = prepare_robot(key, path, pipeline, args, build)
+            if proc is not None:
+                _, err = proc.communicate()
+                if proc.returncode != 0:
+                    raise SystemExit(f"bench_native: building the harness failed:\n{err.strip()[-4000:]}")
+                proc = None
+            r = measure_robot(prepared, args, harness)
+            done.append(r)
+            print(summary([r]), file=sys.stderr)
+        info = (f"calcgraph vs Pinocchio {pin.__version__} (wheel, libpinocchio_default) vs CasADi "
+                f"{ca.__version__}; gcc {subprocess.run(['gcc', '-dumpfullversion'], capture_output=True, text=True).stdout.strip()}; "
+                f"{args.samples} interleaved samples of ~{args.batch_us:g} µs; ns per call: minimum (median)")
+        print(info)
+        print(summary(done))
+        for label in args.flags:
+            print(f"\n### generated C compiled with `gcc {' '.join(C_STD[:1] + FLAGS[label])}`\n")
+            print(table(done, label))
+        if len(args.flags) > 1:
+            print("\n### minimum ns per call under each flag set\n")
+            print(flags_table(done, args.flags))
+        print("\nops: mult/add/sin/cos by the paper's rules (+other: divisions); Pinocchio's C++ is "
+              "compiled once (g++ -O3, SSE2, the wheel's library). 'empty loop': the timing loop around "
+              "a function that does nothing (not subtracted).")
+        if args.json is not None:
+            args.json.write_text(json.dumps({"info": info, "results": done}, indent=1, default=str))
+    finally:
+        if args.keep is None:
+            shutil.rmtree(build, ignore_errors=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

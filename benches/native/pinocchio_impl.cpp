@@ -1,0 +1,194 @@
+// Pinocchio's side of the native benchmark (benches/bench_native.py).
+//
+// Compiled with the flags that the pin wheel's libpinocchio_default was built for (no -march:
+// Eigen's alignment must match the library's), with PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION so
+// that rnea, crba, ... come from the prebuilt library. Everything the rest of the harness sees is
+// a plain C interface of double arrays (bench.h): the generated C of calcgraph and CasADi is
+// compiled with other flags in other objects and never touches an Eigen object.
+//
+// The model is read from a small text file that bench_native.py writes from a pinocchio.Model
+// (pin.buildModelFromUrdf for a URDF robot): one line per joint, in Pinocchio's order,
+//   parent TYPE ax ay az  R00 R01 R02 R10 ... R22  px py pz  m cx cy cz  I00 I01 ... I22
+// TYPE is RX, RY, RZ, RU (revolute, unaligned axis), PX, PY, PZ or PU; R, p the joint placement in
+// the parent joint's frame; m, c, I the body's mass, centre of mass and inertia about it.
+
+#include <pinocchio/multibody.hpp>
+#include <pinocchio/algorithm/rnea.hpp>
+#include <pinocchio/algorithm/crba.hpp>
+
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "bench.h"
+
+namespace {
+
+pinocchio::Model g_model, g_model0;  // g_model0: the same model without gravity (for c alone)
+pinocchio::Data *g_data = nullptr, *g_data0 = nullptr;
+int g_n = 0;
+
+// The library instantiates the algorithms for Eigen::Ref<const VectorXd> arguments: passing exactly
+// that type (a Ref to a Map of the caller's array, no copy) keeps the compiler from instantiating
+// them again here, which takes a minute and differs from the library's code.
+using Ref = Eigen::Ref<const Eigen::VectorXd>;
+inline Ref Vec(const double *x, int n) { return Ref(Eigen::Map<const Eigen::VectorXd>(x, n)); }
+
+void copy_out(const Eigen::VectorXd &v, double *out)
+{
+    std::memcpy(out, v.data(), sizeof(double) * (size_t)g_n);
+}
+
+// The model of `path` into `model` (gravity from the file, or zero), or -1 with a message. Joints
+// are added as the generic JointModel, whose addJoint the library instantiates.
+int build(const char *path, pinocchio::Model &model, bool gravity, char *error, int size)
+{
+    std::ifstream in(path);
+    if (!in) {
+        std::snprintf(error, (size_t)size, "cannot read %s", path);
+        return -1;
+    }
+    std::string line, word;
+    Eigen::Vector3d g(0, 0, -9.81);
+    int count = 0;
+    while (std::getline(in, line)) {
+        std::istringstream s(line);
+        if (!(s >> word) || word[0] == '#')
+            continue;
+        if (word == "gravity") {
+            s >> g[0] >> g[1] >> g[2];
+            continue;
+        }
+        const int parent = std::stoi(word);
+        std::string type;
+        Eigen::Vector3d axis, p, c;
+        Eigen::Matrix3d R, I;
+        double m;
+        s >> type >> axis[0] >> axis[1] >> axis[2];
+        for (int r = 0; r < 3; ++r)
+            for (int k = 0; k < 3; ++k)
+                s >> R(r, k);
+        s >> p[0] >> p[1] >> p[2] >> m >> c[0] >> c[1] >> c[2];
+        for (int r = 0; r < 3; ++r)
+            for (int k = 0; k < 3; ++k)
+                s >> I(r, k);
+        if (!s || parent < 0 || parent > count) {
+            std::snprintf(error, (size_t)size, "%s: malformed line: %s", path, line.c_str());
+            return -1;
+        }
+        pinocchio::JointModel jm;
+        if (type == "RX") jm = pinocchio::JointModelRX();
+        else if (type == "RY") jm = pinocchio::JointModelRY();
+        else if (type == "RZ") jm = pinocchio::JointModelRZ();
+        else if (type == "RU") jm = pinocchio::JointModelRevoluteUnaligned(axis);
+        else if (type == "PX") jm = pinocchio::JointModelPX();
+        else if (type == "PY") jm = pinocchio::JointModelPY();
+        else if (type == "PZ") jm = pinocchio::JointModelPZ();
+        else if (type == "PU") jm = pinocchio::JointModelPrismaticUnaligned(axis);
+        else {
+            std::snprintf(error, (size_t)size, "%s: unknown joint type %s", path, type.c_str());
+            return -1;
+        }
+        const pinocchio::JointIndex j = model.addJoint((pinocchio::JointIndex)parent, jm,
+                                                       pinocchio::SE3(R, p), "j" + std::to_string(++count));
+        model.appendBodyToJoint(j, pinocchio::Inertia(m, c, I), pinocchio::SE3::Identity());
+    }
+    model.gravity.linear(gravity ? g : Eigen::Vector3d::Zero());
+    if (model.nq != model.nv) {
+        std::snprintf(error, (size_t)size, "%s: nq %d != nv %d", path, model.nq, model.nv);
+        return -1;
+    }
+    return model.nv;
+}
+
+}  // namespace
+
+// Reads the model (once per process); its number of velocities, or -1 with a message in error.
+extern "C" int pin_load(const char *path, char *error, int size)
+{
+    if (g_data != nullptr) {
+        std::snprintf(error, (size_t)size, "pin_load: a model is loaded already");
+        return -1;
+    }
+    if (build(path, g_model, true, error, size) < 0 || build(path, g_model0, false, error, size) < 0)
+        return -1;
+    g_data = new pinocchio::Data(g_model);  // never freed: one model per process
+    g_data0 = new pinocchio::Data(g_model0);
+    g_n = g_model.nv;
+    return g_n;
+}
+
+// The timed functions: Pinocchio's algorithm on the arrays (Eigen::Map, no copy in), its result
+// copied out into the caller's array (row-major, both halves of a symmetric matrix).
+
+extern "C" void pin_tau(const double *q, const double *qd, const double *qdd, double *out)
+{
+    copy_out(pinocchio::rnea(g_model, *g_data, Vec(q, g_n), Vec(qd, g_n), Vec(qdd, g_n)), out);
+}
+
+extern "C" void pin_inertia(const double *q, const double *, const double *, double *out)
+{
+    // crba (LOCAL convention, the faster one) fills the upper triangle; both halves are copied out
+    const Eigen::MatrixXd &M = pinocchio::crba(g_model, *g_data, Vec(q, g_n));
+    for (int k = 0; k < g_n; ++k)
+        for (int i = 0; i <= k; ++i)
+            out[i * g_n + k] = out[k * g_n + i] = M(i, k);
+}
+
+extern "C" void pin_gravity(const double *q, const double *, const double *, double *out)
+{
+    copy_out(pinocchio::computeGeneralizedGravity(g_model, *g_data, Vec(q, g_n)), out);
+}
+
+extern "C" void pin_nle(const double *q, const double *qd, const double *, double *out)
+{
+    copy_out(pinocchio::nonLinearEffects(g_model, *g_data, Vec(q, g_n), Vec(qd, g_n)), out);
+}
+
+extern "C" void pin_c(const double *q, const double *qd, const double *, double *out)
+{
+    // nonLinearEffects of the same model with zero gravity: c(q, qd) alone
+    copy_out(pinocchio::nonLinearEffects(g_model0, *g_data0, Vec(q, g_n), Vec(qd, g_n)), out);
+}
+
+extern "C" void pin_coriolis(const double *q, const double *qd, const double *, double *out)
+{
+    const Eigen::MatrixXd &C = pinocchio::computeCoriolisMatrix(g_model, *g_data, Vec(q, g_n), Vec(qd, g_n));
+    for (int i = 0; i < g_n; ++i)
+        for (int k = 0; k < g_n; ++k)
+            out[i * g_n + k] = C(i, k);
+}
+
+// Not timed: the reference for NAME_model (H, the Christoffel symbols C^i_kl, hG), as
+// tests/reference.py computes it: crba, rnea at rest, and rnea without gravity and acceleration
+// polarised over pairs of unit velocities (exact, no finite differences).
+extern "C" void pin_model_reference(const double *q, const double *, const double *, double *out)
+{
+    const int n = g_n;
+    double *H = out, *C = out + n * n, *hG = out + n * n + n * n * n;
+    pin_inertia(q, nullptr, nullptr, H);
+    pin_gravity(q, nullptr, nullptr, hG);
+    Eigen::VectorXd zero = Eigen::VectorXd::Zero(n), v(n), diag_k(n);
+    std::vector<Eigen::VectorXd> diag(n);
+    for (int k = 0; k < n; ++k) {
+        v = zero;
+        v[k] = 1.0;
+        diag[k] = pinocchio::rnea(g_model0, *g_data0, Vec(q, n), Ref(v), Ref(zero));
+    }
+    for (int k = 0; k < n; ++k)
+        for (int l = 0; l <= k; ++l) {
+            Eigen::VectorXd c;
+            if (k == l) {
+                c = diag[k];
+            } else {
+                v = zero;
+                v[k] = v[l] = 1.0;
+                c = 0.5 * (pinocchio::rnea(g_model0, *g_data0, Vec(q, n), Ref(v), Ref(zero)) - diag[k] - diag[l]);
+            }
+            for (int i = 0; i < n; ++i)
+                C[(i * n + k) * n + l] = C[(i * n + l) * n + k] = c[i];
+        }
+}

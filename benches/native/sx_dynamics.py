@@ -1,0 +1,273 @@
+"""CasADi's side of the native benchmark: the dynamics of a calcgraph Mechanism in CasADi SX.
+
+What a CasADi user writes by hand (the pip wheel of Pinocchio has no ``pinocchio.casadi``): the
+recursive Newton–Euler algorithm in joint frames for τ(q, q̇, q̈), the composite-rigid-body
+algorithm for H(q), and CasADi's algorithmic differentiation for the rest:
+
+* ``tau``: Newton–Euler, gravity as a base acceleration of −g;
+* ``hG``, ``nle`` (c + h^G) and ``c``: the same with q̇ = q̈ = 0, with q̈ = 0, and with q̈ = 0 and
+  no gravity (numeric zeros, which SX folds away);
+* ``H``: the composite-rigid-body algorithm (composite mass, first moment and rotational inertia
+  about each joint's origin), both halves;
+* ``Cmat``: the Coriolis matrix C(q, q̇) = ½ ∂c/∂q̇, whose entries are Σ_l C^i_kl q̇_l with the
+  Christoffel symbols C^i_kl of calcgraph's model: Pinocchio's ``computeCoriolisMatrix``
+  convention (C q̇ = c, Ḣ − 2C skew-symmetric);
+* ``model``: H, the Christoffel symbols C^i_kl = ½ ∂²c_i/∂q̇_k∂q̇_l and h^G, laid out as
+  calcgraph's ``NAME_model`` fills its arrays.
+
+Frames follow ``tests/reference.py``: joint i's frame sits at the joint, oriented as link i
+(Q_i = Q_parent · R(rpy) · Rot(e_i, q_i)); its placement in the parent joint's frame is
+(R(rpy), r_{p,i} − r_pp), the link's centre of mass is at −r_ii. A prismatic joint translates its
+frame by q_i e_i. The mechanism's exact numbers become floats here.
+
+Every output is a flat vector in row-major order (H[i*n+k], Cmat[i*n+k], C[(i*n+k)*n+l]).
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from calcgraph.compiler.mechanism import BASE, Mechanism
+
+QUANTITIES = ("tau", "H", "hG", "nle", "c", "Cmat", "model")
+"""What :func:`functions` builds, in this order."""
+
+
+def _vec(v) -> np.ndarray:
+    return np.array([float(x) for x in v], dtype=float)
+
+
+def _mat(m) -> np.ndarray:
+    return np.array([[float(x) for x in row] for row in m], dtype=float)
+
+
+def _mv(m: np.ndarray, v) -> list:
+    """m · v for a numeric 3×3 m and a vector of SX (or numbers): zero entries of m drop out."""
+    return [sum((m[r, k] * v[k] for k in range(3) if m[r, k] != 0.0), ca.SX(0)) for r in range(3)]
+
+
+def _cross(a, b) -> list:
+    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+
+
+def _add(a, b) -> list:
+    return [x + y for x, y in zip(a, b)]
+
+
+def _scale(s, a) -> list:
+    return [s * x for x in a]
+
+
+def _dot(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+class _Joint:
+    """Joint i's constant data and its rotation Rot(e, q) as the three SX columns' coefficients."""
+
+    def __init__(self, mech: Mechanism, i: int, q):
+        jt = mech.joints[i]
+        self.revolute = jt.revolute
+        self.parent = jt.parent
+        self.axis = _vec(jt.axis)
+        self.R = _mat(jt.rotation)  # placement rotation (numeric)
+        back = np.zeros(3) if jt.parent == BASE else _vec(mech.joints[jt.parent].to_joint)
+        self.offset = _vec(jt.from_parent) - back  # placement translation, parent joint frame
+        self.mass = float(jt.mass)
+        self.com = -_vec(jt.to_joint)
+        self.inertia = _mat(jt.inertia)  # about the centre of mass
+        self.q = q[i]
+        if self.revolute:
+            # Rot(e, q) = (E − e eᵀ) cos q + [e]× sin q + e eᵀ: numeric coefficients, so that the
+            # zero entries of an axis along x, y or z drop out and the constant entry stays 1
+            e = self.axis
+            c, s = ca.cos(q[i]), ca.sin(q[i])
+            skew = np.array([[0, -e[2], e[1]], [e[2], 0, -e[0]], [-e[1], e[0], 0]])
+            outer = np.outer(e, e)
+            cc, ss = np.eye(3) - outer, skew
+            self.rot = [[_lin(cc[r, k], c, ss[r, k], s, outer[r, k]) for k in range(3)] for r in range(3)]
+        else:
+            self.rot = None
+
+    def to_child(self, v) -> list:
+        """A vector of the parent joint's frame in this joint's frame: Rot(e, q)ᵀ R(rpy)ᵀ v."""
+        w = _mv(self.R.T, v)
+        if self.rot is None:
+            return w
+        return [sum((self.rot[k][r] * w[k] for k in range(3)), ca.SX(0)) for r in range(3)]
+
+    def to_parent(self, v) -> list:
+        """A vector of this joint's frame in the parent joint's frame: R(rpy) Rot(e, q) v."""
+        w = v if self.rot is None else [sum((self.rot[r][k] * v[k] for k in range(3)), ca.SX(0))
+                                        for r in range(3)]
+        return _mv(self.R, w)
+
+    def origin(self) -> list:
+        """This joint frame's origin in the parent joint's frame."""
+        if self.revolute:
+            return [ca.SX(x) for x in self.offset]
+        return _add([ca.SX(x) for x in self.offset], _mv(self.R, _scale(self.q, self.axis)))
+
+
+def _lin(a: float, c, b: float, s, k: float):
+    """a·c + b·s + k, with the zero terms left out."""
+    out = ca.SX(k) if k != 0.0 else None
+    for coef, x in ((a, c), (b, s)):
+        if coef == 0.0:
+            continue
+        term = x if coef == 1.0 else (-x if coef == -1.0 else coef * x)
+        out = term if out is None else out + term
+    return ca.SX(0) if out is None else out
+
+
+def _joints(mech: Mechanism, q) -> list[_Joint]:
+    return [_Joint(mech, i, q) for i in range(mech.n)]
+
+
+def rnea(mech: Mechanism, q, qd, qdd, gravity: bool = True) -> list:
+    """τ_i of the recursive Newton–Euler algorithm, i = 1..n (a list of SX). ``qd`` and ``qdd``
+    may hold numeric zeros; ``gravity=False`` leaves g out."""
+    joints = _joints(mech, q)
+    zero = [ca.SX(0)] * 3
+    g = _vec(mech.gravity) if gravity else np.zeros(3)
+    w, dw, a = [], [], []  # angular velocity and acceleration, linear acceleration of the origin
+    force, moment = [], []
+    for i, jt in enumerate(joints):
+        if jt.parent == BASE:
+            wp, dwp, ap = zero, zero, [ca.SX(-x) for x in g]
+        else:
+            wp, dwp, ap = w[jt.parent], dw[jt.parent], a[jt.parent]
+        r = jt.origin()
+        a_origin = _add(_add(ap, _cross(dwp, r)), _cross(wp, _cross(wp, r)))  # parent frame
+        wi, dwi, ai = jt.to_child(wp), jt.to_child(dwp), jt.to_child(a_origin)
+        e = jt.axis
+        if jt.revolute:
+            dwi = _add(_add(dwi, _scale(qd[i], _cross(wi, e))), _scale(qdd[i], e))
+            wi = _add(wi, _scale(qd[i], e))
+        else:
+            ai = _add(_add(ai, _scale(2 * qd[i], _cross(wi, e))), _scale(qdd[i], e))
+        w.append(wi)
+        dw.append(dwi)
+        a.append(ai)
+        c = jt.com
+        acom = _add(_add(ai, _cross(dwi, c)), _cross(wi, _cross(wi, c)))
+        f = _scale(jt.mass, acom)
+        moment_c = _add(_mv(jt.inertia, dwi), _cross(wi, _mv(jt.inertia, wi)))
+        force.append(f)
+        moment.append(_add(moment_c, _cross([ca.SX(x) for x in c], f)))
+    tau = [ca.SX(0)] * len(joints)
+    for i in reversed(range(len(joints))):  # children come after their parents
+        jt = joints[i]
+        tau[i] = _dot(jt.axis, moment[i] if jt.revolute else force[i])
+        if jt.parent != BASE:
+            f = jt.to_parent(force[i])
+            m = _add(jt.to_parent(moment[i]), _cross(jt.origin(), f))
+            force[jt.parent] = _add(force[jt.parent], f)
+            moment[jt.parent] = _add(moment[jt.parent], m)
+    return tau
+
+
+def crba(mech: Mechanism, q) -> list[list]:
+    """H(q) by the composite-rigid-body algorithm (an n×n list of SX, both halves)."""
+    joints = _joints(mech, q)
+    n = len(joints)
+    # composite body of each joint's subtree, in its joint frame: mass, first moment m·c and
+    # rotational inertia about the joint's origin (I_c − m [c]×[c]×)
+    mass = [jt.mass for jt in joints]
+    first = [[ca.SX(jt.mass * x) for x in jt.com] for jt in joints]
+    inertia = []
+    for jt in joints:
+        cx = _skew(jt.com)
+        inertia.append([[ca.SX(v) for v in row] for row in (jt.inertia - jt.mass * cx @ cx)])
+    for i in reversed(range(n)):
+        jt = joints[i]
+        p = jt.parent
+        if p == BASE:
+            continue
+        r = jt.origin()
+        h = jt.to_parent(first[i])
+        ri = [jt.to_parent([inertia[i][a_][k] for a_ in range(3)]) for k in range(3)]  # columns of R I
+        rir = [jt.to_parent([ri[k][a_] for k in range(3)]) for a_ in range(3)]  # rows of R I Rᵀ
+        pxh = _outer_cross(r, h)
+        pxp = _outer_cross(r, _scale(mass[i], r))
+        mass[p] += mass[i]
+        first[p] = _add(first[p], _add(h, _scale(mass[i], r)))
+        for a_ in range(3):
+            for b in range(3):
+                inertia[p][a_][b] = inertia[p][a_][b] + rir[a_][b] - pxp[a_][b] - pxh[a_][b] - pxh[b][a_]
+    H = [[ca.SX(0)] * n for _ in range(n)]
+    for i, jt in enumerate(joints):
+        e = jt.axis
+        if jt.revolute:  # the subtree's momentum for q̇_i = 1: (I e, e × h), as (moment, force)
+            mom = [sum((inertia[i][r][k] * e[k] for k in range(3) if e[k] != 0.0), ca.SX(0)) for r in range(3)]
+            frc = _cross(e, first[i])
+        else:
+            mom = _cross(first[i], e)
+            frc = _scale(mass[i], e)
+        H[i][i] = _dot(e, mom if jt.revolute else frc)
+        j = i
+        while joints[j].parent != BASE:
+            frc = joints[j].to_parent(frc)
+            mom = _add(joints[j].to_parent(mom), _cross(joints[j].origin(), frc))
+            j = joints[j].parent
+            H[i][j] = H[j][i] = _dot(joints[j].axis, mom if joints[j].revolute else frc)
+    return H
+
+
+def _skew(v: np.ndarray) -> np.ndarray:
+    return np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+
+
+def _outer_cross(p, h) -> list[list]:
+    """[p]× [h]× as a 3×3 list: entry (a, b) = p_b h_a − δ_ab (p · h)."""
+    d = _dot(p, h)
+    return [[p[b] * h[a] - (d if a == b else 0) for b in range(3)] for a in range(3)]
+
+
+def functions(mech: Mechanism, prefix: str, quantities=QUANTITIES, cse: bool = True) -> dict[str, ca.Function]:
+    """The CasADi Functions ``PREFIX_QUANTITY(q, qd, qdd) -> out`` (each takes all three inputs,
+    and ignores those it does not need, as the benchmark calls every implementation)."""
+    n = mech.n
+    q, qd, qdd = ca.SX.sym("q", n), ca.SX.sym("qd", n), ca.SX.sym("qdd", n)
+    zeros = [0.0] * n
+    qs, qds, qdds = [q[i] for i in range(n)], [qd[i] for i in range(n)], [qdd[i] for i in range(n)]
+    built: dict[str, list] = {}
+
+    def c_vector() -> list:
+        if "c" not in built:
+            built["c"] = rnea(mech, qs, qds, zeros, gravity=False)
+        return built["c"]
+
+    def make(what: str) -> list:
+        if what == "tau":
+            return rnea(mech, qs, qds, qdds)
+        if what == "hG":
+            return rnea(mech, qs, zeros, zeros)
+        if what == "nle":
+            return rnea(mech, qs, qds, zeros)
+        if what == "c":
+            return c_vector()
+        if what == "H":
+            return [x for row in crba(mech, qs) for x in row]
+        c = ca.vertcat(*c_vector())
+        dc = ca.jacobian(c, qd)  # ∂c_i/∂q̇_k = 2 Σ_l C^i_kl q̇_l
+        if what == "Cmat":
+            return [0.5 * dc[i, k] for i in range(n) for k in range(n)]
+        if what == "model":
+            H = [x for row in crba(mech, qs) for x in row]
+            C = []
+            for i in range(n):
+                ddc = ca.jacobian(dc[i, :].T, qd)  # 2 C^i_kl, constant in q̇
+                C += [0.5 * ddc[k, l] for k in range(n) for l in range(n)]
+            return H + C + rnea(mech, qs, zeros, zeros)
+        raise ValueError(f"unknown quantity {what!r}")
+
+    out = {}
+    for what in quantities:
+        # dense: an entry that folded to a structural zero is still written (the generated code
+        # would otherwise pack the nonzeros together)
+        expr = ca.densify(ca.vertcat(*[ca.SX(x) if not isinstance(x, ca.SX) else x for x in make(what)]))
+        out[what] = ca.Function(f"{prefix}_{what}", [q, qd, qdd], [expr], ["q", "qd", "qdd"], [what],
+                                {"cse": cse})
+    return out

@@ -1,0 +1,108 @@
+"""The native benchmark's reference code (benches/bench_native.py, benches/native/): CasADi's SX
+dynamics equal Pinocchio's on random chains and trees, and its operation counter counts calcgraph's
+C as compiler.counting counts the graph and CasADi's C as its SX instructions. Nothing is timed."""
+
+from __future__ import annotations
+
+import re
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ca = pytest.importorskip("casadi")
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "benches"))
+
+import bench_native  # noqa: E402
+import sx_dynamics  # noqa: E402
+from bench_generic import count_instructions  # noqa: E402
+
+from calcgraph.api import build  # noqa: E402
+from calcgraph.backends.base import needed  # noqa: E402
+from calcgraph.backends.c import emit_c  # noqa: E402
+from calcgraph.compiler.counting import count  # noqa: E402
+from calcgraph.compiler.mechanism import load_mechanism  # noqa: E402
+from mechanisms import random_mechanism  # noqa: E402
+from reference import PinocchioReference  # noqa: E402
+
+
+def reference(ref: PinocchioReference, q, qd, qdd) -> dict[str, np.ndarray]:
+    """Every quantity of sx_dynamics from Pinocchio, in the benchmark's row-major layout."""
+    zero = np.zeros_like(q)
+    g = ref.model.gravity.linear.copy()
+    ref.model.gravity.linear = np.zeros(3)
+    try:
+        c = ref.rnea(q, qd, zero)
+    finally:
+        ref.model.gravity.linear = g
+    C = ref.C(q)
+    H = ref.H(q)
+    return {"tau": ref.rnea(q, qd, qdd), "H": H.ravel(), "hG": ref.hG(q), "nle": ref.rnea(q, qd, zero),
+            "c": c, "Cmat": np.einsum("ikl,l->ik", C, qd).ravel(),
+            "model": np.concatenate([H.ravel(), C.ravel(), ref.hG(q)])}
+
+
+@pytest.mark.parametrize("mech", [
+    random_mechanism(3, 5, prismatic=0.4, rotated=True),
+    random_mechanism(8, 6, tree=True, prismatic=0.3, rotated=True),
+    load_mechanism(ROOT / "examples" / "paper_6dof.toml"),
+], ids=["chain", "tree", "paper"])
+def test_sx_dynamics_match_pinocchio(mech):
+    ref = PinocchioReference(mech)
+    fs = sx_dynamics.functions(mech, "t")
+    assert set(fs) == set(sx_dynamics.QUANTITIES)
+    rng = np.random.default_rng(5)
+    for _ in range(4):
+        q, qd, qdd = rng.uniform(-3, 3, mech.n), rng.uniform(-2, 2, mech.n), rng.uniform(-5, 5, mech.n)
+        expected = reference(ref, q, qd, qdd)
+        for what, f in fs.items():
+            got = np.array(f(q, qd, qdd)).ravel()
+            assert f.sparsity_out(0).is_dense(), what
+            np.testing.assert_allclose(got, expected[what], rtol=0, atol=1e-10 * max(1, np.abs(expected[what]).max()),
+                                       err_msg=what)
+
+
+def test_c_operations_count_calcgraph_c_as_the_graph():
+    mech = random_mechanism(2, 3, prismatic=0.3)
+    graph = build(mech, "zero-one").graph
+    files = emit_c(graph, "cnt")
+    source = files["cnt.c"]
+    assert bench_native.prototypes(files["cnt.h"], "cnt") == {
+        "model": [(True, "q"), (False, "H"), (False, "C"), (False, "hG")],
+        "tau": [(True, "q"), (True, "qd"), (True, "qdd"), (False, "tau")],
+        "inertia": [(True, "q"), (False, "H")]}
+    got = bench_native.c_operations(source, "cnt_model")
+    assert got.pop("other") == 0
+    assert got == count(graph).as_dict()
+    inertia = count(graph, needed(graph, [o for o in graph.outputs if o.startswith("H_")]))
+    assert {k: v for k, v in bench_native.c_operations(source, "cnt_inertia").items() if k != "other"} == \
+        inertia.as_dict()
+
+
+def test_c_operations_count_casadi_c_as_its_instructions(tmp_path):
+    mech = random_mechanism(4, 3, rotated=True)
+    fs = sx_dynamics.functions(mech, "cas_cnt", quantities=("tau", "H", "Cmat"))
+    gen = ca.CodeGenerator("cas_cnt.c", {"with_header": True})
+    for f in fs.values():
+        gen.add(f)
+    gen.generate(str(tmp_path) + "/")
+    source = (tmp_path / "cas_cnt.c").read_text()
+    for what, f in fs.items():
+        inner = re.search(rf"int {f.name()}\(const casadi_real\*\* arg.*?return (casadi_f\d+)\(", source, re.S)
+        assert inner is not None
+        assert bench_native.c_operations(source, inner.group(1)) == count_instructions(f), what
+
+
+def test_pinocchio_model_file_keeps_the_joints(tmp_path):
+    """The text model for the C++ harness: an unaligned axis along +x/+y/+z becomes RX/RY/RZ."""
+    mech = load_mechanism(ROOT / "examples" / "paper_6dof.toml")
+    path = tmp_path / "m.txt"
+    bench_native.write_model(bench_native.pinocchio_model(ROOT / "examples" / "paper_6dof.toml", mech), path)
+    lines = [x.split() for x in path.read_text().splitlines() if not x.startswith("#")]
+    assert lines[0][0] == "gravity" and [float(x) for x in lines[0][1:]] == [0.0, 0.0, -9.81]
+    assert [x[1] for x in lines[1:]] == ["RZ", "RX", "RX", "RX", "RZ", "RY"]
+    assert [int(x[0]) for x in lines[1:]] == list(range(6))
+    assert all(len(x) == 2 + 3 + 9 + 3 + 1 + 3 + 9 for x in lines[1:])
