@@ -66,7 +66,7 @@ class Layout:
         for code in graph.outputs:
             parsed = parse_output(code)
             if parsed is not None and parsed[0] not in shape:
-                continue  # A, At, Bu, Bt, Cq of eq. (8) (compiler.closing): ±copies of B's entries and Q'
+                continue  # A, At, Bu, Bt, Cq of eq. (8) (compiler.forms.closing): ±copies of B's entries and Q'
             if parsed is None or len(parsed[1]) != len(shape[parsed[0]]):
                 raise GraphError(f"output '{code}' is not an entry H_i_k, C_i_k_l, hG_i or B_i_j; "
                                  "only the text target prints other outputs")
@@ -200,7 +200,7 @@ class CodePrinter(Printer):
                 lines += self.release(sorted(self.symbol(c) for c in dead[t - 1]))
             ident = self.symbol(st.code)
             if st.kind == "input":
-                lines.append(self.assign(ident, self.coordinate("q", st.index)))  # type: ignore[arg-type]
+                lines.append(self.assign(ident, self.coordinate(st.array, st.index)))  # type: ignore[arg-type]
             elif st.kind == "value":
                 if st.value is None:
                     raise GraphError(f"parameter '{st.code}' has no value: code can only be emitted "

@@ -19,8 +19,9 @@ from calcgraph.compiler.numbers import format_exact
 
 @attrs.frozen
 class Step:
-    """One live variable: ``kind`` is "input" (a coordinate), "value" (a constant or a parameter),
-    "sin"/"cos" (of ``arg``) or "formula" (``addends``)."""
+    """One live variable: ``kind`` is "input" (entry ``index`` of the input array ``array``: q, qd,
+    qdd or sigma), "value" (a constant or a parameter), "sin"/"cos" (of ``arg``) or "formula"
+    (``addends``)."""
 
     code: str
     kind: str
@@ -29,6 +30,7 @@ class Step:
     value: Fraction | None = None
     index: int | None = None
     output: bool = False
+    array: str | None = None
 
 
 def analytic_addends(poly: object) -> tuple[Addend, ...]:
@@ -61,8 +63,8 @@ def program(graph: CalculatingGraph, outputs: Iterable[str] | None = None) -> li
         out = code in outputs
         if code in graph.analytic:
             steps.append(Step(code, "formula", analytic_addends(graph.analytic[code]), output=out))
-        elif var.func is Func.COORDINATE:
-            steps.append(Step(code, "input", index=var.index))
+        elif var.is_input:
+            steps.append(Step(code, "input", index=var.index, array=var.func.value))
         elif var.func in (Func.SIN, Func.COS):
             steps.append(Step(code, var.func.value, arg=var.arg))
         elif var.type in (VarType.CONSTANT, VarType.PARAMETER):

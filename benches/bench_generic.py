@@ -42,7 +42,7 @@ sys.path.insert(0, str(ROOT))
 
 from calcgraph.api import build  # noqa: E402
 from calcgraph.compiler.evaluate import model_arrays, parse_output  # noqa: E402
-from calcgraph.compiler.forming import form_model  # noqa: E402
+from calcgraph.compiler.forms import form_model  # noqa: E402
 from calcgraph.compiler.graph import Func, VarType  # noqa: E402
 from calcgraph.compiler.mechanism import BASE, Mechanism, load_mechanism  # noqa: E402
 

@@ -11,7 +11,7 @@ from typing import Sequence
 import attrs
 
 from calcgraph.compiler.errors import InputError
-from calcgraph.compiler.forming import form_model
+from calcgraph.compiler.forms import DEFAULT_FORM, form_model, form_of, get_form
 from calcgraph.compiler.graph import CalculatingGraph
 from calcgraph.compiler.instruments import Invariants, StageReport, Verify
 from calcgraph.compiler.mechanism import Mechanism, load_mechanism
@@ -101,9 +101,12 @@ def dof(result: BuildResult) -> int:
 
 
 def build(mech: Mechanism | str | Path, pipeline: Pipeline | str | None = None, *,
-          verify: bool = False, instruments: Sequence[object] = ()) -> BuildResult:
-    """Form the model of ``mech`` and run ``pipeline`` on it, recording every stage. ``mech`` may
-    also be a stored model (a ``.db`` file): then the pipeline continues from it."""
+          form: str | None = None, verify: bool = False, instruments: Sequence[object] = ()) -> BuildResult:
+    """Form the model of ``mech`` by ``form`` (default: closed; see :mod:`compiler.forms`) and run
+    ``pipeline`` on it, recording every stage. ``mech`` may also be a stored model (a ``.db``
+    file): then the pipeline continues from it, and ``form``, if given, must be the stored one."""
+    if form is not None:
+        get_form(form)  # an unknown form is refused before anything runs
     if pipeline is None and is_model_file(mech):
         pipeline = Pipeline(())  # a stored model is used as it is, unless a pipeline is given
     if not isinstance(pipeline, Pipeline):
@@ -111,12 +114,15 @@ def build(mech: Mechanism | str | Path, pipeline: Pipeline | str | None = None, 
     t0 = time.perf_counter()
     if is_model_file(mech):
         graph = load_model(mech)  # type: ignore[arg-type]
+        if form is not None and form != form_of(graph):
+            raise InputError(f"the model in {mech} is of the form '{form_of(graph)}', not '{form}'",
+                             file="--form")
         mechanism = None
         report = StageReport("loaded", time.perf_counter() - t0)
     else:
         mechanism = mech if isinstance(mech, Mechanism) else load_mechanism(mech)
         t0 = time.perf_counter()
-        graph = form_model(mechanism)
+        graph = form_model(mechanism, form or DEFAULT_FORM)
         report = StageReport("formed", time.perf_counter() - t0)
     ins: list[object] = [report]
     if verify:

@@ -25,6 +25,10 @@ from .api import build, dof, is_model_file
 from .io import atomic_write
 
 
+FORM_HELP = ("the model form: closed (H, C, h^G; the default), tau, inertia, gravity or coriolis "
+             "(see calcgraph.compiler.forms)")
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # exit 2 with one line, as for every bad input
         self.exit(2, f"calcgraph: error: {message}\n")
@@ -82,12 +86,25 @@ def _save(graph, path: str) -> None:
                          file=str(target), key="--save") from None
 
 
+def one_form(text: str | None) -> str | None:
+    """The value of ``--form`` where a command takes one form: a known form's name, or None."""
+    from calcgraph.compiler.forms import get_form
+
+    if text is None:
+        return None
+    if "," in text:
+        raise InputError(f"this command takes one form, not '{text}'", file="--form")
+    return get_form(text).name
+
+
 def cmd_build(args: argparse.Namespace) -> int:
-    result = build(args.mechanism, args.pipeline, verify=args.verify)
+    from calcgraph.compiler.forms import form_of
+
+    result = build(args.mechanism, args.pipeline, form=one_form(args.form), verify=args.verify)
     if args.save:
         _save(result.graph, args.save)
     if args.report == "json":
-        doc = {"mechanism": result.name, "pipeline": str(result.pipeline),
+        doc = {"mechanism": result.name, "form": form_of(result.graph), "pipeline": str(result.pipeline),
                "stages": [s.as_dict() for s in result.report.stages]}
         print(json.dumps(doc, indent=2))
     else:
@@ -98,10 +115,28 @@ def cmd_build(args: argparse.Namespace) -> int:
 def cmd_eval(args: argparse.Namespace) -> int:
     from calcgraph.compiler.mechanism import load_mechanism
 
+    from calcgraph.compiler.evaluate import NAMES, Evaluator, input_size
+    from calcgraph.compiler.forms import form_of
+
     source = args.mechanism if is_model_file(args.mechanism) else load_mechanism(args.mechanism)
-    result = build(source, args.pipeline)
+    form = one_form(args.form)
+    given = {"qd": args.qd, "qdd": args.qdd, "sigma": args.sigma}
+    result = build(source, args.pipeline, form=form)
     q = _parse_q(args.q, dof(result))
-    arrays = model_arrays(result.graph, q)
+    evaluator = Evaluator(result.graph)
+    inputs = {}
+    for func in evaluator.kinds:
+        name = NAMES[func]
+        if name == "q":
+            continue
+        if given[name] is None:
+            raise InputError(f"the form '{form_of(result.graph)}' needs {name} "
+                             f"({input_size(result.graph, func)} comma-separated numbers)", file=f"--{name}")
+        inputs[name] = _parse_q(given[name], input_size(result.graph, func), f"--{name}")
+    for name, text in given.items():  # an input the model does not need must still be well formed
+        if text is not None and name not in inputs:
+            _parse_q(text, 6 if name == "sigma" else dof(result), f"--{name}")
+    arrays = model_arrays(result.graph, q, evaluator=evaluator, **inputs)
     doc = {k: v[0].tolist() for k, v in arrays.items()}
     if args.json:
         print(json.dumps(doc))
@@ -115,7 +150,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
 def cmd_print(args: argparse.Namespace) -> int:
     from calcgraph.backends.text import print_text
 
-    result = build(args.mechanism, args.pipeline)
+    result = build(args.mechanism, args.pipeline, form=one_form(args.form))
     text = print_text(result.graph)
     if args.output:
         atomic_write(Path(args.output), text)
@@ -148,6 +183,7 @@ def make_parser() -> argparse.ArgumentParser:
     b = sub.add_parser("build", help="form the model, run a pipeline, print the count of each stage")
     b.add_argument("mechanism", help="mechanism file (.toml or .urdf), or a model database (.db)")
     b.add_argument("--pipeline", help=pipeline_help + " (default: zero-one)")
+    b.add_argument("--form", help=FORM_HELP)
     b.add_argument("--report", choices=("text", "json"), default="text")
     b.add_argument("--verify", action="store_true",
                    help="check every output at random configurations before and after each pass")
@@ -155,9 +191,13 @@ def make_parser() -> argparse.ArgumentParser:
                    help="store the final model in SQLite, in the paper's EMOC schema (compiler.store)")
     b.set_defaults(func=cmd_build)
 
-    e = sub.add_parser("eval", help="evaluate H, C and h^G at one configuration")
+    e = sub.add_parser("eval", help="evaluate the model (H, C and h^G, or a form's outputs) at one state")
     e.add_argument("mechanism", help="mechanism file (.toml or .urdf), or a model database (.db)")
     e.add_argument("--q", required=True, help="joint coordinates Q1,...,Qn (rad or m)")
+    e.add_argument("--qd", help="joint velocities, for the forms tau and coriolis")
+    e.add_argument("--qdd", help="joint accelerations, for the form tau")
+    e.add_argument("--sigma", help="the closing reaction R*, M* (6 numbers), for tau of a closed chain")
+    e.add_argument("--form", help=FORM_HELP)
     e.add_argument("--pipeline", help=pipeline_help)
     e.add_argument("--json", action="store_true")
     e.set_defaults(func=cmd_eval)
@@ -165,6 +205,7 @@ def make_parser() -> argparse.ArgumentParser:
     pr = sub.add_parser("print", help="print the model, one expression per line in level order")
     pr.add_argument("mechanism", help="mechanism file (.toml or .urdf), or a model database (.db)")
     pr.add_argument("--pipeline", help=pipeline_help)
+    pr.add_argument("--form", help=FORM_HELP)
     pr.add_argument("-o", "--output", help="write to this file instead of stdout")
     pr.set_defaults(func=cmd_print)
     ps = sub.add_parser("passes", help="list the passes and their options")

@@ -22,10 +22,10 @@ from calcgraph.compiler.pipeline import Pipeline
 from .api import build, is_model_file, load_model, model_name, resolve_pipeline
 
 
-def _run_one(mechanism: str, spec: str, verify: bool) -> dict[str, Any]:
+def _run_one(mechanism: str, spec: str, verify: bool, form: str | None = None) -> dict[str, Any]:
 
     try:
-        result = build(mechanism, spec, verify=verify)
+        result = build(mechanism, spec, form=form, verify=verify)
     except CalcgraphError as exc:
         return {"pipeline": spec, "error": str(exc)}
     c = result.report.final
@@ -78,6 +78,9 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from calcgraph.compiler.errors import InputError
     from calcgraph.compiler.mechanism import load_mechanism
 
+    from .cli import one_form
+
+    form = one_form(args.form)
     if is_model_file(args.mechanism):  # bad input stops here, before any worker starts
         name = model_name(load_model(args.mechanism))
     else:
@@ -90,10 +93,11 @@ def cmd_compare(args: argparse.Namespace) -> int:
         specs = [str(resolve_pipeline(p)) for p in args.pipelines]
     workers = max(1, min(args.jobs or os.cpu_count() or 1, len(specs)))
     if workers == 1:
-        rows = [_run_one(args.mechanism, s, args.verify) for s in specs]
+        rows = [_run_one(args.mechanism, s, args.verify, form) for s in specs]
     else:
         with cf.ProcessPoolExecutor(max_workers=workers) as pool:
-            rows = list(pool.map(_run_one, [args.mechanism] * len(specs), specs, [args.verify] * len(specs)))
+            rows = list(pool.map(_run_one, [args.mechanism] * len(specs), specs, [args.verify] * len(specs),
+                                 [form] * len(specs)))
     rows = rows_sorted(rows)
     if args.json:
         print(json.dumps({"mechanism": name, "rows": rows}, indent=2))
@@ -112,5 +116,6 @@ def add_parser(sub: Any) -> None:
     c.add_argument("--max", type=int, default=24, help="at most this many orderings (default 24)")
     c.add_argument("--jobs", type=int, default=0, help="worker processes (default: one per core)")
     c.add_argument("--verify", action="store_true", help="verify every pass of every pipeline")
+    c.add_argument("--form", help="the model form (default: closed)")
     c.add_argument("--json", action="store_true")
     c.set_defaults(func=cmd_compare)

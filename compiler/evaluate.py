@@ -1,8 +1,10 @@
 """Calculation of the model quantities (section 2.2.3): bottom-up navigation through the levels.
 
 The evaluator walks the live variables in level order and computes each from the values already
-computed, for a whole batch of configurations at once (numpy arrays of shape (N,)). A variable that
-holds an analytical expression is computed from it.
+computed, for a whole batch of states at once (numpy arrays of shape (N,)). A variable that holds an
+analytical expression is computed from it. The inputs are the arrays of the model's kinds of input
+(:data:`compiler.graph.INPUTS`): the coordinates q, and where the model needs them the velocities
+q̇ (``qd``), the accelerations q̈ (``qdd``) and the closing reaction Σ (``sigma``).
 """
 
 from __future__ import annotations
@@ -15,7 +17,10 @@ import numpy as np
 from .errors import InputError
 from .graph import CalculatingGraph, Func, VarType
 
-_OUTPUT = re.compile(r"^(H|C|hG|B|A|At|Bu|Bt|Cq)((?:_\d+)+)$")
+_OUTPUT = re.compile(r"^(H|Cmat|Cq|C|hG|tau|c|B|At|A|Bu|Bt)((?:_\d+)+)$")
+
+NAMES = {Func.COORDINATE: "q", Func.VELOCITY: "qd", Func.ACCELERATION: "qdd", Func.REACTION: "sigma"}
+"""The keyword of each kind of input (its :class:`~compiler.graph.Func` value)."""
 
 
 def parse_output(code: str) -> tuple[str, tuple[int, ...]] | None:
@@ -24,6 +29,13 @@ def parse_output(code: str) -> tuple[str, tuple[int, ...]] | None:
     if not m:
         return None
     return m.group(1), tuple(int(x) - 1 for x in m.group(2)[1:].split("_"))
+
+
+def input_size(graph: CalculatingGraph, func: Func) -> int:
+    """The length of the array of inputs of kind ``func``: the degrees of freedom, or 6 for Σ."""
+    if func is Func.REACTION:
+        return 6
+    return int(graph.meta.get("dof", len(graph.coordinates())))  # type: ignore[arg-type]
 
 
 class Evaluator:
@@ -39,6 +51,8 @@ class Evaluator:
         live = graph.live()
         self.order = graph.in_level_order(live)
         self.outputs = list(graph.outputs)
+        self.kinds = graph.input_kinds(live)
+        """The kinds of input that the outputs need."""
         self.steps = []
         for code in self.order:
             var = graph[code]
@@ -52,8 +66,8 @@ class Evaluator:
                 else:
                     value = float(var.value)
                 self.steps.append((code, "value", value))
-            elif var.func is Func.COORDINATE:
-                self.steps.append((code, "q", var.index))
+            elif var.is_input:
+                self.steps.append((code, "input", (var.func.value, var.index)))
             elif var.func is Func.SIN:
                 self.steps.append((code, "sin", var.arg))
             elif var.func is Func.COS:
@@ -62,10 +76,32 @@ class Evaluator:
                 addends = [(float(a.coef), a.factors) for a in var.formula]
                 self.steps.append((code, "formula", addends))
 
-    def values(self, q: np.ndarray) -> dict[str, np.ndarray]:
-        """Every live variable's value at the configurations ``q`` (shape (n,) or (N, n))."""
+    def _inputs(self, q: np.ndarray, given: Mapping[str, np.ndarray | None]) -> dict[str, np.ndarray]:
         q = np.atleast_2d(np.asarray(q, dtype=float))
-        n_cfg = q.shape[0]
+        arrays = {"q": q}
+        for func in self.kinds:
+            name = NAMES[func]
+            if name == "q":
+                continue
+            value = given.get(name)
+            if value is None:
+                raise InputError(f"the model needs {name} (its outputs depend on it)", key=name)
+            value = np.atleast_2d(np.asarray(value, dtype=float))
+            if value.shape[0] == 1 and q.shape[0] > 1:
+                value = np.broadcast_to(value, (q.shape[0], value.shape[1]))
+            if value.shape[1] != input_size(self.graph, func):
+                raise InputError(f"{name} has {value.shape[1]} entries, the model takes "
+                                 f"{input_size(self.graph, func)}", key=name)
+            if value.shape[0] != q.shape[0]:
+                raise InputError(f"{value.shape[0]} rows of {name} for {q.shape[0]} of q", key=name)
+            arrays[name] = value
+        return arrays
+
+    def values(self, q: np.ndarray, **inputs: np.ndarray | None) -> dict[str, np.ndarray]:
+        """Every live variable's value at the states ``q`` (shape (n,) or (N, n)) and, where the
+        model needs them, ``qd``, ``qdd`` (same shapes) and ``sigma`` ((6,) or (N, 6))."""
+        arrays = self._inputs(q, inputs)
+        n_cfg = arrays["q"].shape[0]
         zeros = np.zeros(n_cfg)
         vals: dict[str, np.ndarray] = {}
         for code, kind, data in self.steps:
@@ -82,49 +118,56 @@ class Evaluator:
                 vals[code] = np.broadcast_to(np.asarray(data.evaluate(vals), dtype=float), (n_cfg,))
             elif kind == "value":
                 vals[code] = np.full(n_cfg, data)
-            elif kind == "q":
-                vals[code] = q[:, data]
+            elif kind == "input":
+                name, index = data
+                arr = arrays.get(name)
+                vals[code] = arr[:, index] if arr is not None else zeros
             elif kind == "sin":
                 vals[code] = np.sin(vals[data])
             else:
                 vals[code] = np.cos(vals[data])
         return vals
 
-    def outputs_at(self, q: np.ndarray) -> dict[str, np.ndarray]:
-        vals = self.values(q)
+    def outputs_at(self, q: np.ndarray, **inputs: np.ndarray | None) -> dict[str, np.ndarray]:
+        vals = self.values(q, **inputs)
         return {c: vals[c] for c in self.outputs}
 
 
+_SHAPES = {"H": ("n", "n"), "C": ("n", "n", "n"), "hG": ("n",), "tau": ("n",), "c": ("n",),
+           "Cmat": ("n", "n"), "B": ("n", 6), "A": (3, 6), "At": (3, 6), "Bu": (3, "u"), "Bt": (3, "u"),
+           "Cq": (3, 3)}
+_SYMMETRIC = {"H": (1, 0), "C": (0, 2, 1)}
+"""The kinds whose outputs hold one of two symmetric halves: the index permutation of the other."""
+
+
 def model_arrays(graph: CalculatingGraph, q: np.ndarray, params: Mapping[str, float] | None = None,
-                 evaluator: Evaluator | None = None) -> dict[str, np.ndarray]:
-    """H (N,n,n, symmetric), C (N,n,n,n; C[:,i,k,l] = C^(i+1)_(k+1)(l+1), both halves), hG (N,n)
-    and, for closed chains, B (N,n,6) of eq. (11) and the matrices of eq. (8) (see
-    :mod:`compiler.closing`): A and At (Ã) (N,3,6), Bu (B) and Bt (B̃) (N,3,n-6), Cq (C) (N,3,3), at
-    the configurations ``q``."""
-    n = int(graph.meta["dof"])  # type: ignore[arg-type]
+                 evaluator: Evaluator | None = None, **inputs: np.ndarray | None) -> dict[str, np.ndarray]:
+    """The model's outputs as arrays at the states ``q`` (and ``qd``, ``qdd``, ``sigma`` where the
+    model needs them), one per kind of output the graph has, in the order the outputs first give
+    each kind:
+
+    * H (N,n,n, symmetric), C (N,n,n,n; C[:,i,k,l] = C^(i+1)_(k+1)(l+1), both halves), hG (N,n);
+    * tau (N,n), c (N,n) = q̇ᵀ C q̇, Cmat (N,n,n), the Coriolis matrix (Cmat q̇ = c);
+    * for closed chains B (N,n,6) of eq. (11) and the matrices of eq. (8) (see
+      :mod:`compiler.forms.closing`): A and At (Ã) (N,3,6), Bu (B) and Bt (B̃) (N,3,n-6), Cq (C)
+      (N,3,3).
+    """
+    n = int(graph.meta.get("dof", len(graph.coordinates())))  # type: ignore[arg-type]
     ev = evaluator or Evaluator(graph, params)
     q2 = np.atleast_2d(np.asarray(q, dtype=float))
-    vals = ev.outputs_at(q2)
+    vals = ev.outputs_at(q2, **inputs)
     N = q2.shape[0]
-    out: dict[str, np.ndarray] = {"H": np.zeros((N, n, n)), "C": np.zeros((N, n, n, n)), "hG": np.zeros((N, n))}
+    size = {"n": n, "u": n - 6}
+    out: dict[str, np.ndarray] = {}
     for code, v in vals.items():
         parsed = parse_output(code)
         if parsed is None:
             continue
         kind, idx = parsed
-        if kind == "H":
-            i, k = idx
-            out["H"][:, i, k] = v
-            out["H"][:, k, i] = v
-        elif kind == "C":
-            i, k, l = idx
-            out["C"][:, i, k, l] = v
-            out["C"][:, i, l, k] = v
-        elif kind == "hG":
-            out["hG"][:, idx[0]] = v
-        else:
-            if kind not in out:
-                cols = {"B": 6, "A": 6, "At": 6, "Bu": n - 6, "Bt": n - 6, "Cq": 3}[kind]
-                out[kind] = np.zeros((N, n if kind == "B" else 3, cols))
-            out[kind][:, idx[0], idx[1]] = v
+        if kind not in out:
+            out[kind] = np.zeros((N, *(size.get(d, d) for d in _SHAPES[kind])))  # type: ignore[misc]
+        out[kind][(slice(None), *idx)] = v
+        if kind in _SYMMETRIC:
+            other = tuple(idx[k] for k in _SYMMETRIC[kind])
+            out[kind][(slice(None), *other)] = v
     return out

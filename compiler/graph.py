@@ -1,8 +1,8 @@
 """The calculating graph (section 3 of the paper).
 
 The nodes are the paper's *variables*: each has a ``code``, a ``type`` (0 constant, 1 mechanism
-parameter, 2 generalised coordinate or its sine/cosine, 3 computed by a formula), a ``value`` and a
-``level``. A type-3 variable Y holds its formula, eqs. (12)-(13),
+parameter, 2 an input, that is a generalised coordinate, velocity, acceleration or reaction, or
+the sine/cosine of an angle, 3 computed by a formula), a ``value`` and a ``level``. A type-3 variable Y holds its formula, eqs. (12)-(13),
 
     Y = Σ_i K_i · Π_j X_j^E_j,   E_j ∈ {1, 2},
 
@@ -44,11 +44,24 @@ class VarType(enum.IntEnum):
 
 
 class Func(str, enum.Enum):
-    """What a type-2 variable is: a generalised coordinate, or the sine or cosine of an angle."""
+    """What a type-2 variable is: an input of the model (a generalised coordinate q_i, a velocity
+    q̇_i, an acceleration q̈_i, or a component of the closing reaction Σ of eq. (10)), or the sine
+    or cosine of an angle. The value of an input is the name of the array it is read from."""
 
     COORDINATE = "q"
+    VELOCITY = "qd"
+    ACCELERATION = "qdd"
+    REACTION = "sigma"
     SIN = "sin"
     COS = "cos"
+
+    @property
+    def is_input(self) -> bool:
+        return self not in (Func.SIN, Func.COS)
+
+
+INPUTS: tuple[Func, ...] = (Func.COORDINATE, Func.VELOCITY, Func.ACCELERATION, Func.REACTION)
+"""The kinds of input, in the order the emitted functions take them."""
 
 
 def _factors(value: Iterable[tuple[str, int]]) -> tuple[tuple[str, int], ...]:
@@ -81,8 +94,9 @@ class Addend:
 class Variable:
     """A node of the calculating graph.
 
-    ``func``/``arg``/``index`` describe type-2 variables: a coordinate (``func`` = q, ``index`` its
-    joint, 0-based) or the sine/cosine of the angle variable ``arg``.
+    ``func``/``arg``/``index`` describe type-2 variables: an input (``func`` = q, qd, qdd or sigma,
+    ``index`` its joint, or its component of Σ, 0-based) or the sine/cosine of the angle variable
+    ``arg``. Only coordinates are angles: a sine or cosine is never taken of another input.
     """
 
     code: str
@@ -102,6 +116,11 @@ class Variable:
     @property
     def is_trig(self) -> bool:
         return self.func in (Func.SIN, Func.COS)
+
+    @property
+    def is_input(self) -> bool:
+        """An input of the model (q, q̇, q̈ or Σ), read from its array."""
+        return self.func is not None and self.func.is_input
 
 
 @attrs.frozen
@@ -175,8 +194,19 @@ class CalculatingGraph:
 
     def coordinates(self) -> list[str]:
         """The generalised coordinates in joint order."""
-        coords = [v for v in self.variables() if v.func is Func.COORDINATE]
-        return [v.code for v in sorted(coords, key=lambda v: v.index)]
+        return self.inputs(Func.COORDINATE)
+
+    def inputs(self, func: Func | None = None) -> list[str]:
+        """The inputs of kind ``func`` in index order (every input, kind by kind, without it)."""
+        kinds = INPUTS if func is None else (Func(func),)
+        found = [v for v in self.variables() if v.func in kinds]
+        return [v.code for v in sorted(found, key=lambda v: (kinds.index(v.func), v.index))]
+
+    def input_kinds(self, codes: Iterable[str] | None = None) -> list[Func]:
+        """The kinds of input among ``codes`` (default: the variables the outputs need), in the
+        order of :data:`INPUTS`."""
+        present = {self[c].func for c in (self.live() if codes is None else codes) if self[c].is_input}
+        return [f for f in INPUTS if f in present]
 
     def dependencies(self, code: str) -> set[str]:
         """What ``code`` is computed from in the model as it stands: the basic quantities of its
@@ -201,15 +231,24 @@ class CalculatingGraph:
         return self._add(Variable(code, VarType.PARAMETER, None if value is None else Fraction(value)))
 
     def add_coordinate(self, code: str, index: int) -> Variable:
-        return self._add(Variable(code, VarType.COORDINATE, func=Func.COORDINATE, index=index))
+        return self.add_input(code, Func.COORDINATE, index)
+
+    def add_input(self, code: str, func: Func | str, index: int) -> Variable:
+        """An input of the model (type 2): q_i, q̇_i, q̈_i (``index`` the joint) or Σ_j."""
+        func = Func(func)
+        if not func.is_input:
+            raise GraphError(f"'{func.value}' is not a kind of input; add_trig makes sines and cosines")
+        return self._add(Variable(code, VarType.COORDINATE, func=func, index=int(index)))
 
     def add_trig(self, func: Func | str, arg: str, code: str) -> Variable:
         """The sine or cosine of the angle variable ``arg``."""
         func = Func(func)
-        if func is Func.COORDINATE:
+        if func.is_input:
             raise GraphError("add_trig takes 'sin' or 'cos'")
         if arg not in self._g:
             raise GraphError(f"the angle '{arg}' of '{code}' does not exist")
+        if self[arg].is_input and self[arg].func is not Func.COORDINATE:
+            raise GraphError(f"'{code}': only coordinates are angles, '{arg}' is a {self[arg].func.name.lower()}")
         var = self._add(Variable(code, VarType.COORDINATE, func=func, arg=arg))
         self._g.add_edge(arg, code, key=ARG)
         return var
@@ -274,11 +313,11 @@ class CalculatingGraph:
         return seen
 
     def prune(self) -> list[str]:
-        """Drop every variable that no output needs (keeping all coordinates). A variable defined by
+        """Drop every variable that no output needs (keeping all inputs). A variable defined by
         an analytical expression loses its old formula when that formula's factors go. Returns the
         removed codes."""
         keep = self.live()
-        removed = [c for c in self._g.nodes if c not in keep and self[c].func is not Func.COORDINATE]
+        removed = [c for c in self._g.nodes if c not in keep and not self[c].is_input]
         gone = set(removed)
         for code in self.analytic:  # a formula superseded by an analytical expression loses
             if code in keep and any(f in gone for f in self._g.predecessors(code)):  # its factors
@@ -382,7 +421,9 @@ class CalculatingGraph:
                 raise GraphError(f"'{code}' of type {int(var.type)} has a formula")
             if var.type == VarType.COORDINATE:
                 if var.func is None:
-                    raise GraphError(f"type-2 variable '{code}' is neither a coordinate nor a sine/cosine")
+                    raise GraphError(f"type-2 variable '{code}' is neither an input nor a sine/cosine")
+                if var.is_input and var.index is None:
+                    raise GraphError(f"input '{code}' has no index")
                 if var.is_trig and (var.arg is None or var.arg not in g):
                     raise GraphError(f"'{code}' is the {var.func.value} of a missing angle '{var.arg}'")
             expected = set()
@@ -402,6 +443,12 @@ class CalculatingGraph:
             actual = {(u, k, d.get("exponent")) for u, _, k, d in g.in_edges(code, keys=True, data=True)}
             if actual != expected:
                 raise GraphError(f"the multiply connections of '{code}' do not match its formula")
+        slots: dict[tuple[Func, int], str] = {}
+        for var in self.variables():
+            if var.is_input:
+                other = slots.setdefault((var.func, var.index), var.code)
+                if other != var.code:
+                    raise GraphError(f"inputs '{other}' and '{var.code}' are both {var.func.value}[{var.index}]")
         if not nx.is_directed_acyclic_graph(g):
             raise GraphError("the calculating graph has a cycle")
         for code, poly in self.analytic.items():

@@ -14,8 +14,8 @@ import numpy as np
 
 from .counting import OpCount, count
 from .errors import GraphError, VerificationError
-from .evaluate import Evaluator
-from .graph import CalculatingGraph
+from .evaluate import NAMES, Evaluator, input_size
+from .graph import INPUTS, CalculatingGraph
 
 
 @attrs.frozen
@@ -91,6 +91,18 @@ def random_configurations(graph: CalculatingGraph, samples: int, seed: int = 0) 
     return rng.uniform(-np.pi, np.pi, size=(samples, n))
 
 
+def random_inputs(graph: CalculatingGraph, samples: int, seed: int = 0) -> dict[str, np.ndarray]:
+    """Random states for every kind of input the graph has: q uniform in (−π, π) (as
+    :func:`random_configurations`), q̇, q̈ and Σ normal with spread 2, keyed as
+    :meth:`Evaluator.values` takes them."""
+    out = {"q": random_configurations(graph, samples, seed)}
+    rng = np.random.default_rng(seed + 1)
+    for func in INPUTS[1:]:
+        if graph.inputs(func):
+            out[NAMES[func]] = rng.normal(0.0, 2.0, size=(samples, input_size(graph, func)))
+    return out
+
+
 def compare_outputs(before: dict[str, np.ndarray], after: dict[str, np.ndarray], rtol: float
                     ) -> tuple[str, float, float] | None:
     """The first output that differs by more than ``rtol`` relative, as (code, before, after)."""
@@ -110,8 +122,9 @@ def compare_outputs(before: dict[str, np.ndarray], after: dict[str, np.ndarray],
 
 
 class Verify:
-    """Evaluates every output at random configurations before and after each pass and stops with
-    an error naming the pass if any output moved by more than ``rtol`` (relative)."""
+    """Evaluates every output at random states (:func:`random_inputs`) before and after each pass
+    and stops with an error naming the pass if any output moved by more than ``rtol``
+    (relative)."""
 
     def __init__(self, samples: int = 16, rtol: float = 1e-9, seed: int = 0,
                  params: dict[str, float] | None = None):
@@ -120,12 +133,12 @@ class Verify:
         self.seed = seed
         self.params = params
         self._before: dict[str, np.ndarray] | None = None
-        self._q: np.ndarray | None = None
+        self._inputs: dict[str, np.ndarray] | None = None
 
     def _values(self, graph: CalculatingGraph) -> dict[str, np.ndarray]:
-        if self._q is None:
-            self._q = random_configurations(graph, self.samples, self.seed)
-        return Evaluator(graph, self.params).outputs_at(self._q)
+        if self._inputs is None:
+            self._inputs = random_inputs(graph, self.samples, self.seed)
+        return Evaluator(graph, self.params).outputs_at(**self._inputs)
 
     def before_pass(self, p: Any, graph: CalculatingGraph) -> None:
         if self._before is None:

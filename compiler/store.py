@@ -3,7 +3,8 @@
 The tables follow the paper's EMOC model:
 
 * ``variable(code, type, var_val, level)``: every variable (plus ``func``/``arg``/``coord`` for
-  type-2 variables); ``var_val`` is an exact rational as text, or NULL for a parameter without a
+  type-2 variables: ``func`` is q, qd, qdd or sigma for an input, whose index is ``coord``, or
+  sin/cos of the angle ``arg``); ``var_val`` is an exact rational as text, or NULL for a parameter without a
   value (symbolic modelling).
 * ``addends(code, ser_num, add_val, kind)``: the weak object *addends* of a variable, specialised
   by ``kind`` into *expadd* (the formulas) and *anaadd* (the analytical expressions).
@@ -116,8 +117,8 @@ def load(path: str | Path) -> CalculatingGraph:
             typ[code] = t
             if t == VarType.FORMULA:
                 g.add_formula(code, [])
-            elif func == Func.COORDINATE.value:
-                g.add_coordinate(code, coord)
+            elif func is not None and Func(func).is_input:
+                g.add_input(code, func, coord)
             elif func in (Func.SIN.value, Func.COS.value):
                 continue  # after its angle exists
             elif t == VarType.PARAMETER:

@@ -3,6 +3,7 @@
 One variable per line, in level order::
 
     q_1 = coordinate(1)
+    qd_1 = velocity(1)          # also acceleration(i) for q̈_i and reaction(j) for Σ_j
     m_2 = parameter(5)          # parameter(?) is a parameter without a value (a symbol)
     k = constant(1/3)
     SQ_1 = sin(q_1)
@@ -21,6 +22,10 @@ from fractions import Fraction
 
 from .errors import InputError
 from .graph import Addend, CalculatingGraph, Func, VarType
+
+INPUT_WORDS = {Func.COORDINATE: "coordinate", Func.VELOCITY: "velocity",
+               Func.ACCELERATION: "acceleration", Func.REACTION: "reaction"}
+"""How the text form writes each kind of input: ``word(index)``, 1-based."""
 from .numbers import format_exact
 from .poly import poly_from_factors
 
@@ -52,7 +57,7 @@ def format_sum(terms: list[tuple[Fraction, list[tuple[str, int]]]]) -> str:
 
 def dump_graph(graph: CalculatingGraph, live_only: bool = False) -> str:
     """The graph as text, in level order (then by code)."""
-    codes = graph.live() | set(graph.coordinates()) if live_only else None
+    codes = graph.live() | set(graph.inputs()) if live_only else None
     lines = []
     for code in graph.in_level_order(codes):
         var = graph[code]
@@ -61,8 +66,8 @@ def dump_graph(graph: CalculatingGraph, live_only: bool = False) -> str:
             names = poly.ring.names  # type: ignore[attr-defined]
             terms = [(c, [(names[i], e) for i, e in enumerate(m) if e]) for m, c in poly.terms()]  # type: ignore
             lines.append(f"{code} := {format_sum(terms)}")
-        elif var.func is Func.COORDINATE:
-            lines.append(f"{code} = coordinate({var.index + 1})")
+        elif var.is_input:
+            lines.append(f"{code} = {INPUT_WORDS[var.func]}({var.index + 1})")
         elif var.is_trig:
             lines.append(f"{code} = {var.func.value}({var.arg})")
         elif var.type == VarType.PARAMETER:
@@ -75,6 +80,9 @@ def dump_graph(graph: CalculatingGraph, live_only: bool = False) -> str:
     if graph.selection is not None:
         lines.append("selected " + ", ".join(graph.selection.starting_set))
     return "\n".join(lines) + "\n"
+
+
+_INPUT_OF = {w: f for f, w in INPUT_WORDS.items()}
 
 
 def _number(text: str, where: str) -> Fraction:
@@ -136,11 +144,13 @@ def parse_graph(text: str, where: str = "<graph>") -> CalculatingGraph:
             analytic.append((code, parse_sum(rhs, where)))
             continue
         code, rhs = (s.strip() for s in line.split("=", 1))
-        m = re.fullmatch(r"(coordinate|parameter|constant|sin|cos)\((.*)\)", rhs)
+        m = re.fullmatch(r"(coordinate|velocity|acceleration|reaction|parameter|constant|sin|cos)\((.*)\)", rhs)
         if m:
             kind, arg = m.groups()
-            if kind == "coordinate":
-                g.add_coordinate(code, int(arg) - 1)
+            if kind in _INPUT_OF:
+                if not arg.strip().isdigit() or int(arg) < 1:
+                    raise InputError(f"'{code}': {kind}({arg}) needs an index 1, 2, ...", file=where)
+                g.add_input(code, _INPUT_OF[kind], int(arg) - 1)
             elif kind == "parameter":
                 g.add_parameter(code, None if arg.strip() == "?" else _number(arg, where))
             elif kind == "constant":

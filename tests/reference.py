@@ -77,6 +77,19 @@ class PinocchioReference:
     def rnea(self, q, qd, qdd) -> np.ndarray:
         return self._to_file_vec(pin.rnea(self.model, self.data, self._to_pin(q), self._to_pin(qd), self._to_pin(qdd)))
 
+    def _to_file_mat(self, M_pin: np.ndarray) -> np.ndarray:
+        out = np.zeros((self.n, self.n))
+        out[np.ix_(self.perm, self.perm)] = M_pin
+        return out
+
+    def coriolis_matrix(self, q, qd) -> np.ndarray:
+        """Pinocchio's ``computeCoriolisMatrix``: C(q, q̇) with C q̇ = c and Ḣ − 2C skew."""
+        return self._to_file_mat(pin.computeCoriolisMatrix(self.model, self.data, self._to_pin(q), self._to_pin(qd)))
+
+    def nle(self, q, qd) -> np.ndarray:
+        """Pinocchio's ``nonLinearEffects``: c(q, q̇) + h^G(q)."""
+        return self._to_file_vec(pin.nonLinearEffects(self.model, self.data, self._to_pin(q), self._to_pin(qd)))
+
     def C(self, q: np.ndarray) -> np.ndarray:
         """C[i,k,l] = C^i_kl by polarising RNEA with zero gravity and zero acceleration."""
         n = self.n
@@ -96,6 +109,23 @@ class PinocchioReference:
         finally:
             self.model.gravity.linear = g
         return C
+
+
+class PinocchioUrdfReference(PinocchioReference):
+    """The same quantities from ``pinocchio.buildModelFromUrdf`` of the URDF file itself, its
+    joints matched to the mechanism's by name (robots without continuous joints)."""
+
+    def __init__(self, path, mech: Mechanism):
+        self.mech = mech
+        self.model = pin.buildModelFromUrdf(str(path))
+        self.model.gravity.linear = _f(mech.gravity)
+        self.data = self.model.createData()
+        self.n = mech.n
+        if self.model.nq != mech.n or self.model.nv != mech.n:
+            raise ValueError(f"{path}: continuous joints are not handled here")
+        index = {self.model.names[j]: self.model.joints[j].idx_v for j in range(1, self.model.njoints)}
+        at = {index[jt.name]: i for i, jt in enumerate(mech.joints)}
+        self.perm = np.array([at[t] for t in range(mech.n)])  # pin index t -> file index
 
 
 def assert_matches_pinocchio(graph, mech: Mechanism, samples: int = 50, seed: int = 0,

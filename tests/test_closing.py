@@ -20,10 +20,10 @@ import pinocchio as pin
 import pytest
 
 from calcgraph.cli import main
-from calcgraph.compiler.closing import loop_sets
+from calcgraph.compiler.forms.closing import loop_sets
 from calcgraph.compiler.errors import InputError
 from calcgraph.compiler.evaluate import Evaluator, model_arrays
-from calcgraph.compiler.forming import form_model
+from calcgraph.compiler.forms import form_model
 from calcgraph.compiler.mechanism import BASE, LoopClosure, load_mechanism, loop_chain
 from calcgraph.compiler.numbers import rotation_from_quaternion
 from mechanisms import random_mechanism, vector

@@ -14,7 +14,7 @@ import xml.etree.ElementTree as ET
 import pytest
 
 from calcgraph.compiler.errors import CalcgraphError, InputError
-from calcgraph.compiler.forming import form_model
+from calcgraph.compiler.forms import form_model
 from calcgraph.compiler.mechanism import mechanism_from_dict
 from calcgraph.compiler.urdf import load_urdf
 from conftest import ROOT

@@ -8,7 +8,7 @@ from hypothesis import given, settings
 
 from calcgraph.compiler import store
 from calcgraph.compiler.errors import GraphError
-from calcgraph.compiler.forming import form_model
+from calcgraph.compiler.forms import form_model
 from calcgraph.compiler.graph import Addend, CalculatingGraph, VarType
 from calcgraph.compiler.mechanism import load_mechanism
 from calcgraph.compiler.poly import poly_from_factors

@@ -1,4 +1,4 @@
-"""Model forming (section 2.2.1): the Newton-Euler closed-form model as a calculating graph.
+"""The form ``closed`` (section 2.2.1): the Newton-Euler closed-form model as a calculating graph.
 
 The model is P = H q̈ + q̇ᵀ C q̇ + h^G (eq. (1)), with H, C and h^G from eqs. (2)-(4), summed over
 the series of "+" joints of each link for branching mechanisms (eqs. (5)-(6)). The graph is built
@@ -33,8 +33,9 @@ from __future__ import annotations
 from fractions import Fraction
 from typing import Iterable, Sequence
 
-from .graph import Addend, CalculatingGraph, Func
-from .mechanism import BASE, Mechanism
+from ..graph import Addend, CalculatingGraph, Func
+from ..mechanism import BASE, Mechanism
+from . import register
 
 Term = tuple[Fraction | int, Sequence[str]]
 
@@ -273,9 +274,11 @@ class _Former:
         return self.g
 
 
-def form_model(mech: Mechanism) -> CalculatingGraph:
+@register("closed", "H, the Christoffel symbols C and h^G of the Newton-Euler closed form (and B)",
+          gives=("H", "C", "hG"), closed_chain=("B",))
+def form_closed(mech: Mechanism) -> CalculatingGraph:
     """Form the complete starting calculating graph of H, C and h^G for ``mech``, and of B and the
-    matrices of eq. (8) when it has a closed chain (:mod:`compiler.closing`)."""
+    matrices of eq. (8) when it has a closed chain (:mod:`compiler.forms.closing`)."""
     graph = _Former(mech).run()
     if mech.loops:
         from .closing import add_closure

@@ -6,7 +6,7 @@ closed. The joints of the loop (:func:`compiler.mechanism.loop_chain`, in the or
 chain from o to m) split into the supplementary set S, the last six, and the basic set u, every
 other joint of the mechanism (joints outside the loop have zero columns), in joint order.
 
-Notation, added to that of :mod:`compiler.forming` (vectors in the base frame):
+Notation, added to that of :mod:`compiler.forms.closed` (vectors in the base frame):
 
 * ``dE`` = Q_m·p: from the CoM of m to the closing point ρ (origin of Q); ``dO`` likewise for ρ'.
 * ``rQ_i`` = joint_i − ρ: from the closing point to joint i, the r_mi of eqs. (7)-(8); for a joint
@@ -41,9 +41,9 @@ from __future__ import annotations
 
 from typing import Iterable
 
-from .forming import _CROSS, Term, _addend
-from .graph import CalculatingGraph
-from .mechanism import BASE, LoopClosure, Mechanism, loop_chain
+from .closed import _CROSS, Term, _addend
+from ..graph import CalculatingGraph
+from ..mechanism import BASE, LoopClosure, Mechanism, loop_chain
 
 SUPPLEMENTARY = 6
 """The size of the supplementary set S: closing a chain removes six degrees of freedom."""
@@ -59,7 +59,7 @@ def loop_sets(mech: Mechanism, loop: LoopClosure) -> tuple[list[int], list[int]]
 
 
 class _Closer:
-    """Adds the closing quantities of one loop to the starting graph formed by forming.py."""
+    """Adds the closing quantities of one loop to the starting graph formed by closed.py."""
 
     def __init__(self, graph: CalculatingGraph, mech: Mechanism, loop: LoopClosure):
         self.g, self.m, self.loop = graph, mech, loop
@@ -152,6 +152,48 @@ class _Closer:
 
 def add_closure(graph: CalculatingGraph, mech: Mechanism) -> None:
     """Add B (eq. (11)) and A, Ã, B, B̃, C (eq. (8)) of the mechanism's closed chain to ``graph``,
-    the starting graph that :func:`compiler.forming.form_model` formed for its open chain."""
+    the starting graph that :func:`compiler.forms.closed.form_closed` formed for its open chain."""
     for loop in mech.loops:
         _Closer(graph, mech, loop).run()
+
+
+def reaction_wrenches(lf) -> dict[int, tuple[list, list]]:
+    """For the form ``tau`` (:mod:`.tau`): the closing reaction Σ (inputs ``sigma_1..6``: R* then
+    M*, in Q' components, M* about the closing point) as external wrenches in link frames, for the
+    backward recursion of the Newton-Euler algorithm: −Σ on the end link m (it is what the closing
+    link exerts there, which the drives need not supply) and +Σ on the link o it closes onto.
+    Returned as {link: (force terms, moment terms about its frame's origin)}.
+
+    Σ is carried from Q' (the rows of ``on_axes`` in o's frame) to m's frame along the loop's joints
+    (:func:`compiler.mechanism.loop_chain`): up from o to the links both sides share, then down to
+    m; codes ``ZF``/``ZM`` in o's frame and ``ZF_i``/``ZM_i`` in frame i on the way."""
+    from ..graph import Func
+    from .links import cross, matvec, plus, terms_of
+
+    out: dict[int, tuple[list, list]] = {}
+
+    def act(link: int, force: list, moment: list) -> None:
+        if link in out:  # a link in several loops takes every wrench
+            force, moment = plus(out[link][0], force), plus(out[link][1], moment)
+        out[link] = (force, moment)
+
+    for loop in lf.m.loops:
+        g, P = lf.g, lf.params
+        sigma = []
+        for j in range(6):
+            g.add_input(f"sigma_{j + 1}", Func.REACTION, j)
+            sigma.append(f"sigma_{j + 1}")
+        axes = P.matrix("laO", loop.other_axes)
+        axes_t = [[axes[l][k] for l in range(3)] for k in range(3)]  # Q' components -> o's frame
+        F = lf.vector("ZF", matvec(axes_t, sigma[:3]))
+        M = lf.vector("ZM", matvec(axes_t, sigma[3:]))
+        if loop.other != BASE:
+            arm = lf.vector("ZrO", plus(terms_of(P.vector("lpO", loop.other_point)),
+                                        terms_of(lf.rl[loop.other], -1)))
+            act(loop.other, terms_of(F), plus(terms_of(M), cross(arm, F)))
+        for j, side in loop_chain(lf.m, loop):
+            step = lf.up if side < 0 else lf.down
+            F, M = lf.vector(f"ZF_{j + 1}", step(j, F)), lf.vector(f"ZM_{j + 1}", step(j, M))
+        arm = lf.vector("ZrE", plus(terms_of(P.vector("lpE", loop.point)), terms_of(lf.rl[loop.end], -1)))
+        act(loop.end, terms_of(F, -1), plus(terms_of(M, -1), cross(arm, F, -1)))
+    return out

@@ -1,0 +1,103 @@
+"""Model forms: the paper's "method for model generation", the interface between the mechanism and
+the calculating graph (section 2.1, Figure 2).
+
+A *form* builds the starting calculating graph of one model of a mechanism. It knows no pass and no
+printer: every pass, ``--verify``, the store and the report apply to the graph of every form. Each
+form is registered once here, under its name, with the kinds of output it gives:
+
+========== ======================================================= ============================
+form       what its graph computes                                  outputs (inputs)
+========== ======================================================= ============================
+closed     H, the Christoffel symbols C and h^G of                  ``H_i_k``, ``C_i_k_l``,
+           P = H q̈ + q̇ᵀ C q̇ + h^G (eqs. (1)-(6)), and B of eq.     ``hG_i``, ``B_i_j`` (q)
+           (11) for a closed chain (:mod:`.closed`, :mod:`.closing`)
+tau        inverse dynamics τ(q, q̇, q̈) by the recursive            ``tau_i`` (q, qd, qdd; sigma
+           Newton-Euler algorithm in link frames, + BΣ for a closed  for a closed chain)
+           chain (:mod:`.tau`)
+inertia    H(q) by composite rigid bodies in link frames (:mod:`.inertia`) ``H_i_k`` (q)
+gravity    h^G(q) from the composite first moments (:mod:`.gravity`) ``hG_i`` (q)
+coriolis   c = q̇ᵀ C q̇ and the Coriolis matrix Cmat(q, q̇)            ``c_i``, ``Cmat_i_k``
+           (:mod:`.coriolis`)                                        (q, qd)
+========== ======================================================= ============================
+
+Forms that come later fit the same interface: forward dynamics is a form whose graph takes τ as an
+input (a new kind of :class:`~compiler.graph.Func`) and gives q̈; derivatives for optimal control are
+*transformations*, functions from a form's graph to a new graph (∂τ/∂q, ∂τ/∂q̇, ...), registered
+beside the forms with the kinds of output they give. Neither needs a change here.
+"""
+
+from __future__ import annotations
+
+from typing import Callable, Iterable
+
+import attrs
+
+from ..errors import InputError
+from ..graph import CalculatingGraph
+from ..mechanism import Mechanism
+
+Former = Callable[[Mechanism], CalculatingGraph]
+
+
+@attrs.frozen
+class Form:
+    """One method for model generation: its ``name``, a one-line ``summary``, the kinds of output
+    its graph gives (``gives``, plus ``closed_chain`` for a mechanism with a loop) and its former."""
+
+    name: str
+    summary: str
+    gives: tuple[str, ...]
+    former: Former = attrs.field(repr=False)
+    closed_chain: tuple[str, ...] = ()
+
+    def outputs(self, mech: Mechanism | None = None) -> tuple[str, ...]:
+        """The kinds of output of this form's graph for ``mech``."""
+        if mech is not None and mech.loops:
+            return self.gives + self.closed_chain
+        return self.gives
+
+    def form(self, mech: Mechanism) -> CalculatingGraph:
+        """The starting calculating graph of ``mech``, with ``meta["form"]`` naming this form."""
+        graph = self.former(mech)
+        graph.meta["form"] = self.name
+        return graph
+
+
+FORMS: dict[str, Form] = {}
+"""Every registered form, by name."""
+
+DEFAULT_FORM = "closed"
+
+
+def register(name: str, summary: str, gives: Iterable[str], closed_chain: Iterable[str] = ()
+             ) -> Callable[[Former], Former]:
+    """Register a former (a function Mechanism → CalculatingGraph) as the form ``name``."""
+
+    def wrap(former: Former) -> Former:
+        if name in FORMS:
+            raise ValueError(f"form '{name}' is registered twice")
+        FORMS[name] = Form(name, summary, tuple(gives), former, tuple(closed_chain))
+        return former
+
+    return wrap
+
+
+def get_form(name: str, where: str = "--form") -> Form:
+    """The form called ``name``; an unknown name is an input error that lists the known ones."""
+    try:
+        return FORMS[name]
+    except KeyError:
+        raise InputError(f"unknown form '{name}' (known: {', '.join(FORMS)})", file=where) from None
+
+
+def form_model(mech: Mechanism, form: str = DEFAULT_FORM) -> CalculatingGraph:
+    """Form the starting calculating graph of ``mech`` by the form ``form`` (default: closed)."""
+    return get_form(form).form(mech)
+
+
+def form_of(graph: CalculatingGraph) -> str:
+    """The name of the form that made ``graph`` (a graph stored before forms existed is closed)."""
+    return str(graph.meta.get("form", DEFAULT_FORM))
+
+
+from . import closed, tau, inertia, gravity, coriolis  # noqa: E402,F401,I001  (they register themselves, in this order)

@@ -1,0 +1,207 @@
+"""What the recursive forms share: the mechanism in link frames, as formulas of its parameters.
+
+Link i's frame moves with link i. Its origin O_i is joint i's point (for a prismatic joint, that
+point slid by q_i along the axis), and its axes are Q_i = Q_p·A0_i·Rot(e_i, q_i), where A0_i is
+the constant rotation of the mechanism (``rpy``, quarter turns exact) and e_i the joint's axis in
+the link's frame. With e_i a coordinate axis and A0_i a signed permutation, as in most robot files,
+the entries of R_i = A0_i·Rot(e_i, q_i) are ±cos q_i, ±sin q_i, 0 and 1 once ``zero-one`` has
+folded the numbers: rotating a vector from one link frame to the next costs 4 multiplications and
+2 additions, and rotations are never multiplied along the chain. Every quantity of link i is
+written in link i's frame.
+
+Codes (i a joint, 1-based; k, l components 1..3):
+
+* inputs ``q_i`` (``SQ_i``, ``CQ_i`` for a revolute joint), ``qd_i``, ``qdd_i``;
+* parameters (:mod:`.parameters`): ``el_i_k`` the axis, ``A0_i_k_l``, ``pl_i_k`` (from the parent's
+  CoM to the joint, in the parent's frame), ``rl_i_k`` (from the link's CoM to the joint), ``m_i``,
+  ``J_i_k_l`` (about the CoM), ``g_k``;
+* ``Rot_i_k_l`` (Rodrigues) and ``R_i_k_l`` = (A0_i·Rot_i)_kl: parent-frame components of link i's
+  axes, so that v_parent = R_i·v_i;
+* ``d0_i_k`` = pl_i − rl_p: O_i − O_p at q_i = 0, in the parent's frame (pl_i for a root joint);
+  ``ea_i_k`` = A0_i·e_i and ``P_i_k`` = d0_i + q_i·ea_i for a prismatic joint;
+* the inertial parameters about O_i (the standard parameters that make τ linear in them):
+  ``h_i_k`` = m_i·c_i with c_i = −rl_i the CoM, and ``IO_i_k_l`` = J_i + m_i(|c_i|²·1 − c_i c_iᵀ)
+  (k ≤ l).
+
+Numbers enter only through :class:`~compiler.forms.parameters.Parameters`, so with a symbol for a
+mass or a length these stay formulas of symbols.
+"""
+
+from __future__ import annotations
+
+from fractions import Fraction
+from typing import Iterable, Sequence
+
+from ..graph import CalculatingGraph, Func
+from ..mechanism import BASE, Mechanism
+from .closed import _CROSS, Term, _addend
+from .parameters import Parameters
+
+Vec = list  # three component codes, None for a component that is zero by construction
+Terms = list  # the addends of one formula, as (coefficient, factors)
+
+
+def cross(a: Sequence[str | None], b: Sequence[str | None], coef: Fraction | int = 1) -> list[Terms]:
+    """The terms of coef·(a × b)."""
+    out: list[Terms] = []
+    for y, z in _CROSS:
+        t: Terms = []
+        if a[y] is not None and b[z] is not None:
+            t.append((coef, [a[y], b[z]]))
+        if a[z] is not None and b[y] is not None:
+            t.append((-coef, [a[z], b[y]]))
+        out.append(t)
+    return out
+
+
+def matvec(M: Sequence[Sequence[str | None]], v: Sequence[str | None]) -> list[Terms]:
+    """The terms of M·v."""
+    return [[(1, [M[k][l], v[l]]) for l in range(3) if M[k][l] is not None and v[l] is not None]
+            for k in range(3)]
+
+
+def dot(a: Sequence[str | None], b: Sequence[str | None], coef: Fraction | int = 1) -> Terms:
+    return [(coef, [x, y]) for x, y in zip(a, b) if x is not None and y is not None]
+
+
+def times(factors: Iterable[str], comps: Sequence[Terms]) -> list[Terms]:
+    """Each term of ``comps`` multiplied by the variables ``factors``."""
+    fs = list(factors)
+    return [[(c, [*fs, *f]) for c, f in t] for t in comps]
+
+
+def plus(*parts: Sequence[Terms]) -> list[Terms]:
+    """Componentwise sums of term vectors."""
+    return [[t for p in parts for t in p[k]] for k in range(3)]
+
+
+def terms_of(v: Sequence[str | None], coef: Fraction | int = 1) -> list[Terms]:
+    """A vector of codes as terms."""
+    return [[(coef, [x])] if x is not None else [] for x in v]
+
+
+class LinkFrames:
+    """Builds the shared part of a recursive form's graph: inputs, parameters, the joint
+    transforms and the inertial parameters in link frames (see the module's docstring)."""
+
+    def __init__(self, mech: Mechanism, velocity: bool = False, acceleration: bool = False):
+        self.m = mech
+        self.n = mech.n
+        self.g = CalculatingGraph(mech.name)
+        self.params = Parameters(self.g)
+        self.rev = [jt.revolute for jt in mech.joints]
+        self.parent = [jt.parent for jt in mech.joints]
+        self.children = [mech.children(i) for i in range(mech.n)]
+        self._inputs(velocity, acceleration)
+        self._numbers()
+        self._geometry()
+        self._inertials()
+        self.g.meta.update(dof=mech.n, mechanism=mech.name, joints=[jt.name for jt in mech.joints],
+                           revolute=list(self.rev))
+
+    # -- building ----------------------------------------------------------------------------------
+    def formula(self, code: str, terms: Iterable[Term]) -> str:
+        self.g.add_formula(code, [_addend(c, f) for c, f in terms])
+        return code
+
+    def vector(self, prefix: str, comps: Sequence[Terms], keep: bool = False) -> Vec:
+        """``prefix_1..3`` from the terms of each component; a component without terms is None
+        (zero by construction), unless ``keep``."""
+        return [self.formula(f"{prefix}_{k + 1}", t) if t or keep else None for k, t in enumerate(comps)]
+
+    def run_outputs(self, codes: list[str]) -> CalculatingGraph:
+        self.g.outputs = codes
+        self.g.relevel()
+        return self.g
+
+    # -- inputs and numbers ------------------------------------------------------------------------
+    def _inputs(self, velocity: bool, acceleration: bool) -> None:
+        g = self.g
+        for i in range(1, self.n + 1):
+            g.add_coordinate(f"q_{i}", i - 1)
+            if self.rev[i - 1]:
+                g.add_trig(Func.SIN, f"q_{i}", f"SQ_{i}")
+                g.add_trig(Func.COS, f"q_{i}", f"CQ_{i}")
+        for i in range(1, self.n + 1):
+            if velocity:
+                g.add_input(f"qd_{i}", Func.VELOCITY, i - 1)
+            if acceleration:
+                g.add_input(f"qdd_{i}", Func.ACCELERATION, i - 1)
+
+    def _numbers(self) -> None:
+        P = self.params
+        self.gravity = P.vector("g", self.m.gravity)
+        self.el, self.A0, self.pl, self.rl, self.mass, self.J = [], [], [], [], [], []
+        for i, jt in enumerate(self.m.joints, start=1):
+            self.el.append(P.vector(f"el_{i}", jt.axis))
+            self.A0.append(P.matrix(f"A0_{i}", jt.rotation))
+            self.pl.append(P.vector(f"pl_{i}", jt.from_parent))
+            self.rl.append(P.vector(f"rl_{i}", jt.to_joint))
+            self.mass.append(P.number(f"m_{i}", jt.mass))
+            self.J.append(P.matrix(f"J_{i}", jt.inertia, symmetric=True))
+
+    def _geometry(self) -> None:
+        """Rot_i, R_i = A0_i·Rot_i, and the offsets d_i of O_i from O_p in the parent's frame."""
+        self.R: list[list[list[str]]] = []
+        self.d: list[Vec] = []
+        for i0 in range(self.n):
+            i = i0 + 1
+            e, A0 = self.el[i0], self.A0[i0]
+            if self.rev[i0]:
+                s, c = f"SQ_{i}", f"CQ_{i}"
+                rot = [[""] * 3 for _ in range(3)]
+                for k in range(3):
+                    for l in range(3):
+                        terms: Terms = [(1, [e[k], e[l]]), (-1, [c, e[k], e[l]])]
+                        if k == l:
+                            terms.append((1, [c]))
+                        else:  # [e]x_kl
+                            mth = 3 - k - l
+                            terms.append((1 if (k, l) in ((1, 0), (2, 1), (0, 2)) else -1, [s, e[mth]]))
+                        rot[k][l] = self.formula(f"Rot_{i}_{k + 1}_{l + 1}", terms)
+                self.R.append([[self.formula(f"R_{i}_{k + 1}_{l + 1}", [(1, [A0[k][m], rot[m][l]]) for m in range(3)])
+                                for l in range(3)] for k in range(3)])
+            else:
+                self.R.append(A0)
+            p = self.parent[i0]
+            d0 = [[(1, [self.pl[i0][k]])] + ([(-1, [self.rl[p][k]])] if p != BASE else []) for k in range(3)]
+            d = self.vector(f"d0_{i}", d0)
+            if not self.rev[i0]:
+                ea = self.vector(f"ea_{i}", matvec(A0, e))
+                d = self.vector(f"P_{i}", plus(terms_of(d), times([f"q_{i}"], terms_of(ea))))
+            self.d.append(d)
+
+    def _inertials(self) -> None:
+        """h_i = m_i·c_i and I_O,i about O_i, with c_i = −rl_i (Steiner)."""
+        self.h: list[Vec] = []
+        self.IO: list[list[str]] = []
+        for i0 in range(self.n):
+            i, m, r, J = i0 + 1, self.mass[i0], self.rl[i0], self.J[i0]
+            self.h.append(self.vector(f"h_{i}", [[(-1, [m, r[k]])] for k in range(3)]))
+            IO = [[""] * 3 for _ in range(3)]
+            for k in range(3):
+                for l in range(k, 3):
+                    terms: Terms = [(1, [J[k][l]]), (-1, [m, r[k], r[l]])]
+                    if k == l:
+                        terms += [(1, [m, r[t], r[t]]) for t in range(3)]
+                    IO[k][l] = IO[l][k] = self.formula(f"IO_{i}_{k + 1}_{l + 1}", terms)
+            self.IO.append(IO)
+
+    # -- rotations -----------------------------------------------------------------------------------
+    def up(self, i0: int, v: Sequence[str | None]) -> list[Terms]:
+        """R_i·v: a vector of link i's frame in its parent's frame."""
+        return matvec(self.R[i0], v)
+
+    def down(self, i0: int, v: Sequence[str | None]) -> list[Terms]:
+        """R_iᵀ·v: a vector of the parent's frame in link i's frame."""
+        Rt = [[self.R[i0][l][k] for l in range(3)] for k in range(3)]
+        return matvec(Rt, v)
+
+    def subtree(self, i0: int) -> list[int]:
+        """Joint i0 and every joint below it, parents first."""
+        out, stack = [], [i0]
+        while stack:
+            j = stack.pop()
+            out.append(j)
+            stack.extend(reversed(self.children[j]))
+        return sorted(out)

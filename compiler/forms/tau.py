@@ -1,0 +1,164 @@
+"""The form ``tau``: inverse dynamics τ(q, q̇, q̈) by the recursive Newton-Euler algorithm in link
+frames (:mod:`.links`), customised the way SYMORO's generator does: with the numbers known,
+``zero-one`` drops the zero terms of each link's geometry and inertia.
+
+Forward recursion, from the base (ω_0 = α_0 = 0, and the base's acceleration a_0 = −g so that
+gravity needs no term of its own), for link i with parent p, all in link i's frame:
+
+* ``wp_i`` = R_iᵀ ω_p, ω_i (``w_i``) = wp_i + q̇_i e_i (revolute; wp_i for prismatic);
+* ``dwp_i`` = R_iᵀ α_p, α_i (``dw_i``) = dwp_i + q̈_i e_i + q̇_i (wp_i × e_i) (revolute);
+* ``U_i`` = [ω_i]ײ + [α_i]× (``ww_i_k_l`` = ω_k ω_l and ``wq_i_k`` = ω_k² shared by its
+  entries), so that α × r + ω × (ω × r) = U r for any r fixed on the link;
+* ``ap_i`` = a_p + U_p d_i, the acceleration of O_i in the parent's frame, and
+  a_i (``a_i``) = R_iᵀ ap_i (+ q̈_i e_i + 2 q̇_i (ω_i × e_i) for a prismatic joint);
+
+the body's force and moment about O_i (``F_i``, ``N_i``), with h_i = m_i c_i and I_O,i:
+
+* F_i = m_i a_i + U_i h_i,   N_i = I_O,i α_i + ω_i × (I_O,i ω_i) + h_i × a_i  (``Iw_i`` = I_O,i ω_i);
+
+backward recursion, from the leaves: f_i = F_i + Σ_c ``fp_c``, n_i = N_i + Σ_c ``np_c`` with
+fp_c = R_c f_c and np_c = R_c n_c + d_c × fp_c; and τ_i = e_i · n_i (revolute) or e_i · f_i
+(prismatic), the outputs ``tau_i``. Only what τ needs survives ``zero-one``'s pruning.
+
+For a closed chain (:mod:`.closing`), the reaction Σ = (R*, M*) that the closing link exerts on the
+end link is an input (``sigma_1..6``, Q' components, the moment about the closing point) and
+τ = RNEA(q, q̇, q̈) + BΣ (eq. (11)): the wrench acts on the end link m and its opposite on the link
+o it closes onto, so that the drives supply JᵀΣ less.
+"""
+
+from __future__ import annotations
+
+from ..graph import CalculatingGraph
+from ..mechanism import BASE, Mechanism
+from . import register
+from .links import LinkFrames, Terms, Vec, cross, dot, matvec, plus, terms_of, times
+
+
+class Rnea:
+    """The recursive Newton-Euler algorithm over a :class:`LinkFrames` graph. Without
+    ``acceleration`` q̈ = 0, without ``gravity`` g = 0 (``coriolis`` uses it for c = q̇ᵀ C q̇)."""
+
+    def __init__(self, lf: LinkFrames, acceleration: bool = True, gravity: bool = True):
+        self.lf = lf
+        self.acceleration = acceleration
+        self.gravity = gravity
+
+    def forward(self) -> None:
+        lf = self.lf
+        n = lf.n
+        self.w: list[Vec] = [None] * n  # type: ignore[list-item]
+        self.wp: list[Vec] = [None] * n  # type: ignore[list-item]
+        self.dw: list[Vec] = [None] * n  # type: ignore[list-item]
+        self.U: list[list[list[str | None]]] = [None] * n  # type: ignore[list-item]
+        self.a: list[Vec] = [None] * n  # type: ignore[list-item]
+        zero: Vec = [None, None, None]
+        base_a = lf.vector("a0", [[(-1, [g])] for g in lf.gravity]) if self.gravity else zero
+        for i0 in range(n):
+            i, p = i0 + 1, lf.parent[i0]
+            e = lf.el[i0]
+            w_p = zero if p == BASE else self.w[p]
+            dw_p = zero if p == BASE else self.dw[p]
+            wp = lf.vector(f"wp_{i}", lf.down(i0, w_p))
+            dwp = lf.vector(f"dwp_{i}", lf.down(i0, dw_p))
+            if lf.rev[i0]:
+                w = lf.vector(f"w_{i}", plus(terms_of(wp), times([f"qd_{i}"], terms_of(e))))
+                dw_terms = plus(terms_of(dwp), times([f"qd_{i}"], cross(wp, e)))
+                if self.acceleration:
+                    dw_terms = plus(dw_terms, times([f"qdd_{i}"], terms_of(e)))
+                dw = lf.vector(f"dw_{i}", dw_terms)
+            else:
+                w, dw = wp, dwp
+            self.w[i0], self.wp[i0], self.dw[i0] = w, wp, dw
+            self.U[i0] = self.u_matrix(i, w, dw)
+            a_p = base_a if p == BASE else self.a[p]
+            U_p = [[None] * 3 for _ in range(3)] if p == BASE else self.U[p]
+            ap = lf.vector(f"ap_{i}", plus(terms_of(a_p), matvec(U_p, lf.d[i0])))
+            a_terms = lf.down(i0, ap)
+            if not lf.rev[i0]:
+                a_terms = plus(a_terms, times([f"qd_{i}"], cross(w, e, 2)))
+                if self.acceleration:
+                    a_terms = plus(a_terms, times([f"qdd_{i}"], terms_of(e)))
+            self.a[i0] = lf.vector(f"a_{i}", a_terms)
+
+    def u_matrix(self, i: int, w: Vec, dw: Vec) -> list[list[str | None]]:
+        """U = [ω]ײ + [α]×: U_kk = −(ω_l² + ω_m²), U_kl = ω_k ω_l ∓ α_m."""
+        lf = self.lf
+        wq = [lf.formula(f"wq_{i}_{k + 1}", [(1, [w[k], w[k]])]) if w[k] else None for k in range(3)]
+        ww = {}
+        for k in range(3):
+            for l in range(k + 1, 3):
+                if w[k] and w[l]:
+                    ww[k, l] = ww[l, k] = lf.formula(f"ww_{i}_{k + 1}_{l + 1}", [(1, [w[k], w[l]])])
+        U: list[list[str | None]] = [[None] * 3 for _ in range(3)]
+        for k in range(3):
+            for l in range(3):
+                if k == l:
+                    terms: Terms = [(-1, [wq[t]]) for t in range(3) if t != k and wq[t]]
+                else:
+                    m = 3 - k - l
+                    sign = 1 if (k, l) in ((1, 0), (2, 1), (0, 2)) else -1  # [α]× = (0,-α3,α2; α3,0,-α1; ...)
+                    terms = ([(1, [ww[k, l]])] if (k, l) in ww else []) + ([(sign, [dw[m]])] if dw[m] else [])
+                U[k][l] = lf.formula(f"U_{i}_{k + 1}_{l + 1}", terms) if terms else None
+        return U
+
+    def body(self) -> None:
+        """F_i = m a + U h and N_i = I_O α + ω × (I_O ω) + h × a."""
+        lf = self.lf
+        self.F: list[Vec] = []
+        self.N: list[Vec] = []
+        self.Iw: list[Vec] = []
+        for i0 in range(lf.n):
+            i = i0 + 1
+            a, w, dw, U, h, IO = self.a[i0], self.w[i0], self.dw[i0], self.U[i0], lf.h[i0], lf.IO[i0]
+            self.F.append(lf.vector(f"F_{i}", plus(times([lf.mass[i0]], terms_of(a)), matvec(U, h))))
+            Iw = lf.vector(f"Iw_{i}", matvec(IO, w))
+            self.Iw.append(Iw)
+            self.N.append(lf.vector(f"N_{i}", plus(matvec(IO, dw), cross(w, Iw), cross(h, a))))
+
+    def backward(self, external: dict[int, tuple[list[Terms], list[Terms]]] | None = None) -> None:
+        """f_i, n_i from the leaves; ``external`` adds (force, moment about O_i) terms to a link."""
+        lf = self.lf
+        n = lf.n
+        self.f: list[Vec] = [None] * n  # type: ignore[list-item]
+        self.nm: list[Vec] = [None] * n  # type: ignore[list-item]
+        fp: list[Vec] = [None] * n  # type: ignore[list-item]
+        np_: list[Vec] = [None] * n  # type: ignore[list-item]
+        for i0 in reversed(range(n)):
+            i = i0 + 1
+            ft, nt = terms_of(self.F[i0]), terms_of(self.N[i0])
+            for c in lf.children[i0]:
+                ft, nt = plus(ft, terms_of(fp[c])), plus(nt, terms_of(np_[c]))
+            if external and i0 in external:
+                ft, nt = plus(ft, external[i0][0]), plus(nt, external[i0][1])
+            self.f[i0] = lf.vector(f"f_{i}", ft)
+            self.nm[i0] = lf.vector(f"n_{i}", nt)
+            if lf.parent[i0] != BASE:
+                fp[i0] = lf.vector(f"fp_{i}", lf.up(i0, self.f[i0]))
+                np_[i0] = lf.vector(f"np_{i}", plus(lf.up(i0, self.nm[i0]), cross(lf.d[i0], fp[i0])))
+
+    def projections(self, prefix: str) -> list[str]:
+        """τ_i = e_i · n_i (revolute) or e_i · f_i (prismatic), as ``prefix_i``."""
+        lf = self.lf
+        return [lf.formula(f"{prefix}_{i0 + 1}", dot(lf.el[i0], self.nm[i0] if lf.rev[i0] else self.f[i0]))
+                for i0 in range(lf.n)]
+
+
+@register("tau", "inverse dynamics τ(q, q̇, q̈) by the recursive Newton-Euler algorithm in link frames",
+          gives=("tau",))
+def form_tau(mech: Mechanism) -> CalculatingGraph:
+    """The starting graph of τ_i (outputs ``tau_i``); + BΣ for a closed chain (input ``sigma``)."""
+    lf = LinkFrames(mech, velocity=True, acceleration=True)
+    rnea = Rnea(lf)
+    rnea.forward()
+    rnea.body()
+    external = None
+    if mech.loops:
+        from .closing import reaction_wrenches
+
+        external = reaction_wrenches(lf)
+    rnea.backward(external)
+    graph = lf.run_outputs(rnea.projections("tau"))
+    if mech.loops:
+        graph.meta["reaction"] = True
+    return graph
+

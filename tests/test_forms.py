@@ -1,0 +1,205 @@
+"""The model forms (compiler.forms): every form against Pinocchio at random states (rnea, crba,
+computeGeneralizedGravity, computeCoriolisMatrix, nonLinearEffects) and against the closed form,
+for the paper robot, random chains and trees with prismatic joints, the UR5, the Panda and the
+Solo 12; the registry, the new inputs in the text form and the store, and the passes on the new
+forms."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from calcgraph.api import build
+from calcgraph.compiler import store
+from calcgraph.compiler.errors import InputError
+from calcgraph.compiler.evaluate import Evaluator, model_arrays
+from calcgraph.compiler.forms import FORMS, form_model, form_of, get_form
+from calcgraph.compiler.graph import Func
+from calcgraph.compiler.instruments import Invariants, Verify, random_inputs
+from calcgraph.compiler.mechanism import load_mechanism
+from calcgraph.compiler.pipeline import PassManager, parse_pipeline
+from calcgraph.compiler.textio import dump_graph, parse_graph
+from calcgraph.passes.zero_one import ZeroOne
+from mechanisms import random_mechanism
+from reference import PinocchioReference, PinocchioUrdfReference
+
+ROOT = Path(__file__).resolve().parent.parent
+FIXTURES = Path(__file__).resolve().parent / "fixtures"
+RECURSIVE = ("tau", "inertia", "gravity", "coriolis")
+
+
+def _paper():
+    mech = load_mechanism(ROOT / "examples" / "paper_6dof.toml")
+    return mech, PinocchioReference(mech)
+
+
+def _urdf(name):
+    def make():
+        mech = load_mechanism(FIXTURES / name)
+        return mech, PinocchioUrdfReference(FIXTURES / name, mech)
+    return make
+
+
+def _random(seed, n, **kw):
+    def make():
+        mech = random_mechanism(seed, n, **kw)
+        return mech, PinocchioReference(mech)
+    return make
+
+
+ROBOTS = {
+    "paper": _paper,
+    "chain": _random(11, 5, rotated=True),
+    "prismatic-chain": _random(12, 5, prismatic=0.5, rotated=True),
+    "tree": _random(13, 7, tree=True, prismatic=0.3, rotated=True),
+    "ur5": _urdf("ur5.urdf"),
+    "panda": _urdf("panda_arm.urdf"),
+    "solo12": _urdf("solo12.urdf"),
+}
+
+
+@pytest.fixture(scope="module", params=sorted(ROBOTS))
+def robot(request):
+    mech, ref = ROBOTS[request.param]()
+    graphs = {}
+    for form in RECURSIVE:
+        g = form_model(mech, form)
+        ZeroOne().run(g)
+        g.verify()
+        graphs[form] = g
+    return request.param, mech, ref, graphs
+
+
+def _states(n, samples=6, seed=3):
+    rng = np.random.default_rng(seed)
+    return rng.uniform(-np.pi, np.pi, (samples, n)), rng.normal(0, 2, (samples, n)), rng.normal(0, 2, (samples, n))
+
+
+def test_every_form_matches_pinocchio(robot):
+    name, mech, ref, graphs = robot
+    Q, V, A = _states(mech.n)
+    tau = model_arrays(graphs["tau"], Q, qd=V, qdd=A)["tau"]
+    H = model_arrays(graphs["inertia"], Q)["H"]
+    hG = model_arrays(graphs["gravity"], Q)["hG"]
+    cor = model_arrays(graphs["coriolis"], Q, qd=V)
+    for t in range(len(Q)):
+        q, v, a = Q[t], V[t], A[t]
+        msg = f"{name} at q={q}"
+        np.testing.assert_allclose(tau[t], ref.rnea(q, v, a), rtol=0, atol=1e-8, err_msg="rnea, " + msg)
+        np.testing.assert_allclose(H[t], ref.H(q), rtol=0, atol=1e-9, err_msg="crba, " + msg)
+        np.testing.assert_allclose(hG[t], ref.hG(q), rtol=0, atol=1e-8, err_msg="gravity, " + msg)
+        np.testing.assert_allclose(cor["Cmat"][t], ref.coriolis_matrix(q, v), rtol=0, atol=1e-8,
+                                   err_msg="computeCoriolisMatrix, " + msg)
+        np.testing.assert_allclose(cor["c"][t] + hG[t], ref.nle(q, v), rtol=0, atol=1e-8,
+                                   err_msg="nonLinearEffects, " + msg)
+
+
+def test_the_coriolis_matrix_is_the_christoffel_one(robot):
+    """Cmat q̇ = c, and Ḣ − 2 Cmat is skew-symmetric (Ḣ by central differences along q̇)."""
+    name, mech, ref, graphs = robot
+    Q, V, _ = _states(mech.n, samples=3)
+    cor = model_arrays(graphs["coriolis"], Q, qd=V)
+    np.testing.assert_allclose(np.einsum("nik,nk->ni", cor["Cmat"], V), cor["c"], atol=1e-9)
+    h = 1e-6
+    Hp = model_arrays(graphs["inertia"], Q + h * V)["H"]
+    Hm = model_arrays(graphs["inertia"], Q - h * V)["H"]
+    S = (Hp - Hm) / (2 * h) - 2 * cor["Cmat"]
+    np.testing.assert_allclose(S, -S.transpose(0, 2, 1), atol=1e-5)
+
+
+@pytest.mark.parametrize("name", ["paper", "prismatic-chain", "tree"])
+def test_recursive_forms_agree_with_the_closed_form(name):
+    mech, _ = ROBOTS[name]()
+    closed = model_arrays(form_model(mech, "closed"), _states(mech.n)[0])
+    Q, V, A = _states(mech.n)
+    P = (np.einsum("nik,nk->ni", closed["H"], A) + np.einsum("nikl,nk,nl->ni", closed["C"], V, V) + closed["hG"])
+    np.testing.assert_allclose(model_arrays(form_model(mech, "tau"), Q, qd=V, qdd=A)["tau"], P, atol=1e-9)
+    np.testing.assert_allclose(model_arrays(form_model(mech, "inertia"), Q)["H"], closed["H"], atol=1e-10)
+    np.testing.assert_allclose(model_arrays(form_model(mech, "gravity"), Q)["hG"], closed["hG"], atol=1e-9)
+    cor = model_arrays(form_model(mech, "coriolis"), Q, qd=V)
+    np.testing.assert_allclose(cor["Cmat"], np.einsum("nikl,nl->nik", closed["C"], V), atol=1e-9)
+
+
+def test_tau_of_a_closed_chain_adds_b_sigma():
+    mech = load_mechanism(ROOT / "examples" / "locomotion_8dof.toml")
+    graph = form_model(mech, "tau")
+    assert graph.inputs(Func.REACTION) == [f"sigma_{j}" for j in range(1, 7)]
+    Q, V, A = _states(mech.n, samples=4)
+    S = np.random.default_rng(5).normal(0, 50, (4, 6))
+    closed = model_arrays(form_model(mech, "closed"), Q)
+    P = (np.einsum("nik,nk->ni", closed["H"], A) + np.einsum("nikl,nk,nl->ni", closed["C"], V, V) + closed["hG"]
+         + np.einsum("nij,nj->ni", closed["B"], S))
+    np.testing.assert_allclose(model_arrays(graph, Q, qd=V, qdd=A, sigma=S)["tau"], P, atol=1e-9)
+
+
+def test_the_registry_names_each_form_and_its_outputs():
+    assert list(FORMS) == ["closed", "tau", "inertia", "gravity", "coriolis"]
+    mech = random_mechanism(2, 3)
+    for name, form in FORMS.items():
+        graph = form.form(mech)
+        assert form_of(graph) == name == graph.meta["form"]
+        kinds = {code.rsplit("_", 1)[0].rstrip("_0123456789") for code in graph.outputs}
+        assert {k.split("_")[0] for k in kinds} == set(form.outputs(mech)), name
+    with pytest.raises(InputError, match="unknown form 'newton'"):
+        get_form("newton")
+
+
+def test_inputs_of_each_form():
+    mech = random_mechanism(4, 3)
+    kinds = {f: Evaluator(form_model(mech, f)).kinds for f in FORMS}
+    assert kinds["closed"] == kinds["inertia"] == kinds["gravity"] == [Func.COORDINATE]
+    assert kinds["tau"] == [Func.COORDINATE, Func.VELOCITY, Func.ACCELERATION]
+    assert kinds["coriolis"] == [Func.COORDINATE, Func.VELOCITY]
+    with pytest.raises(InputError, match="needs qdd"):
+        Evaluator(form_model(mech, "tau")).values(np.zeros(3), qd=np.zeros(3))
+    with pytest.raises(InputError, match="qd has 2 entries"):
+        Evaluator(form_model(mech, "coriolis")).values(np.zeros(3), qd=np.zeros(2))
+
+
+def test_only_coordinates_are_angles():
+    graph = form_model(random_mechanism(4, 2), "tau")
+    from calcgraph.compiler.errors import GraphError
+
+    with pytest.raises(GraphError, match="only coordinates are angles"):
+        graph.add_trig(Func.SIN, "qd_1", "S_qd")
+
+
+@pytest.mark.parametrize("form", ["tau", "coriolis"])
+def test_velocities_survive_the_text_form_and_the_store(form, tmp_path):
+    graph = form_model(random_mechanism(6, 3, prismatic=0.5), form)
+    ZeroOne().run(graph)
+    text = dump_graph(graph)
+    assert "qd_1 = velocity(1)" in text and ("qdd_3 = acceleration(3)" in text) == (form == "tau")
+    back = parse_graph(text)
+    store.save(graph, tmp_path / "m.db")
+    stored = store.load(tmp_path / "m.db")
+    assert stored.meta["form"] == form
+    states = random_inputs(graph, 5, seed=2)
+    want = Evaluator(graph).outputs_at(**states)
+    for other in (back, stored):
+        other.verify()
+        got = Evaluator(other).outputs_at(**states)
+        for code in graph.outputs:
+            np.testing.assert_allclose(got[code], want[code], rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("form", RECURSIVE)
+def test_passes_keep_every_output_of_every_form(form):
+    """The Verify instrument (random q, q̇, q̈) around every pass of the paper pipeline."""
+    mech = random_mechanism(8, 3, prismatic=0.4, rotated=True)
+    graph = form_model(mech, form)
+    spec = "zero-one,expand,trig,cse,factor{effort=fast}"
+    verify = Verify(samples=8)
+    PassManager(parse_pipeline(spec), [Invariants(), verify]).run(graph)
+    assert set(verify._before) == set(graph.outputs)  # it compared every output after the last pass
+
+
+def test_a_stored_model_keeps_its_form(tmp_path):
+    mech = random_mechanism(9, 3)
+    result = build(mech, "zero-one", form="gravity")
+    store.save(result.graph, tmp_path / "g.db")
+    assert form_of(build(tmp_path / "g.db").graph) == "gravity"
+    with pytest.raises(InputError, match="of the form 'gravity', not 'tau'"):
+        build(tmp_path / "g.db", form="tau")
