@@ -12,12 +12,13 @@ import json
 import math
 import sqlite3
 import sys
+import warnings
 from pathlib import Path
 from typing import Sequence
 
 import numpy as np
 
-from calcgraph.compiler.errors import CalcgraphError, InputError
+from calcgraph.compiler.errors import CalcgraphError, InputError, InputWarning
 from calcgraph.compiler.evaluate import model_arrays
 
 from . import __version__, compare, convert, emit
@@ -172,14 +173,30 @@ def make_parser() -> argparse.ArgumentParser:
     convert.add_parser(sub)
     emit.add_parser(sub)
     compare.add_parser(sub)
+    for name in ("build", "eval", "print", "emit", "compare", "convert"):
+        sub.choices[name].add_argument(
+            "--strict", action="store_true",
+            help="refuse doubtful input (an inertia that no rigid body has) with exit status 2 "
+                 "instead of a warning")
     return p
+
+
+def _warn(message, category, filename, lineno, file=None, line=None) -> None:
+    """A warning about the input (:class:`InputWarning`) as one line on stderr."""
+    if issubclass(category, InputWarning):
+        print(f"calcgraph: warning: {message}", file=sys.stderr)
+    else:
+        sys.stderr.write(warnings.formatwarning(message, category, filename, lineno, line))
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = make_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args.func(args) or 0)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error" if getattr(args, "strict", False) else "always", InputWarning)
+            warnings.showwarning = _warn
+            return int(args.func(args) or 0)
     except CalcgraphError as exc:
         print(f"calcgraph: error: {exc}", file=sys.stderr)
         return 2

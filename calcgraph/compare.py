@@ -14,6 +14,7 @@ import json
 import math
 import os
 import random
+import warnings
 from typing import Any
 
 from calcgraph.compiler.errors import CalcgraphError
@@ -23,9 +24,12 @@ from .api import build, is_model_file, load_model, model_name, resolve_pipeline
 
 
 def _run_one(mechanism: str, spec: str, verify: bool) -> dict[str, Any]:
+    from calcgraph.compiler.errors import InputWarning
 
     try:
-        result = build(mechanism, spec, verify=verify)
+        with warnings.catch_warnings():  # the command said them once, when it read the input
+            warnings.simplefilter("ignore", InputWarning)
+            result = build(mechanism, spec, verify=verify)
     except CalcgraphError as exc:
         return {"pipeline": spec, "error": str(exc)}
     c = result.report.final

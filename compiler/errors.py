@@ -37,6 +37,15 @@ class InputError(CalcgraphError):
         return ": ".join(where + [self.message])
 
 
+class InputWarning(InputError, UserWarning):
+    """Input that calcgraph accepts but doubts, such as an inertia that no rigid body can have.
+
+    It is issued with :func:`warnings.warn`: the build goes on, and the CLI prints it as one line.
+    Under ``--strict`` (a warnings filter of ``"error"`` for this category) it is raised instead,
+    and, being an :class:`InputError`, ends the command with exit status 2.
+    """
+
+
 class GraphError(CalcgraphError):
     """A calculating graph broke one of its invariants (see ``CalculatingGraph.verify``)."""
 

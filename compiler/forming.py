@@ -6,8 +6,11 @@ formula by formula, as the paper stores it: the joint rotations, the absolute ro
 Q_i, the absolute axes e_i, the vectors r_ji, then every entry of H, C and h^G. No computer algebra
 is called on whole matrices.
 
-Every mechanism number is a type-1 variable that carries its exact value (numeric-symbolic
-modelling); the ``zero-one`` pass folds them.
+Every mechanism number is a type-1 variable (:func:`compiler.mechanism.add_parameter`): with its
+exact value under its conventional code (``m_2``, ``J_2_xx``, ``r_2_y``, ``p_2_z``, ``g_z``;
+numeric-symbolic modelling), which the ``zero-one`` pass folds, or, for a symbol, named by the
+symbol and without a value (symbolic modelling). ``meta["theta"]`` lists the symbols in the order
+of the parameter vector θ.
 
 Notation (all vectors in the base frame unless said otherwise; i ⪯ j means joint i is in the "+"
 series of link j):
@@ -34,7 +37,8 @@ from fractions import Fraction
 from typing import Iterable, Sequence
 
 from .graph import Addend, CalculatingGraph, Func
-from .mechanism import BASE, Mechanism
+from .mechanism import (BASE, Mechanism, Scalar, add_parameter, from_parent_code, gravity_code,
+                        inertia_code, mass_code, to_joint_code)
 
 Term = tuple[Fraction | int, Sequence[str]]
 
@@ -58,15 +62,33 @@ class _Former:
         self.m = mech
         self.g = CalculatingGraph(mech.name)
         self.paths = [mech.path(j) for j in range(mech.n)]
+        self.p: dict[str, str] = {}
 
     # -- helpers ---------------------------------------------------------------------------------
     def formula(self, code: str, terms: Iterable[Term]) -> str:
         self.g.add_formula(code, [_addend(c, f) for c, f in terms])
         return code
 
-    def param(self, code: str, value: Fraction) -> str:
-        self.g.add_parameter(code, value)
-        return code
+    def param(self, code: str, value: Scalar) -> str:
+        """The mechanism number ``value``, conventional code ``code``, as a type-1 variable; the
+        code that formulas use for it (a symbol's own name, for a symbol)."""
+        self.p[code] = add_parameter(self.g, code, value)
+        return self.p[code]
+
+    def g_(self, k: int) -> str:
+        return self.p[gravity_code(k - 1)]
+
+    def m_(self, i: int) -> str:
+        return self.p[mass_code(i)]
+
+    def J_(self, i: int, k: int, l: int) -> str:
+        return self.p[inertia_code(i, k - 1, l - 1)]
+
+    def rl(self, i: int, k: int) -> str:
+        return self.p[to_joint_code(i, k - 1)]
+
+    def pl(self, i: int, k: int) -> str:
+        return self.p[from_parent_code(i, k - 1)]
 
     # -- the steps -------------------------------------------------------------------------------
     def inputs(self) -> None:
@@ -77,18 +99,18 @@ class _Former:
                 g.add_trig(Func.SIN, f"q_{i}", f"SQ_{i}")
                 g.add_trig(Func.COS, f"q_{i}", f"CQ_{i}")
         for k in range(3):
-            self.param(f"g_{k + 1}", m.gravity[k])
+            self.param(gravity_code(k), m.gravity[k])
         for i, jt in enumerate(m.joints, start=1):
             for k in range(3):
                 self.param(f"el_{i}_{k + 1}", jt.axis[k])
-                self.param(f"rl_{i}_{k + 1}", jt.to_joint[k])
-                self.param(f"pl_{i}_{k + 1}", jt.from_parent[k])
+                self.param(to_joint_code(i, k), jt.to_joint[k])
+                self.param(from_parent_code(i, k), jt.from_parent[k])
                 for l in range(3):
                     self.param(f"A0_{i}_{k + 1}_{l + 1}", jt.rotation[k][l])
-            self.param(f"m_{i}", jt.mass)
+            self.param(mass_code(i), jt.mass)
             for k in range(3):
                 for l in range(k, 3):
-                    self.param(f"J_{i}_{k + 1}_{l + 1}", jt.inertia[k][l])
+                    self.param(inertia_code(i, k, l), jt.inertia[k][l])
 
     def rotations(self) -> None:
         """Rot_i (Rodrigues), T_i = Q_p·A0_i, Q_i = T_i·Rot_i and e_i = T_i·el_i."""
@@ -137,13 +159,13 @@ class _Former:
             if p == BASE:
                 continue
             for k in range(1, 4):
-                self.formula(f"u_{c}_{k}", [(1, [f"rl_{p + 1}_{k}"]), (-1, [f"pl_{c}_{k}"])])
+                self.formula(f"u_{c}_{k}", [(1, [self.rl(p + 1, k)]), (-1, [self.pl(c, k)])])
             for k in range(1, 4):
                 self.formula(f"D_{c}_{k}", [(1, [f"Q_{p + 1}_{k}_{mth}", f"u_{c}_{mth}"]) for mth in (1, 2, 3)]
                              + self._slide(p + 1, k))
         for j in range(1, self.m.n + 1):
             for k in range(1, 4):
-                self.formula(f"r_{j}_{j}_{k}", [(1, [f"Q_{j}_{k}_{mth}", f"rl_{j}_{mth}"]) for mth in (1, 2, 3)]
+                self.formula(f"r_{j}_{j}_{k}", [(1, [f"Q_{j}_{k}_{mth}", self.rl(j, mth)]) for mth in (1, 2, 3)]
                              + self._slide(j, k))
             path = self.paths[j - 1]
             for pos in range(len(path) - 2, -1, -1):
@@ -195,7 +217,7 @@ class _Former:
                 for mu in (1, 2, 3):
                     self.formula(f"w_{j}_{i}_{mu}", [(1, [f"Q_{j}_{k}_{mu}", f"e_{i}_{k}"]) for k in (1, 2, 3)])
                 for mu in (1, 2, 3):
-                    self.formula(f"Jw_{j}_{i}_{mu}", [(1, [f"J_{j}_{min(mu, nu)}_{max(mu, nu)}", f"w_{j}_{i}_{nu}"])
+                    self.formula(f"Jw_{j}_{i}_{mu}", [(1, [self.J_(j, mu, nu), f"w_{j}_{i}_{nu}"])
                                                       for nu in (1, 2, 3)])
             for pa, a in enumerate(rev):
                 for b in rev[pa + 1:]:
@@ -204,7 +226,7 @@ class _Former:
                     for c, (y, z) in enumerate(_CROSS, start=1):
                         self.formula(f"x_{j}_{a}_{b}_{c}", [(1, [wa[y], wb[z]]), (-1, [wa[z], wb[y]])])
             for k in (1, 2, 3):
-                self.formula(f"G_{j}_{k}", [(1, [f"m_{j}", f"g_{k}"])])
+                self.formula(f"G_{j}_{k}", [(1, [self.m_(j), self.g_(k)])])
 
     def _x(self, j: int, a: int, b: int) -> tuple[int, list[str]]:
         """(sign, codes) of w_j_a × w_j_b; (0, []) when a = b."""
@@ -228,7 +250,7 @@ class _Former:
                 terms: list[Term] = []
                 for j in self._common(i, k):
                     ai, ak = self.a(j, i), self.a(j, k)
-                    terms += [(1, [f"m_{j}", ai[c], ak[c]]) for c in range(3)]
+                    terms += [(1, [self.m_(j), ai[c], ak[c]]) for c in range(3)]
                     if rev[i - 1] and rev[k - 1]:
                         terms += [(1, [f"w_{j}_{i}_{mu}", f"Jw_{j}_{k}_{mu}"]) for mu in (1, 2, 3)]
                 outs.append(self.formula(f"H_{i}_{k}", terms))
@@ -241,7 +263,7 @@ class _Former:
                         ai = self.a(j, i)
                         if rev[l - 1]:
                             b = [f"b_{j}_{l}_{k}_{c}" for c in (1, 2, 3)]
-                            terms += [(1, [f"m_{j}", ai[c], b[c]]) for c in range(3)]
+                            terms += [(1, [self.m_(j), ai[c], b[c]]) for c in range(3)]
                         if rev[i - 1] and rev[k - 1] and rev[l - 1]:
                             jw = {t: [f"Jw_{j}_{t}_{c}" for c in (1, 2, 3)] for t in (i, k, l)}
                             for sx, (u, v), t in ((self._x(j, l, k), (l, k), i),
@@ -266,7 +288,7 @@ class _Former:
         self.jacobians()
         self.link_frames()
         self.outputs()
-        self.g.meta.update(dof=self.m.n, mechanism=self.m.name,
+        self.g.meta.update(dof=self.m.n, mechanism=self.m.name, theta=list(self.m.symbols()),
                            joints=[jt.name for jt in self.m.joints],
                            revolute=[jt.revolute for jt in self.m.joints])
         self.g.relevel()

@@ -42,21 +42,126 @@ from __future__ import annotations
 
 import enum
 import math
+import re
 import tomllib
+import warnings
 from decimal import Decimal
 from fractions import Fraction
 from pathlib import Path
-from typing import Any, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Iterator, Sequence, Union
 
 import attrs
 
-from .errors import InputError
-from .numbers import IDENTITY, ZERO, Mat3, Vec3, exact, rotation_from_rpy
+from .errors import InputError, InputWarning
+from .numbers import IDENTITY, ZERO, Mat3, Vec3, exact, format_exact, rotation_from_rpy
+
+if TYPE_CHECKING:
+    from .graph import CalculatingGraph
 
 BASE = -1
 """The parent index of a joint that sits on the base."""
 
 DEFAULT_GRAVITY: Vec3 = (ZERO, ZERO, Fraction("-9.81"))
+
+
+# --------------------------------------------------------------------------------------------
+# symbolic scalars
+
+_DECIMAL = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?\Z")
+IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
+GENERATED = re.compile(r"[A-Za-z][A-Za-z0-9]*(?:_m?[0-9]+)+\Z")
+"""The shape of the codes calcgraph makes itself (``q_3``, ``H_1_2``, ``ZQ_2_3``, ``P_17``): a
+symbol may have it only as the conventional code of its own parameter (``m_3`` for link 3's
+mass)."""
+
+
+@attrs.frozen
+class Symbol:
+    """A mechanism parameter without a value (symbolic modelling, section 2.2.1).
+
+    It becomes the type-1 variable ``name`` of the calculating graph, with no value; the same name
+    anywhere in a mechanism is the same parameter. ``origin`` says where it was written (for
+    messages) and takes no part in equality.
+    """
+
+    name: str
+    origin: str | None = attrs.field(default=None, eq=False, repr=False)
+
+    def __str__(self) -> str:
+        return self.name
+
+
+Scalar = Union[Fraction, Symbol]
+"""A mechanism number: an exact rational, or a :class:`Symbol` (a parameter without a value)."""
+
+
+def scalar(value: object) -> Scalar:
+    """A :class:`Symbol` as it is; anything else converted exactly (:func:`compiler.numbers.exact`:
+    a float through its shortest repr, so ``0.1`` is 1/10)."""
+    return value if isinstance(value, Symbol) else exact(value)
+
+
+def _triple(convert: Callable[[object], Any]) -> Callable[[object], tuple]:
+    def three(value: object) -> tuple:
+        items = tuple(convert(v) for v in value)  # type: ignore[attr-defined]
+        if len(items) != 3:
+            raise ValueError(f"expected 3 items, got {len(items)}")
+        return items
+    return three
+
+
+_scalars = _triple(scalar)
+_numbers = _triple(exact)
+_scalar_rows = _triple(_scalars)
+_number_rows = _triple(_numbers)
+
+
+def is_symbolic(value: object) -> bool:
+    """Whether a scalar, or any entry of a vector or matrix of scalars, is a :class:`Symbol`."""
+    if isinstance(value, Symbol):
+        return True
+    if isinstance(value, (tuple, list)):
+        return any(is_symbolic(v) for v in value)
+    return False
+
+
+def show(value: Scalar) -> str:
+    """A scalar as a message writes it: the symbol's name, or the number as a float."""
+    return value.name if isinstance(value, Symbol) else f"{float(value):.6g}"
+
+
+AXES = "xyz"
+
+# The conventional codes of the mechanism numbers that may be symbols (1-based link numbers). A
+# number keeps its conventional code as a type-1 variable with a value; --symbolic makes the same
+# code a symbol.
+
+
+def gravity_code(k: int) -> str:
+    """g_x, g_y, g_z: gravity in the base frame."""
+    return f"g_{AXES[k]}"
+
+
+def mass_code(i: int) -> str:
+    """m_i: the mass of link i."""
+    return f"m_{i}"
+
+
+def inertia_code(i: int, k: int, l: int) -> str:
+    """J_i_xx, J_i_xy, ..., J_i_zz: link i's inertia tensor about its CoM, in its frame (k, l
+    0-based; J_i_yx is J_i_xy)."""
+    a, b = sorted((k, l))
+    return f"J_{i}_{AXES[a]}{AXES[b]}"
+
+
+def to_joint_code(i: int, k: int) -> str:
+    """r_i_x, r_i_y, r_i_z: r_ii, from link i's CoM to joint i, in link i's frame."""
+    return f"r_{i}_{AXES[k]}"
+
+
+def from_parent_code(i: int, k: int) -> str:
+    """p_i_x, p_i_y, p_i_z: r_{p,i}, from the parent's CoM (the base origin) to joint i."""
+    return f"p_{i}_{AXES[k]}"
 
 
 class JointType(str, enum.Enum):
@@ -73,14 +178,14 @@ class Joint:
     """
 
     name: str
-    type: JointType
-    parent: int
-    axis: Vec3
-    from_parent: Vec3
-    to_joint: Vec3
-    mass: Fraction
-    inertia: Mat3
-    rotation: Mat3 = IDENTITY
+    type: JointType = attrs.field(converter=JointType)
+    parent: int = attrs.field(converter=int)
+    axis: Vec3 = attrs.field(converter=_numbers)
+    from_parent: tuple[Scalar, Scalar, Scalar] = attrs.field(converter=_scalars)
+    to_joint: tuple[Scalar, Scalar, Scalar] = attrs.field(converter=_scalars)
+    mass: Scalar = attrs.field(converter=scalar)
+    inertia: tuple[tuple[Scalar, ...], ...] = attrs.field(converter=_scalar_rows)
+    rotation: Mat3 = attrs.field(default=IDENTITY, converter=_number_rows)
 
     @property
     def revolute(self) -> bool:
@@ -99,10 +204,10 @@ class LoopClosure:
 
     end: int
     other: int
-    point: Vec3
-    axes: Mat3
-    other_point: Vec3
-    other_axes: Mat3
+    point: Vec3 = attrs.field(converter=_numbers)
+    axes: Mat3 = attrs.field(converter=_number_rows)
+    other_point: Vec3 = attrs.field(converter=_numbers)
+    other_axes: Mat3 = attrs.field(converter=_number_rows)
 
 
 @attrs.frozen
@@ -110,9 +215,9 @@ class Mechanism:
     """A mechanism: named joints in parent-first order, gravity, and closing loops."""
 
     name: str
-    joints: tuple[Joint, ...]
-    gravity: Vec3 = DEFAULT_GRAVITY
-    loops: tuple[LoopClosure, ...] = ()
+    joints: tuple[Joint, ...] = attrs.field(converter=tuple)
+    gravity: tuple[Scalar, Scalar, Scalar] = attrs.field(default=DEFAULT_GRAVITY, converter=_scalars)
+    loops: tuple[LoopClosure, ...] = attrs.field(default=(), converter=tuple)
     source: str | None = attrs.field(default=None, eq=False)
 
     @property
@@ -139,6 +244,26 @@ class Mechanism:
     def with_parameters(self, **changes: Any) -> "Mechanism":
         return attrs.evolve(self, **changes)
 
+    def numbers(self) -> Iterator[tuple[str, Scalar]]:
+        """Every number that may be a symbol, with its conventional code, in the order of the
+        parameter vector θ: gravity, then per link its mass, inertia (xx, xy, xz, yy, yz, zz),
+        r_ii (to_joint) and r_{p,i} (from_parent)."""
+        for k in range(3):
+            yield gravity_code(k), self.gravity[k]
+        for i, jt in enumerate(self.joints, start=1):
+            yield mass_code(i), jt.mass
+            for k in range(3):
+                for l in range(k, 3):
+                    yield inertia_code(i, k, l), jt.inertia[k][l]
+            for k in range(3):
+                yield to_joint_code(i, k), jt.to_joint[k]
+            for k in range(3):
+                yield from_parent_code(i, k), jt.from_parent[k]
+
+    def symbols(self) -> tuple[str, ...]:
+        """The names of the mechanism's symbols in the order of θ (first occurrence)."""
+        return tuple(dict.fromkeys(v.name for _, v in self.numbers() if isinstance(v, Symbol)))
+
 
 # --------------------------------------------------------------------------------------------
 # loading and validation
@@ -161,6 +286,11 @@ class _Where:
     def error(self, message: str, key: str | None = None) -> InputError:
         return InputError(message, file=self.file, element=self.element, key=key)
 
+    def describe(self, key: str | None = None) -> str:
+        """``file: element: key 'k'``, as an error message starts."""
+        parts = [self.file] + ([self.element] if self.element else []) + ([f"key '{key}'"] if key else [])
+        return ": ".join(parts)
+
 
 def _number(where: _Where, key: str, value: Any) -> Fraction:
     try:
@@ -171,46 +301,108 @@ def _number(where: _Where, key: str, value: Any) -> Fraction:
         raise where.error(str(exc), key) from None
 
 
-def _vector(where: _Where, key: str, value: Any) -> Vec3:
+def symbol(where: _Where, key: str | None, name: str, code: str) -> Symbol:
+    """The symbol ``name`` written where the number of conventional code ``code`` goes: an
+    identifier, and not of the shape of calcgraph's own codes unless it is ``code`` itself."""
+    if not IDENTIFIER.match(name):
+        raise where.error(f"a string names a symbol, and {name!r} is not an identifier (letters, "
+                          "digits and _, not starting with a digit); write a number without "
+                          "quotes", key)
+    if GENERATED.match(name) and name != code:
+        raise where.error(f"the symbol name {name!r} has the shape of calcgraph's own codes "
+                          f"(q_3, H_1_2, P_17) and could collide with a formed quantity; here "
+                          f"only {code!r} may have it, or choose a name such as "
+                          f"{name.replace('_', '')!r}", key)
+    return Symbol(name, where.describe(key))
+
+
+def _scalar(where: _Where, key: str, value: Any, code: str) -> Scalar:
+    """A number, or a string naming a symbol (symbolic modelling). A string that reads as a
+    decimal number (``"0.25"``) is that number."""
+    if isinstance(value, str) and not _DECIMAL.match(value.strip()):
+        return symbol(where, key, value, code)
+    return _number(where, key, value)
+
+
+def _vector(where: _Where, key: str, value: Any,
+            codes: Sequence[str] | None = None) -> tuple[Scalar, Scalar, Scalar]:
+    """Three numbers; with ``codes`` (their conventional codes) any of them may be a symbol."""
     if not isinstance(value, list):
         raise where.error(f"expected a list of 3 numbers, got {value!r}", key)
     if len(value) != 3:
         raise where.error(f"expected 3 numbers, got {len(value)}", key)
-    return tuple(_number(where, key, v) for v in value)  # type: ignore[return-value]
+    if codes is None:
+        return tuple(_number(where, key, v) for v in value)  # type: ignore[return-value]
+    return tuple(_scalar(where, key, v, c) for v, c in zip(value, codes))  # type: ignore[return-value]
 
 
-def _matrix(where: _Where, key: str, value: Any) -> Mat3:
+def _matrix(where: _Where, key: str, value: Any,
+            codes: Sequence[Sequence[str]] | None = None) -> tuple[tuple[Scalar, ...], ...]:
     if not isinstance(value, list) or len(value) != 3 or not all(isinstance(r, list) for r in value):
         raise where.error("expected 3 rows of 3 numbers", key)
-    return tuple(_vector(where, key, r) for r in value)  # type: ignore[return-value]
+    return tuple(_vector(where, key, r, None if codes is None else codes[i])
+                 for i, r in enumerate(value))
 
 
-def validate_inertia(where: _Where, key: str, value: Any) -> Mat3:
-    """3 principal moments or a full symmetric 3x3, physical: positive semidefinite and obeying
-    the triangle inequality of its principal moments."""
+INERTIA_TOLERANCE = 1e-12
+"""The relative part of the tolerance of the physicality check (of the largest moment)."""
+INERTIA_ABSOLUTE_TOLERANCE = 1e-15
+"""Its absolute part, in kg·m², so that round-off around an all-zero tensor is accepted."""
+
+
+def inertia_tensor(where: _Where, key: str | None, value: Any,
+                   link: int | None = None) -> tuple[tuple[Scalar, ...], ...]:
+    """3 principal moments or a full symmetric 3x3 (rows), as a 3x3 tensor. With ``link`` (its
+    1-based number) an entry may be a symbol (conventional code J_link_ab). Checks the shape and
+    the symmetry; :func:`check_physical` checks the moments."""
+    codes = None if link is None else [[inertia_code(link, k, l) for l in range(3)] for k in range(3)]
     if isinstance(value, list) and value and all(isinstance(r, list) for r in value):
-        m = _matrix(where, key, value)
+        m = _matrix(where, key or "inertia", value, codes)
         for i in range(3):
             for j in range(i + 1, 3):
                 if m[i][j] != m[j][i]:
                     raise where.error(f"inertia is not symmetric: element ({i + 1},{j + 1}) = "
-                                      f"{float(m[i][j])} but ({j + 1},{i + 1}) = {float(m[j][i])}", key)
-        import numpy as np
+                                      f"{show(m[i][j])} but ({j + 1},{i + 1}) = {show(m[j][i])}", key)
+        return m
+    v = _vector(where, key or "inertia", value, None if codes is None else [codes[k][k] for k in range(3)])
+    return ((v[0], ZERO, ZERO), (ZERO, v[1], ZERO), (ZERO, ZERO, v[2]))
 
-        moments = [float(v) for v in np.linalg.eigvalsh(np.array(m, dtype=float))]
-    else:
-        v = _vector(where, key, value)
-        m = ((v[0], ZERO, ZERO), (ZERO, v[1], ZERO), (ZERO, ZERO, v[2]))
-        moments = [float(x) for x in v]
-    scale = max([abs(x) for x in moments] + [1e-300])
-    tol = 1e-12 * scale
-    if any(x < -tol for x in moments):
-        raise where.error(f"inertia is not physical: negative principal moment "
-                          f"{min(moments):.6g}", key)
-    a, b, c = sorted(moments)
+
+def physical_defect(m: Sequence[Sequence[Scalar]]) -> str | None:
+    """What makes the numeric inertia tensor ``m`` one that no rigid body has (a negative
+    principal moment, or J1 + J2 < J3), beyond the tolerance; None when it is physical or not all
+    numeric (a symbolic tensor is not checked)."""
+    if is_symbolic(m):
+        return None
+    import numpy as np
+
+    moments = sorted(float(x) for x in np.linalg.eigvalsh(np.array(m, dtype=float)))
+    tol = INERTIA_TOLERANCE * max(abs(x) for x in moments) + INERTIA_ABSOLUTE_TOLERANCE
+    a, b, c = moments
+    text = ", ".join(f"{x:.6g}" for x in moments)
+    if a < -tol:
+        return f"principal moments {text}: a negative moment"
     if a + b < c - tol:
-        raise where.error(f"inertia is not physical: principal moments {a:.6g}, {b:.6g}, {c:.6g} "
-                          f"break the triangle inequality", key)
+        return f"principal moments {text} break the triangle inequality (J1 + J2 >= J3)"
+    return None
+
+
+def check_physical(where: _Where, key: str | None, m: Sequence[Sequence[Scalar]]) -> None:
+    """Warn (:class:`~compiler.errors.InputWarning`; an error under ``--strict``) when the
+    inertia tensor ``m`` is not physical. Real robot files carry such placeholders, and the
+    model can still be formed from them."""
+    defect = physical_defect(m)
+    if defect is not None:
+        warnings.warn(InputWarning(f"inertia is not physical: {defect}; the model is formed with "
+                                   "it as it is", file=where.file, element=where.element, key=key),
+                      stacklevel=2)
+
+
+def validate_inertia(where: _Where, key: str | None, value: Any,
+                     link: int | None = None) -> tuple[tuple[Scalar, ...], ...]:
+    """:func:`inertia_tensor`, then :func:`check_physical`."""
+    m = inertia_tensor(where, key, value, link)
+    check_physical(where, key, m)
     return m
 
 
@@ -274,7 +466,8 @@ def mechanism_from_dict(data: dict[str, Any], file: str = "<mechanism>") -> Mech
         raise top.error("missing key", "name")
     if not isinstance(data["name"], str) or not data["name"].strip():
         raise top.error("expected a non-empty string", "name")
-    gravity = _vector(top, "gravity", data["gravity"]) if "gravity" in data else DEFAULT_GRAVITY
+    gravity = (_vector(top, "gravity", data["gravity"], [gravity_code(k) for k in range(3)])
+               if "gravity" in data else DEFAULT_GRAVITY)
     tables = data.get("joint")
     if tables is None:
         raise top.error("missing key: a mechanism needs at least one [[joint]] table", "joint")
@@ -320,12 +513,14 @@ def mechanism_from_dict(data: dict[str, Any], file: str = "<mechanism>") -> Mech
         else:
             parent = i - 1 if i > 0 else BASE
         axis = _unit_axis(where, "axis", t["axis"])
-        from_parent = _vector(where, "from_parent", t["from_parent"])
-        to_joint = _vector(where, "to_joint", t["to_joint"])
-        mass = _number(where, "mass", t["mass"])
-        if mass < 0:
+        link = i + 1
+        from_parent = _vector(where, "from_parent", t["from_parent"],
+                              [from_parent_code(link, k) for k in range(3)])
+        to_joint = _vector(where, "to_joint", t["to_joint"], [to_joint_code(link, k) for k in range(3)])
+        mass = _scalar(where, "mass", t["mass"], mass_code(link))
+        if isinstance(mass, Fraction) and mass < 0:
             raise where.error(f"mass must not be negative, got {float(mass):g}", "mass")
-        inertia = validate_inertia(where, "inertia", t["inertia"])
+        inertia = validate_inertia(where, "inertia", t["inertia"], link)
         rotation = IDENTITY
         if "rpy" in t:
             rpy = _vector(where, "rpy", t["rpy"])
@@ -333,6 +528,7 @@ def mechanism_from_dict(data: dict[str, Any], file: str = "<mechanism>") -> Mech
         names[name] = i
         joints.append(Joint(name, jtype, parent, axis, from_parent, to_joint, mass, inertia, rotation))
     mech = Mechanism(data["name"], tuple(joints), gravity, (), file)
+    check_symbols(mech)
     if "loop" in data:
         mech = attrs.evolve(mech, loops=_loops(data["loop"], mech, file))
     return mech
@@ -394,6 +590,48 @@ def loop_chain(mech: Mechanism, loop: LoopClosure) -> list[tuple[int, int]]:
     shared = set(to_end) & set(to_other)
     return ([(j, -1) for j in reversed(to_other) if j not in shared]
             + [(j, +1) for j in to_end if j not in shared])
+
+
+def check_symbols(mech: Mechanism) -> None:
+    """A symbol named like the conventional code of another number (``J_2_xx`` written as link
+    3's mass) is that number's parameter: allowed when that number is the same symbol, refused
+    otherwise, naming where the symbol was written."""
+    slots = dict(mech.numbers())
+    for code, value in mech.numbers():
+        if not isinstance(value, Symbol) or value.name == code or value.name not in slots:
+            continue
+        other = slots[value.name]
+        if other != value:
+            what = f"the number {show(other)}" if not isinstance(other, Symbol) else f"the symbol '{other.name}'"
+            raise InputError(f"the symbol '{value.name}' is the conventional code of another "
+                             f"parameter, which is {what}; choose another name",
+                             file=value.origin or mech.source or "<mechanism>")
+
+
+def add_parameter(graph: "CalculatingGraph", code: str, value: Scalar) -> str:
+    """Add one mechanism number to ``graph`` as a type-1 variable (section 3) and return the code
+    that formulas use for it.
+
+    A number becomes the variable ``code`` (its conventional code, e.g. from :func:`mass_code`)
+    with its exact value (numeric-symbolic modelling). A :class:`Symbol` becomes the variable
+    named by the symbol, without a value (symbolic modelling), added once however often the
+    symbol occurs. Every form creates every mechanism number through this function.
+    """
+    from .graph import VarType
+
+    if isinstance(value, Symbol):
+        if value.name in graph:
+            var = graph[value.name]
+            if var.type == VarType.PARAMETER and var.value is None:
+                return value.name
+            raise InputError(f"the symbol '{value.name}' has the name of a formed quantity; "
+                             "choose another name", file=value.origin or "<mechanism>")
+        graph.add_parameter(value.name, None)
+        return value.name
+    if code in graph:
+        raise InputError(f"the parameter '{code}' is already in the model (a symbol of that name?)")
+    graph.add_parameter(code, exact(value))
+    return code
 
 
 def principal(values: Sequence[Fraction]) -> Mat3:

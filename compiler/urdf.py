@@ -8,7 +8,10 @@ How URDF maps onto the mechanism model:
 * Revolute and continuous joints become revolute joints, prismatic joints prismatic ones. Fixed
   joints disappear: the child link's mass and inertia are merged into the body of its parent
   (parallel-axis theorem), and the child's own children hang from that body with the composed
-  transform. Floating and planar joints, and mimic joints, are refused.
+  transform. Floating and planar joints, and mimic joints, are refused; a ``<mimic>`` on a fixed
+  joint is ignored, as urdfdom ignores it.
+* An inertia that no rigid body can have is a warning naming the link (an error under
+  ``--strict``), except on the root link and the links fixed to it, which cannot affect the model.
 * Each movable joint's link frame is its URDF joint frame (= the child link's frame at q = 0).
   ``rotation`` is the joint origin's rpy rotation, composed with the rotations of the fixed joints
   between it and its parent body; ``axis`` is the URDF axis, in that frame.
@@ -35,7 +38,7 @@ import attrs
 
 from .errors import InputError
 from .mechanism import (BASE, DEFAULT_GRAVITY, UNIT_TOLERANCE, Joint, JointType, Mechanism,
-                        _Where, validate_inertia)
+                        _Where, check_physical, inertia_tensor)
 from .numbers import IDENTITY, ZERO, Mat3, Vec3, exact, matmul, matvec, rotation_from_rpy, transpose
 
 MOVABLE = {"revolute": JointType.REVOLUTE, "continuous": JointType.REVOLUTE,
@@ -190,8 +193,8 @@ def _inertial(file: str, link: ET.Element, name: str) -> MassPart:
     where = _Where(file, f"{owner} <inertia>")
     v = {k: _number(where, k, inertia_el.get(k)) for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")}
     rows = [[v["ixx"], v["ixy"], v["ixz"]], [v["ixy"], v["iyy"], v["iyz"]], [v["ixz"], v["iyz"], v["izz"]]]
-    tensor = validate_inertia(where, None, rows)  # type: ignore[arg-type]
-    return MassPart(mass, ORIGIN, tensor).moved(Transform(rotation_from_rpy(rpy), xyz))
+    tensor = inertia_tensor(where, None, rows)
+    return MassPart(mass, ORIGIN, tensor).moved(Transform(rotation_from_rpy(rpy), xyz))  # type: ignore[arg-type]
 
 
 def _joint(file: str, element: ET.Element, index: int) -> UrdfJoint:
@@ -208,7 +211,7 @@ def _joint(file: str, element: ET.Element, index: int) -> UrdfJoint:
     if kind not in MOVABLE and kind != "fixed":
         raise InputError(f"unknown joint type {kind!r} (expected revolute, continuous, prismatic "
                          "or fixed)", file=file, element=label, key="type")
-    if element.find("mimic") is not None:
+    if element.find("mimic") is not None and kind != "fixed":  # urdfdom ignores it on a fixed joint
         raise InputError("mimic joints are not supported: give the joint its own coordinate or "
                          "make it fixed", file=file, element=f"{label} <mimic>")
     links = []
@@ -386,6 +389,9 @@ def read_urdf(path: str | Path) -> UrdfModel:
         raise InputError("the robot has no movable joint (revolute, continuous or prismatic)",
                          file=file, element="<robot>")
 
+    for b, ps in parts.items():  # the base's links cannot affect the model: not checked
+        for name, part in ps if b != BASE else ():
+            check_physical(_Where(file, f"link '{name}' <inertial> <inertia>"), None, part.inertia)
     bodies = {b: combine([p for _, p in ps]) for b, ps in parts.items()}
     mech_joints = []
     for i, b in enumerate(built):

@@ -10,6 +10,8 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from pathlib import Path
+
 from calcgraph.compiler.mechanism import BASE, Mechanism
 
 
@@ -49,7 +51,9 @@ class PinocchioReference:
             jid = model.addJoint(ids[p], jm, placement, jt.name)
             ids[i] = jid
             inertia = np.array([[float(x) for x in row] for row in jt.inertia])
-            model.appendBodyToJoint(jid, pin.Inertia(float(jt.mass), -_f(jt.to_joint), inertia), pin.SE3.Identity())
+            body = pin.Inertia.Zero()  # set piecewise: the constructor refuses a non-physical tensor,
+            body.mass, body.lever, body.inertia = float(jt.mass), -_f(jt.to_joint), inertia  # as URDFs have
+            model.appendBodyToJoint(jid, body, pin.SE3.Identity())
         model.gravity.linear = _f(mech.gravity)
         self.model = model
         self.data = model.createData()
@@ -112,3 +116,67 @@ def assert_matches_pinocchio(graph, mech: Mechanism, samples: int = 50, seed: in
         np.testing.assert_allclose(arr["H"][t], ref.H(q), rtol=0, atol=atol, err_msg=f"H at q={q}")
         np.testing.assert_allclose(arr["hG"][t], ref.hG(q), rtol=0, atol=atol, err_msg=f"hG at q={q}")
         np.testing.assert_allclose(arr["C"][t], ref.C(q), rtol=0, atol=atol, err_msg=f"C at q={q}")
+
+
+class PinocchioUrdf:
+    """H, C, h^G from ``pinocchio.buildModelFromUrdf``, indexed as our joints (matched by name).
+    Continuous joints have nq = 2 in Pinocchio: their configuration is (cos q, sin q)."""
+
+    def __init__(self, path: Path, gravity):
+        self.model = pin.buildModelFromUrdf(str(path))
+        self.model.gravity.linear = np.array([float(g) for g in gravity])
+        self.data = self.model.createData()
+        self.names = [self.model.names[i] for i in range(1, self.model.njoints)]
+
+    def config(self, q: np.ndarray, names: list[str]) -> np.ndarray:
+        out = np.zeros(self.model.nq)
+        for name, x in zip(names, q):
+            j = self.model.joints[self.model.getJointId(name)]
+            if j.nq == 2:
+                out[j.idx_q:j.idx_q + 2] = np.cos(x), np.sin(x)
+            else:
+                out[j.idx_q] = x
+        return out
+
+    def arrays(self, q: np.ndarray, names: list[str]) -> dict[str, np.ndarray]:
+        v_index = [self.model.joints[self.model.getJointId(n)].idx_v for n in names]
+        n = len(names)
+        m, d = self.model, self.data
+        qp = self.config(q, names)
+        M = pin.crba(m, d, qp)
+        M = np.triu(M) + np.triu(M, 1).T
+        hG = pin.computeGeneralizedGravity(m, d, qp)
+        g = m.gravity.linear.copy()
+        m.gravity.linear = np.zeros(3)
+        zero = np.zeros(m.nv)
+
+        def rnea(*ks):
+            v = np.zeros(m.nv)
+            for k in ks:
+                v[v_index[k]] += 1.0
+            return pin.rnea(m, d, qp, v, zero)[v_index]
+
+        C = np.zeros((n, n, n))
+        diag = [rnea(k) for k in range(n)]
+        for k in range(n):
+            C[:, k, k] = diag[k]
+            for l in range(k):
+                C[:, k, l] = C[:, l, k] = 0.5 * (rnea(k, l) - diag[k] - diag[l])
+        m.gravity.linear = g
+        return {"H": M[np.ix_(v_index, v_index)], "C": C, "hG": hG[v_index]}
+
+
+def assert_matches_pinocchio_urdf(path: Path, graph, mech, samples: int = 50, atol: float = 1e-9):
+    """H, C and h^G of ``graph`` equal those of Pinocchio's own URDF parser at random
+    configurations."""
+    from calcgraph.compiler.evaluate import model_arrays
+
+    ref = PinocchioUrdf(path, mech.gravity)
+    names = [j.name for j in mech.joints]
+    Q = np.random.default_rng(7).uniform(-np.pi, np.pi, size=(samples, mech.n))
+    ours = model_arrays(graph, Q)
+    for t in range(samples):
+        theirs = ref.arrays(Q[t], names)
+        for key in ("H", "C", "hG"):
+            np.testing.assert_allclose(ours[key][t], theirs[key], rtol=0, atol=atol,
+                                       err_msg=f"{path.name}: {key} at q={Q[t]}")

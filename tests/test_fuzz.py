@@ -24,6 +24,9 @@ VALUES = [None, 0, -1, 1, 0.5, -0.5, 1e308, 1e16, 10**400, float("inf"), float("
           [[1, 0, 0], [0, 1, 0], [0, 0, 1]], [[1, 0], [0, 1]], {"a": 1}, [[1, 2, 3], [2, 1, 3], [3, 3, 1]],
           "1.5", [True, 0, 0], [float("nan"), 0, 0], [[0, 1, 0], [1, 0, 0], [0, 0, 1]]]
 
+# fuzzed inertias are often not physical: a warning, which is not what these tests are about
+pytestmark = pytest.mark.filterwarnings("ignore::calcgraph.compiler.errors.InputWarning")
+
 
 def mutate_tables(data: dict, rng: random.Random) -> dict:
     d = copy.deepcopy(data)

@@ -18,69 +18,10 @@ from calcgraph.compiler.evaluate import model_arrays
 from calcgraph.compiler.mechanism import BASE, JointType, load_mechanism
 from calcgraph.compiler.numbers import IDENTITY
 from calcgraph.compiler.urdf import MassPart, combine, load_urdf, rational_unit, read_urdf
+from reference import PinocchioUrdf, assert_matches_pinocchio_urdf
 
 FIXTURES = Path(__file__).resolve().parent / "fixtures"
 ROBOTS = ["ur5.urdf", "panda_arm.urdf", "solo12.urdf"]
-
-
-class PinocchioUrdf:
-    """H, C, h^G from ``pinocchio.buildModelFromUrdf``, indexed as our joints (matched by name).
-    Continuous joints have nq = 2 in Pinocchio: their configuration is (cos q, sin q)."""
-
-    def __init__(self, path: Path, gravity):
-        self.model = pin.buildModelFromUrdf(str(path))
-        self.model.gravity.linear = np.array([float(g) for g in gravity])
-        self.data = self.model.createData()
-        self.names = [self.model.names[i] for i in range(1, self.model.njoints)]
-
-    def config(self, q: np.ndarray, names: list[str]) -> np.ndarray:
-        out = np.zeros(self.model.nq)
-        for name, x in zip(names, q):
-            j = self.model.joints[self.model.getJointId(name)]
-            if j.nq == 2:
-                out[j.idx_q:j.idx_q + 2] = np.cos(x), np.sin(x)
-            else:
-                out[j.idx_q] = x
-        return out
-
-    def arrays(self, q: np.ndarray, names: list[str]) -> dict[str, np.ndarray]:
-        v_index = [self.model.joints[self.model.getJointId(n)].idx_v for n in names]
-        n = len(names)
-        m, d = self.model, self.data
-        qp = self.config(q, names)
-        M = pin.crba(m, d, qp)
-        M = np.triu(M) + np.triu(M, 1).T
-        hG = pin.computeGeneralizedGravity(m, d, qp)
-        g = m.gravity.linear.copy()
-        m.gravity.linear = np.zeros(3)
-        zero = np.zeros(m.nv)
-
-        def rnea(*ks):
-            v = np.zeros(m.nv)
-            for k in ks:
-                v[v_index[k]] += 1.0
-            return pin.rnea(m, d, qp, v, zero)[v_index]
-
-        C = np.zeros((n, n, n))
-        diag = [rnea(k) for k in range(n)]
-        for k in range(n):
-            C[:, k, k] = diag[k]
-            for l in range(k):
-                C[:, k, l] = C[:, l, k] = 0.5 * (rnea(k, l) - diag[k] - diag[l])
-        m.gravity.linear = g
-        return {"H": M[np.ix_(v_index, v_index)], "C": C, "hG": hG[v_index]}
-
-
-def assert_matches_pinocchio_urdf(path: Path, graph, mech, samples: int = 50, atol: float = 1e-9):
-    ref = PinocchioUrdf(path, mech.gravity)
-    names = [j.name for j in mech.joints]
-    Q = np.random.default_rng(7).uniform(-np.pi, np.pi, size=(samples, mech.n))
-    ours = model_arrays(graph, Q)
-    for t in range(samples):
-        theirs = ref.arrays(Q[t], names)
-        for key in ("H", "C", "hG"):
-            np.testing.assert_allclose(ours[key][t], theirs[key], rtol=0, atol=atol,
-                                       err_msg=f"{path.name}: {key} at q={Q[t]}")
 
 
 @pytest.mark.parametrize("robot", ROBOTS)
@@ -391,7 +332,6 @@ BAD = [
     ("duplicate-joint", _revolute() + _revolute(child="l2"), "joint 'j1'", "name", "duplicate"),
     ("missing-type", _revolute().replace(' type="revolute"', ""), "joint 'j1'", "type", "missing"),
     ("negative-mass", _revolute(), "link 'l1' <inertial> <mass>", "value", "must not be negative"),
-    ("bad-inertia", _revolute(), "link 'l1' <inertial> <inertia>", None, "not physical"),
     ("inertia-number", _revolute(), "link 'l1' <inertial> <inertia>", "iyy", "malformed number"),
 ]
 LINKS = {
@@ -403,8 +343,6 @@ LINKS = {
     "duplicate-joint": '<link name="base"/><link name="l1"/><link name="l2"/>',
     "negative-mass": '<link name="base"/><link name="l1"><inertial><mass value="-1"/>'
                      '<inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>',
-    "bad-inertia": '<link name="base"/><link name="l1"><inertial><mass value="1"/>'
-                   '<inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.5"/></inertial></link>',
     "inertia-number": '<link name="base"/><link name="l1"><inertial><mass value="1"/>'
                       '<inertia ixx="1" ixy="0" ixz="0" iyy="one" iyz="0" izz="1"/></inertial></link>',
 }
