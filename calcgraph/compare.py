@@ -1,36 +1,40 @@
 """``calcgraph compare``: run several pipelines (or orderings of one) side by side.
 
-Each pipeline runs in its own process (the machines have a few cores); the table is sorted by the
-final cost, mult + add + sin + cos, and gives each row's pipeline spec, so that any row can be
-rerun with ``calcgraph build MECH --pipeline '<spec>'``.
+Each pipeline runs in a process of its own under a memory cap and a timeout (:mod:`calcgraph.rows`),
+a few at a time; a row that raises, runs out of memory, runs over its time or dies is an error row
+with the reason, and every other row is kept. The table is sorted by the final cost,
+mult + add + sin + cos, and gives each row's pipeline spec, so that any row can be rerun with
+``calcgraph build MECH --pipeline '<spec>'``.
 """
 
 from __future__ import annotations
 
 import argparse
-import concurrent.futures as cf
 import itertools
 import json
 import math
 import os
 import random
+from pathlib import Path
 from typing import Any
 
-from calcgraph.compiler.errors import CalcgraphError
 from calcgraph.compiler.pipeline import Pipeline
 
-from .api import build, is_model_file, load_model, model_name, resolve_pipeline
+from . import rows as capped
+from .api import is_model_file, load_model, model_name, resolve_pipeline
 
 
-def _run_one(mechanism: str, spec: str, verify: bool) -> dict[str, Any]:
-
-    try:
-        result = build(mechanism, spec, verify=verify)
-    except CalcgraphError as exc:
-        return {"pipeline": spec, "error": str(exc)}
-    c = result.report.final
-    return {"pipeline": spec, "mult": c.mult, "add": c.add, "sin": c.sin, "cos": c.cos,
-            "seconds": round(result.report.seconds, 6)}
+def table_row(spec: str, row: dict[str, Any]) -> dict[str, Any]:
+    """A row of the table from what the row's process returned."""
+    out: dict[str, Any] = {"pipeline": spec}
+    if row["status"] == "ok":
+        out.update(row["final"])
+        out["seconds"] = row["seconds"]
+    else:
+        out["error"] = row["error"]
+        out["error_kind"] = row["error_kind"]
+    out["peak_mb"] = round(row.get("peak_memory", 0) / 1e6, 1)
+    return out
 
 
 def orderings(pipeline: Pipeline, limit: int, seed: int = 0) -> list[str]:
@@ -67,7 +71,7 @@ def format_table(mechanism: str, rows: list[dict[str, Any]]) -> str:
     for i, r in enumerate(rows, start=1):
         if "error" in r:
             lines.append(f"{i:>3} {'':>7} {'':>7} {'':>4} {'':>4} {'':>8}  {r['pipeline']}\n"
-                         f"{'':>37}error: {r['error']}")
+                         f"{'':>37}error ({r.get('error_kind', 'raised')}): {r['error']}")
         else:
             lines.append(f"{i:>3} {r['mult']:>7} {r['add']:>7} {r['sin']:>4} {r['cos']:>4} "
                          f"{r['seconds']:>8.3f}  {r['pipeline']}")
@@ -88,12 +92,12 @@ def cmd_compare(args: argparse.Namespace) -> int:
         specs = orderings(resolve_pipeline(args.pipelines[0]), args.max)
     else:
         specs = [str(resolve_pipeline(p)) for p in args.pipelines]
+    limits = capped.Limits(capped.parse_size(args.memory, "--memory"), capped.parse_seconds(args.timeout))
     workers = max(1, min(args.jobs or os.cpu_count() or 1, len(specs)))
-    if workers == 1:
-        rows = [_run_one(args.mechanism, s, args.verify) for s in specs]
-    else:
-        with cf.ProcessPoolExecutor(max_workers=workers) as pool:
-            rows = list(pool.map(_run_one, [args.mechanism] * len(specs), specs, [args.verify] * len(specs)))
+    source = {"path": str(Path(args.mechanism).resolve())}
+    jobs = [(s, {"mechanism": source, "pipeline": s, "verify": args.verify}, limits) for s in specs]
+    rows: list[dict[str, Any]] = []
+    capped.run_local(jobs, workers, lambda spec, row: rows.append(table_row(spec, row)))
     rows = rows_sorted(rows)
     if args.json:
         print(json.dumps({"mechanism": name, "rows": rows}, indent=2))
@@ -112,5 +116,9 @@ def add_parser(sub: Any) -> None:
     c.add_argument("--max", type=int, default=24, help="at most this many orderings (default 24)")
     c.add_argument("--jobs", type=int, default=0, help="worker processes (default: one per core)")
     c.add_argument("--verify", action="store_true", help="verify every pass of every pipeline")
+    c.add_argument("--memory", default="2GB",
+                   help="memory cap of each row's process, such as 2GB or 500MB (default 2GB)")
+    c.add_argument("--timeout", default=capped.DEFAULT_SECONDS, type=float, metavar="SECONDS",
+                   help="time cap of each row's process, in seconds (default 600)")
     c.add_argument("--json", action="store_true")
     c.set_defaults(func=cmd_compare)

@@ -28,3 +28,39 @@ def test_orderings_are_all_permutations_or_a_capped_sample():
 def test_compare_bad_pipeline_exits_2(paper_path, capsys):
     assert main(["compare", str(paper_path), "--pipelines", "zero-one,frobnicate"]) == 2
     assert "unknown pass 'frobnicate'" in capsys.readouterr().err
+
+
+def test_compare_keeps_every_finished_row_when_rows_raise_run_out_of_memory_or_time(paper_path, capsys):
+    """Each row runs in its own capped process: a row that raises, one over a tiny memory cap and
+    one over a tiny time cap are error rows with their reasons; the finished rows are all there."""
+    from calcgraph.compare import table_row
+    from calcgraph.rows import Limits, run_capped
+
+    ok = ["zero-one", "zero-one,cse"]
+    raising = 'zero-one,select{start="H*"}'
+    # the whole table under a time cap no row meets: every row is a timeout, none is lost
+    assert main(["compare", str(paper_path), "--pipelines", *ok, raising, "--json", "--jobs", "2",
+                 "--timeout", "0.05"]) == 0
+    rows = json.loads(capsys.readouterr().out)["rows"]
+    assert sorted(r["pipeline"] for r in rows) == sorted(ok + [raising])
+    assert {r["error_kind"] for r in rows} == {"timeout"}
+    assert all("over the time cap of 0.05 s" in r["error"] for r in rows)
+
+    # a row that raises beside rows that finish
+    assert main(["compare", str(paper_path), "--pipelines", *ok, raising, "--json", "--jobs", "2"]) == 0
+    rows = {r["pipeline"]: r for r in json.loads(capsys.readouterr().out)["rows"]}
+    assert rows[raising]["error_kind"] == "raised" and "inside the subgraph" in rows[raising]["error"]
+    assert all(rows[s]["mult"] > 0 and "error" not in rows[s] for s in ok)
+
+    # a row whose expansion grows past a tiny memory cap (the paper robot's complete products take GBs)
+    row = table_row("hog", run_capped({"mechanism": {"path": str(paper_path)},
+                                       "pipeline": "zero-one,expand,products"}, Limits(memory=110 * 10**6)))
+    assert row["error_kind"] == "memory" and "110 MB" in row["error"], row
+    assert row["peak_mb"] < 160  # the watchdog polls every 50 ms; RLIMIT_AS is the backstop
+
+
+def test_compare_refuses_bad_caps(paper_path, capsys):
+    assert main(["compare", str(paper_path), "--pipelines", "zero-one", "--memory", "lots"]) == 2
+    assert "--memory" in capsys.readouterr().err
+    assert main(["compare", str(paper_path), "--pipelines", "zero-one", "--timeout", "-1"]) == 2
+    assert "--timeout" in capsys.readouterr().err
