@@ -203,3 +203,31 @@ def test_a_stored_model_keeps_its_form(tmp_path):
     assert form_of(build(tmp_path / "g.db").graph) == "gravity"
     with pytest.raises(InputError, match="of the form 'gravity', not 'tau'"):
         build(tmp_path / "g.db", form="tau")
+
+
+@pytest.mark.parametrize("form", RECURSIVE)
+def test_symbols_stay_parameters_of_every_form(form):
+    """A symbol (here one mass used for two links, and one length) is one parameter without a
+    value; given the numbers back, the model equals the numeric one."""
+    import attrs
+
+    from calcgraph.compiler.mechanism import Symbol
+
+    mech = random_mechanism(23, 3, prismatic=0.3)  # revolute, prismatic, revolute
+    m, l = Symbol("m_link"), Symbol("l_arm")
+    joints = list(mech.joints)
+    joints[0] = attrs.evolve(joints[0], mass=m)
+    joints[2] = attrs.evolve(joints[2], mass=m, to_joint=(l, *joints[2].to_joint[1:]))
+    symbolic = attrs.evolve(mech, joints=tuple(joints))
+    numeric = attrs.evolve(mech, joints=tuple(attrs.evolve(j, mass=mech.joints[0].mass) if i in (0, 2) else j
+                                              for i, j in enumerate(mech.joints)))
+    graph = form_model(symbolic, form)
+    ZeroOne().run(graph)
+    assert graph["m_link"].value is None and graph["l_arm"].value is None
+    assert "m_1" not in graph and "m_3" not in graph
+    values = {"m_link": float(mech.joints[0].mass), "l_arm": float(mech.joints[2].to_joint[0])}
+    states = random_inputs(graph, 4, seed=1)
+    got = Evaluator(graph, values).outputs_at(**states)
+    want = Evaluator(form_model(numeric, form)).outputs_at(**states)
+    for code in graph.outputs:
+        np.testing.assert_allclose(got[code], want[code], rtol=1e-10, atol=1e-10)

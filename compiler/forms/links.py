@@ -12,15 +12,15 @@ written in link i's frame.
 Codes (i a joint, 1-based; k, l components 1..3):
 
 * inputs ``q_i`` (``SQ_i``, ``CQ_i`` for a revolute joint), ``qd_i``, ``qdd_i``;
-* parameters (:mod:`.parameters`): ``el_i_k`` the axis, ``A0_i_k_l``, ``pl_i_k`` (from the parent's
-  CoM to the joint, in the parent's frame), ``rl_i_k`` (from the link's CoM to the joint), ``m_i``,
-  ``J_i_k_l`` (about the CoM), ``g_k``;
+* parameters (:mod:`.parameters`, conventional codes of :mod:`compiler.mechanism`): ``el_i_k`` the
+  axis, ``A0_i_k_l``, ``p_i_x`` (from the parent's CoM to the joint, in the parent's frame),
+  ``r_i_x`` (from the link's CoM to the joint), ``m_i``, ``J_i_xy`` (about the CoM), ``g_z``;
 * ``Rot_i_k_l`` (Rodrigues) and ``R_i_k_l`` = (A0_i·Rot_i)_kl: parent-frame components of link i's
   axes, so that v_parent = R_i·v_i;
-* ``d0_i_k`` = pl_i − rl_p: O_i − O_p at q_i = 0, in the parent's frame (pl_i for a root joint);
+* ``d0_i_k`` = p_i − r_p: O_i − O_p at q_i = 0, in the parent's frame (p_i for a root joint);
   ``ea_i_k`` = A0_i·e_i and ``P_i_k`` = d0_i + q_i·ea_i for a prismatic joint;
 * the inertial parameters about O_i (the standard parameters that make τ linear in them):
-  ``h_i_k`` = m_i·c_i with c_i = −rl_i the CoM, and ``IO_i_k_l`` = J_i + m_i(|c_i|²·1 − c_i c_iᵀ)
+  ``h_i_k`` = m_i·c_i with c_i = −r_i the CoM, and ``IO_i_k_l`` = J_i + m_i(|c_i|²·1 − c_i c_iᵀ)
   (k ≤ l).
 
 Numbers enter only through :class:`~compiler.forms.parameters.Parameters`, so with a symbol for a
@@ -33,7 +33,8 @@ from fractions import Fraction
 from typing import Iterable, Sequence
 
 from ..graph import CalculatingGraph, Func
-from ..mechanism import BASE, Mechanism
+from ..mechanism import (BASE, Mechanism, from_parent_code, gravity_code, inertia_code, mass_code,
+                         to_joint_code)
 from .closed import _CROSS, Term, _addend
 from .parameters import Parameters
 
@@ -96,8 +97,8 @@ class LinkFrames:
         self._numbers()
         self._geometry()
         self._inertials()
-        self.g.meta.update(dof=mech.n, mechanism=mech.name, joints=[jt.name for jt in mech.joints],
-                           revolute=list(self.rev))
+        self.g.meta.update(dof=mech.n, mechanism=mech.name, theta=list(mech.symbols()),
+                           joints=[jt.name for jt in mech.joints], revolute=list(self.rev))
 
     # -- building ----------------------------------------------------------------------------------
     def formula(self, code: str, terms: Iterable[Term]) -> str:
@@ -130,15 +131,15 @@ class LinkFrames:
 
     def _numbers(self) -> None:
         P = self.params
-        self.gravity = P.vector("g", self.m.gravity)
+        self.gravity = P.vector(gravity_code, self.m.gravity)
         self.el, self.A0, self.pl, self.rl, self.mass, self.J = [], [], [], [], [], []
         for i, jt in enumerate(self.m.joints, start=1):
             self.el.append(P.vector(f"el_{i}", jt.axis))
             self.A0.append(P.matrix(f"A0_{i}", jt.rotation))
-            self.pl.append(P.vector(f"pl_{i}", jt.from_parent))
-            self.rl.append(P.vector(f"rl_{i}", jt.to_joint))
-            self.mass.append(P.number(f"m_{i}", jt.mass))
-            self.J.append(P.matrix(f"J_{i}", jt.inertia, symmetric=True))
+            self.pl.append(P.vector(lambda k: from_parent_code(i, k), jt.from_parent))
+            self.rl.append(P.vector(lambda k: to_joint_code(i, k), jt.to_joint))
+            self.mass.append(P.number(mass_code(i), jt.mass))
+            self.J.append(P.matrix(lambda k, l: inertia_code(i, k, l), jt.inertia, symmetric=True))
 
     def _geometry(self) -> None:
         """Rot_i, R_i = A0_i·Rot_i, and the offsets d_i of O_i from O_p in the parent's frame."""
@@ -172,7 +173,7 @@ class LinkFrames:
             self.d.append(d)
 
     def _inertials(self) -> None:
-        """h_i = m_i·c_i and I_O,i about O_i, with c_i = −rl_i (Steiner)."""
+        """h_i = m_i·c_i and I_O,i about O_i, with c_i = −r_i (Steiner)."""
         self.h: list[Vec] = []
         self.IO: list[list[str]] = []
         for i0 in range(self.n):

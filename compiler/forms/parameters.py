@@ -1,75 +1,42 @@
-"""The one place where a mechanism's numbers enter a calculating graph (the recursive forms).
+"""How the recursive forms take a mechanism's numbers: through
+:func:`compiler.mechanism.add_parameter`, the one place where a mechanism number becomes a type-1
+variable, under its conventional code (``m_2``, ``J_2_xy``, ``r_2_z``, ``p_2_x``, ``g_z``; the axis
+``el_i_k`` and the constant rotation ``A0_i_k_l`` are always numbers).
 
-Every scalar of the mechanism (an axis component, a length, a mass, an inertia) becomes a type-1
-variable, a *parameter*, through :meth:`Parameters.number`, which returns the code the graph
-actually uses for it:
-
-* a number (Fraction, int, Decimal) becomes a parameter that carries its exact value
-  (numeric-symbolic modelling: ``zero-one`` folds it);
-* a symbol, a value that names itself (a ``str``, or an object with a ``name`` that is not a
-  number), becomes a parameter without a value, named by the symbol: a symbol used twice is one
-  parameter (symbolic modelling, section 2.2.1).
-
-The formers never read a mechanism scalar any other way, so a mechanism whose scalars are symbols
-forms without a change to them.
+A number becomes a parameter with its exact value (``zero-one`` folds it); a symbol becomes the
+parameter named by the symbol, without a value, created once however often it occurs. The code that
+the formulas use is the one returned, so a former never assumes that a scalar is a number.
 """
 
 from __future__ import annotations
 
-import numbers
-import re
-from decimal import Decimal
-from fractions import Fraction
-from typing import Sequence
+from typing import Callable, Sequence
 
-from ..errors import GraphError
-from ..graph import CalculatingGraph, VarType
-from ..numbers import exact
-
-_IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
-
-
-def symbol_name(value: object) -> str | None:
-    """The name of the symbol ``value`` stands for, or None if it is a number."""
-    if isinstance(value, (Fraction, Decimal, numbers.Number)):
-        return None
-    name = value if isinstance(value, str) else getattr(value, "name", None)
-    if not isinstance(name, str) or not _IDENTIFIER.fullmatch(name):
-        raise GraphError(f"a mechanism scalar is neither a number nor a named symbol: {value!r}")
-    return name
+from ..graph import CalculatingGraph
+from ..mechanism import Scalar, add_parameter
 
 
 class Parameters:
-    """Creates the parameters of one graph (see the module's docstring)."""
+    """The parameters of one graph, by conventional code."""
 
     def __init__(self, graph: CalculatingGraph):
         self.graph = graph
 
-    def number(self, code: str, value: object) -> str:
-        """The code of the parameter for ``value``: ``code`` itself for a number, the symbol's
-        name for a symbol (created on its first use)."""
-        name = symbol_name(value)
-        if name is None:
-            self.graph.add_parameter(code, exact(value))
-            return code
-        if name in self.graph:
-            if self.graph[name].type != VarType.PARAMETER:
-                raise GraphError(f"the symbol '{name}' collides with a quantity of the model")
-            return name
-        self.graph.add_parameter(name, None)
-        return name
+    def number(self, code: str, value: Scalar) -> str:
+        """The code of the parameter for ``value`` (``code``, or the symbol's name)."""
+        return add_parameter(self.graph, code, value)
 
-    def vector(self, prefix: str, values: Sequence[object]) -> list[str]:
-        """``prefix_1``, ``prefix_2``, ``prefix_3`` (or the symbols)."""
-        return [self.number(f"{prefix}_{k + 1}", v) for k, v in enumerate(values)]
+    def vector(self, code: Callable[[int], str] | str, values: Sequence[Scalar]) -> list[str]:
+        """Three parameters: ``code(k)`` for k = 0, 1, 2, or ``code_1..3`` for a prefix."""
+        name = code if callable(code) else (lambda k: f"{code}_{k + 1}")
+        return [self.number(name(k), v) for k, v in enumerate(values)]
 
-    def matrix(self, prefix: str, rows: Sequence[Sequence[object]], symmetric: bool = False) -> list[list[str]]:
-        """``prefix_k_l``; a symmetric matrix has one parameter per pair k ≤ l."""
+    def matrix(self, code: Callable[[int, int], str] | str, rows: Sequence[Sequence[Scalar]],
+               symmetric: bool = False) -> list[list[str]]:
+        """Nine parameters, ``code(k, l)`` or ``code_k_l``; a symmetric matrix has one per k ≤ l."""
+        name = code if callable(code) else (lambda k, l: f"{code}_{k + 1}_{l + 1}")
         out = [[""] * 3 for _ in range(3)]
         for k in range(3):
             for l in range(3):
-                if symmetric and l < k:
-                    out[k][l] = out[l][k]
-                else:
-                    out[k][l] = self.number(f"{prefix}_{k + 1}_{l + 1}", rows[k][l])
+                out[k][l] = out[l][k] if symmetric and l < k else self.number(name(k, l), rows[k][l])
         return out
