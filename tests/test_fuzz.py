@@ -14,7 +14,7 @@ import xml.etree.ElementTree as ET
 import pytest
 
 from calcgraph.compiler.errors import CalcgraphError, InputError
-from calcgraph.compiler.forming import form_model
+from calcgraph.compiler.forms import form_model
 from calcgraph.compiler.mechanism import mechanism_from_dict
 from calcgraph.compiler.urdf import load_urdf
 from conftest import ROOT
@@ -23,6 +23,9 @@ VALUES = [None, 0, -1, 1, 0.5, -0.5, 1e308, 1e16, 10**400, float("inf"), float("
           "q1", "l_knee", True, [], [0], [0, 0], [0, 0, 0], [1, 0, 0], [0, 0, 1], [1e-300, 0, 0],
           [[1, 0, 0], [0, 1, 0], [0, 0, 1]], [[1, 0], [0, 1]], {"a": 1}, [[1, 2, 3], [2, 1, 3], [3, 3, 1]],
           "1.5", [True, 0, 0], [float("nan"), 0, 0], [[0, 1, 0], [1, 0, 0], [0, 0, 1]]]
+
+# fuzzed inertias are often not physical: a warning, which is not what these tests are about
+pytestmark = pytest.mark.filterwarnings("ignore::calcgraph.compiler.errors.InputWarning")
 
 
 def mutate_tables(data: dict, rng: random.Random) -> dict:
