@@ -112,10 +112,18 @@ PIN_FLAGS = ["-std=c++17", "-O3", "-DNDEBUG", "-DPINOCCHIO_ENABLE_TEMPLATE_INSTA
 QUANTITIES = ("tau", "H", "hG", "nle", "c", "Cmat", "model")
 LABELS = {"tau": "τ", "H": "H", "hG": "h^G", "nle": "c + h^G", "c": "c", "Cmat": "C(q, q̇)",
           "model": "H, C^i_kl, h^G"}
-FUNCTIONS = {"tau": ("tau", ("tau",)), "inertia": ("H", ("H",)), "gravity": ("hG", ("hG", "g")),
-             "coriolis": ("Cmat", ("Cmat",)), "model": ("model", ("H", "C", "hG"))}
-"""calcgraph's C functions that the benchmark knows: NAME_f → (quantity, the output arguments that
-hold it, in the order of the quantity's layout)."""
+FUNCTIONS = {"tau": ("tau",), "inertia": ("H",), "gravity": ("hG",), "coriolis": ("Cmat", "c"),
+             "model": ("model",)}
+"""calcgraph's C functions that the benchmark knows, NAME_f, and the quantities each may give."""
+PARTS = {"tau": (("tau",),), "H": (("H",),), "hG": (("hG", "g"),), "c": (("c",),), "Cmat": (("Cmat", "C"),),
+         "model": (("H",), ("C",), ("hG", "g"))}
+"""The output arrays of each quantity, in the order of its layout (bench.h), each with the names a
+prototype may give it."""
+
+
+def part_sizes(quantity: str, n: int) -> list[int]:
+    """The lengths of the arrays of PARTS[quantity]."""
+    return {"H": [n * n], "Cmat": [n * n], "model": [n * n, n ** 3, n]}.get(quantity, [n])
 
 
 # ------------------------------------------------------------------------------------ calcgraph
@@ -278,31 +286,22 @@ def adapters(cname: str, protos: dict[str, list[tuple[bool, str]]], cas: dict, n
              f"#define N {n}", "static const double zero[N];",
              "static double scratch[N * N * N + N * N + N];", ""]
     rows: list[dict] = []
-    sizes = {"H": n * n, "C": n ** 3, "Cmat": n * n}
     have: set[str] = set()
     for func, args in protos.items():
-        if func not in FUNCTIONS:
+        if any(inp and a not in ("q", "qd", "qdd") for inp, a in args):
             continue
-        quantity, names = FUNCTIONS[func]
         outputs = [a for inp, a in args if not inp]
-        if not all(any(x in outputs for x in ([nm] if nm != "hG" else ["hG", "g"])) for nm in names
-                   if nm != "g"):
-            continue
-        call, offset = [], 0
-        for inp, a in args:
-            if inp:
-                if a not in ("q", "qd", "qdd"):
-                    break
-                call.append(a)
-            elif a in names:
-                call.append(f"out + {offset}")
-                offset += sizes.get(a, n)
-            else:
-                call.append("scratch")
-        else:
-            lines += [f"static void cg_{func}(const double *q, const double *qd, const double *qdd, double *out)",
+        for quantity in FUNCTIONS.get(func, ()):
+            found = [next((a for a in names if a in outputs), None) for names in PARTS[quantity]]
+            if None in found:
+                continue
+            offsets = np.cumsum([0] + part_sizes(quantity, n))
+            where = {a: f"out + {offsets[k]}" for k, a in enumerate(found)}
+            call = [a if inp else where.get(a, "scratch") for inp, a in args]
+            fn = f"cg_{func}_{quantity}"
+            lines += [f"static void {fn}(const double *q, const double *qd, const double *qdd, double *out)",
                       "{", "    (void)q; (void)qd; (void)qdd;", f"    {cname}_{func}({', '.join(call)});", "}", ""]
-            rows.append({"quantity": quantity, "impl": "calcgraph", "via": f"{cname}_{func}", "fn": f"cg_{func}",
+            rows.append({"quantity": quantity, "impl": "calcgraph", "via": f"{cname}_{func}", "fn": fn,
                          "counts_of": f"{cname}_{func}"})
             have.add(quantity)
     if "tau" in protos:

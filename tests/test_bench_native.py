@@ -106,3 +106,24 @@ def test_pinocchio_model_file_keeps_the_joints(tmp_path):
     assert [x[1] for x in lines[1:]] == ["RZ", "RX", "RX", "RX", "RZ", "RY"]
     assert [int(x[0]) for x in lines[1:]] == list(range(6))
     assert all(len(x) == 2 + 3 + 9 + 3 + 1 + 3 + 9 for x in lines[1:])
+
+
+def test_adapters_follow_the_prototypes():
+    """Functions that main's C target does not emit yet are picked up from their prototypes; an
+    output the row does not need goes to scratch, one with another input is left out."""
+    protos = {"tau": [(True, "q"), (True, "qd"), (True, "qdd"), (False, "tau")],
+              "gravity": [(True, "q"), (False, "g")],
+              "coriolis": [(True, "q"), (True, "qd"), (False, "c"), (False, "Cmat")],
+              "model": [(True, "q"), (False, "H"), (False, "C"), (False, "hG")],
+              "closure": [(True, "q"), (False, "B")],
+              "inertia": [(True, "q"), (True, "sigma"), (False, "H")]}
+    source, rows = bench_native.adapters("x", protos, {"functions": {"tau": "cas_x_tau"}}, 3, "cas.h")
+    assert [(r["quantity"], r["impl"], r["via"]) for r in rows] == [
+        ("tau", "calcgraph", "x_tau"), ("hG", "calcgraph", "x_gravity"), ("Cmat", "calcgraph", "x_coriolis"),
+        ("c", "calcgraph", "x_coriolis"), ("model", "calcgraph", "x_model"),
+        ("nle", "calcgraph", "x_tau(q, q̇, 0)"), ("tau", "casadi", "cas_x_tau"), ("empty", "empty",
+                                                                                 "a function that does nothing")]
+    assert "x_gravity(q, out + 0);" in source
+    assert "x_coriolis(q, qd, scratch, out + 0);" in source and "x_coriolis(q, qd, out + 0, scratch);" in source
+    assert "x_model(q, out + 0, out + 9, out + 36);" in source
+    assert "x_tau(q, qd, zero, out);" in source and "x_tau(q, zero, zero, out)" not in source
