@@ -10,6 +10,7 @@ from typing import Sequence
 
 import attrs
 
+from calcgraph.compiler.budget import Budget, Meter, watched
 from calcgraph.compiler.errors import InputError
 from calcgraph.compiler.forming import form_model
 from calcgraph.compiler.graph import CalculatingGraph
@@ -101,26 +102,32 @@ def dof(result: BuildResult) -> int:
 
 
 def build(mech: Mechanism | str | Path, pipeline: Pipeline | str | None = None, *,
-          verify: bool = False, instruments: Sequence[object] = ()) -> BuildResult:
+          verify: bool = False, instruments: Sequence[object] = (),
+          budget: Budget | None = None) -> BuildResult:
     """Form the model of ``mech`` and run ``pipeline`` on it, recording every stage. ``mech`` may
-    also be a stored model (a ``.db`` file): then the pipeline continues from it."""
+    also be a stored model (a ``.db`` file): then the pipeline continues from it. ``budget``
+    overrides the limits it sets of the pipeline's budget (see :mod:`calcgraph.compiler.budget`)."""
     if pipeline is None and is_model_file(mech):
         pipeline = Pipeline(())  # a stored model is used as it is, unless a pipeline is given
     if not isinstance(pipeline, Pipeline):
         pipeline = resolve_pipeline(pipeline)
-    t0 = time.perf_counter()
-    if is_model_file(mech):
-        graph = load_model(mech)  # type: ignore[arg-type]
-        mechanism = None
-        report = StageReport("loaded", time.perf_counter() - t0)
-    else:
-        mechanism = mech if isinstance(mech, Mechanism) else load_mechanism(mech)
-        t0 = time.perf_counter()
-        graph = form_model(mechanism)
-        report = StageReport("formed", time.perf_counter() - t0)
-    ins: list[object] = [report]
+    ins: list[object] = []
     if verify:
         ins += [Invariants(), Verify()]
     ins += list(instruments)
-    PassManager(pipeline, ins).run(graph)
+    manager = PassManager(pipeline, ins, budget)
+    # the budget covers forming too: the watchdog stops a model too large to form (exit 2)
+    with watched(Meter(manager.budget)) as meter:
+        t0 = time.perf_counter()
+        if is_model_file(mech):
+            graph = load_model(mech)  # type: ignore[arg-type]
+            mechanism = None
+            report = StageReport("loaded", time.perf_counter() - t0)
+        else:
+            mechanism = mech if isinstance(mech, Mechanism) else load_mechanism(mech)
+            t0 = time.perf_counter()
+            graph = form_model(mechanism)
+            report = StageReport("formed", time.perf_counter() - t0)
+        manager.instruments.insert(0, report)
+        manager.run(graph, meter)
     return BuildResult(mechanism, graph, pipeline, report)

@@ -22,6 +22,7 @@ from calcgraph.compiler.evaluate import model_arrays
 
 from . import __version__, compare, convert, emit
 from .api import build, dof, is_model_file
+from .budget_options import add_budget_options, budget_of
 from .io import atomic_write
 
 
@@ -83,7 +84,7 @@ def _save(graph, path: str) -> None:
 
 
 def cmd_build(args: argparse.Namespace) -> int:
-    result = build(args.mechanism, args.pipeline, verify=args.verify)
+    result = build(args.mechanism, args.pipeline, verify=args.verify, budget=budget_of(args))
     if args.save:
         _save(result.graph, args.save)
     if args.report == "json":
@@ -99,7 +100,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
     from calcgraph.compiler.mechanism import load_mechanism
 
     source = args.mechanism if is_model_file(args.mechanism) else load_mechanism(args.mechanism)
-    result = build(source, args.pipeline)
+    result = build(source, args.pipeline, budget=budget_of(args))
     q = _parse_q(args.q, dof(result))
     arrays = model_arrays(result.graph, q)
     doc = {k: v[0].tolist() for k, v in arrays.items()}
@@ -115,7 +116,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
 def cmd_print(args: argparse.Namespace) -> int:
     from calcgraph.backends.text import print_text
 
-    result = build(args.mechanism, args.pipeline)
+    result = build(args.mechanism, args.pipeline, budget=budget_of(args))
     text = print_text(result.graph)
     if args.output:
         atomic_write(Path(args.output), text)
@@ -153,6 +154,7 @@ def make_parser() -> argparse.ArgumentParser:
                    help="check every output at random configurations before and after each pass")
     b.add_argument("--save", metavar="FILE.db",
                    help="store the final model in SQLite, in the paper's EMOC schema (compiler.store)")
+    add_budget_options(b)
     b.set_defaults(func=cmd_build)
 
     e = sub.add_parser("eval", help="evaluate H, C and h^G at one configuration")
@@ -160,12 +162,14 @@ def make_parser() -> argparse.ArgumentParser:
     e.add_argument("--q", required=True, help="joint coordinates Q1,...,Qn (rad or m)")
     e.add_argument("--pipeline", help=pipeline_help)
     e.add_argument("--json", action="store_true")
+    add_budget_options(e)
     e.set_defaults(func=cmd_eval)
 
     pr = sub.add_parser("print", help="print the model, one expression per line in level order")
     pr.add_argument("mechanism", help="mechanism file (.toml or .urdf), or a model database (.db)")
     pr.add_argument("--pipeline", help=pipeline_help)
     pr.add_argument("-o", "--output", help="write to this file instead of stdout")
+    add_budget_options(pr)
     pr.set_defaults(func=cmd_print)
     ps = sub.add_parser("passes", help="list the passes and their options")
     ps.set_defaults(func=cmd_passes)

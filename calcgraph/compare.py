@@ -16,16 +16,17 @@ import os
 import random
 from typing import Any
 
+from calcgraph.compiler.budget import DEFAULT, Budget
 from calcgraph.compiler.errors import CalcgraphError
 from calcgraph.compiler.pipeline import Pipeline
 
+from .budget_options import add_budget_options, budget_of
 from .api import build, is_model_file, load_model, model_name, resolve_pipeline
 
 
-def _run_one(mechanism: str, spec: str, verify: bool) -> dict[str, Any]:
-
+def _run_one(mechanism: str, spec: str, verify: bool, budget: Budget | None = None) -> dict[str, Any]:
     try:
-        result = build(mechanism, spec, verify=verify)
+        result = build(mechanism, spec, verify=verify, budget=budget)
     except CalcgraphError as exc:
         return {"pipeline": spec, "error": str(exc)}
     c = result.report.final
@@ -89,11 +90,15 @@ def cmd_compare(args: argparse.Namespace) -> int:
     else:
         specs = [str(resolve_pipeline(p)) for p in args.pipelines]
     workers = max(1, min(args.jobs or os.cpu_count() or 1, len(specs)))
+    # every row runs within its pipeline's budget, the options' limits overriding it; the rows
+    # running at once share the default memory ceiling
+    budget = Budget(memory=(DEFAULT.memory or 0) // workers).merged(budget_of(args))
     if workers == 1:
-        rows = [_run_one(args.mechanism, s, args.verify) for s in specs]
+        rows = [_run_one(args.mechanism, s, args.verify, budget) for s in specs]
     else:
         with cf.ProcessPoolExecutor(max_workers=workers) as pool:
-            rows = list(pool.map(_run_one, [args.mechanism] * len(specs), specs, [args.verify] * len(specs)))
+            rows = list(pool.map(_run_one, [args.mechanism] * len(specs), specs, [args.verify] * len(specs),
+                                 [budget] * len(specs)))
     rows = rows_sorted(rows)
     if args.json:
         print(json.dumps({"mechanism": name, "rows": rows}, indent=2))
@@ -113,4 +118,5 @@ def add_parser(sub: Any) -> None:
     c.add_argument("--jobs", type=int, default=0, help="worker processes (default: one per core)")
     c.add_argument("--verify", action="store_true", help="verify every pass of every pipeline")
     c.add_argument("--json", action="store_true")
+    add_budget_options(c)
     c.set_defaults(func=cmd_compare)

@@ -18,6 +18,7 @@ from calcgraph.compiler.errors import InputError
 from calcgraph.compiler.graph import CalculatingGraph
 
 from .api import build
+from .budget_options import add_budget_options, budget_of
 from .io import atomic_write_many
 
 
@@ -46,7 +47,7 @@ def cmd_emit(args: argparse.Namespace) -> int:
         raise InputError("the output directory does not exist", file=str(out))
     if not out.is_dir():
         raise InputError("is not a directory", file=str(out))
-    result = build(args.mechanism, args.pipeline)
+    result = build(args.mechanism, args.pipeline, budget=budget_of(args))
     files = emit_files(result.graph, args.target)
     atomic_write_many({out / name: text for name, text in files.items()})
     for name in files:
@@ -64,5 +65,6 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
                    help="c (NAME.h, NAME.c), python (NAME.py), numpy (NAME_batch.py) or text "
                    "(NAME.txt); repeat for several")
     p.add_argument("-o", "--output", required=True, metavar="DIR", help="an existing directory")
+    add_budget_options(p)
     p.set_defaults(func=cmd_emit)
     return p

@@ -66,6 +66,14 @@ class StageReport:
         self.stages.append(Stage(str(p), count(graph), seconds, subgraph_count(graph)))
         self.notes.extend(f"stage {len(self.stages) - 1}, {n}" for n in getattr(result, "notes", ()))
 
+    def restored(self, graph: CalculatingGraph, after: str) -> None:
+        """The manager went back to the model as it was after ``after`` (a spent budget)."""
+        self.stages.append(Stage(f"(budget: back to after {after})", count(graph), 0.0, subgraph_count(graph)))
+
+    def note(self, text: str) -> None:
+        """A note of the pass manager (such as the passes a spent budget skipped)."""
+        self.notes.append(text)
+
     @property
     def final(self) -> OpCount:
         return self.stages[-1].count

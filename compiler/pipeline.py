@@ -26,6 +26,9 @@ from typing import Any, ClassVar, Iterable, Sequence, Union
 
 import attrs
 
+from . import budget as _budget
+from .budget import Budget, BudgetExceeded, Meter
+from .counting import count
 from .errors import InputError
 from .graph import CalculatingGraph
 
@@ -54,6 +57,9 @@ class Pass:
     """Base class of every pass. Subclasses are ``@attrs.frozen`` and set ``name``."""
 
     name: ClassVar[str] = ""
+    raises_cost: ClassVar[bool] = False
+    """Whether the pass may make the model dearer (``expand``): before it runs, the manager keeps
+    a copy of the cheapest model so far, so that a spent budget can go back to it."""
 
     def run(self, graph: CalculatingGraph) -> PassResult:  # pragma: no cover - interface
         raise NotImplementedError
@@ -210,9 +216,11 @@ Item = Union[Pass, Group]
 
 @attrs.frozen
 class Pipeline:
-    """An ordered list of passes and groups."""
+    """An ordered list of passes and groups, and the budget its file gives (None: the default,
+    :data:`compiler.budget.DEFAULT`)."""
 
     items: tuple[Item, ...]
+    budget: Budget | None = None
 
     def __str__(self) -> str:
         return ",".join(map(str, self.items))
@@ -362,18 +370,19 @@ def pipeline_text_from_toml(text: str, file: str) -> Pipeline:
         raise InputError(f"not valid TOML: {exc}", file=file) from None
     except RecursionError:
         raise InputError("nested too deeply", file=file) from None
-    unknown = set(data) - {"pipeline", "pass", "description", "name"}
+    unknown = set(data) - {"pipeline", "pass", "description", "name", "budget"}
     if unknown:
         raise InputError("unknown key", file=file, key=sorted(unknown)[0])
+    budget = Budget.from_table(data["budget"], file) if "budget" in data else None
     if "pipeline" in data and "pass" in data:
         raise InputError("give either 'pipeline' or [[pass]] tables, not both", file=file, key="pipeline")
     if "pipeline" in data:
         if not isinstance(data["pipeline"], str):
             raise InputError("expected a one-line pipeline spec", file=file, key="pipeline")
-        return parse_pipeline(data["pipeline"], file)
+        return attrs.evolve(parse_pipeline(data["pipeline"], file), budget=budget)
     if "pass" not in data:
         raise InputError("missing key: a pipeline file needs 'pipeline' or [[pass]] tables", file=file, key="pass")
-    return Pipeline(_toml_items(data["pass"], file, "pass"))
+    return Pipeline(_toml_items(data["pass"], file, "pass"), budget)
 
 
 def _toml_items(tables: Any, file: str, where: str) -> tuple[Item, ...]:
@@ -406,34 +415,80 @@ def _toml_items(tables: Any, file: str, where: str) -> tuple[Item, ...]:
 # running
 
 
-class PassManager:
-    """Runs a pipeline on a graph, calling the instruments before and after every pass."""
+def _cost(graph: CalculatingGraph) -> int:
+    c = count(graph)
+    return c.mult + c.add + c.sin + c.cos
 
-    def __init__(self, pipeline: Pipeline, instruments: Sequence[Any] = ()):
+
+class PassManager:
+    """Runs a pipeline on a graph, calling the instruments before and after every pass, within a
+    budget (:mod:`compiler.budget`): ``budget`` if given, else the pipeline's, else the default;
+    ``budget`` may set only some limits, the others coming from the pipeline's or the default.
+
+    Once a pass has stopped at the time or memory limit (keeping a valid graph and saying so), no
+    further pass runs, and instruments with a ``note(text)`` hook hear which were skipped. A
+    :class:`~compiler.budget.BudgetExceeded` that a pass does not catch, or a ``MemoryError``,
+    ends the run with a :class:`~compiler.budget.BudgetExceeded` naming the pass."""
+
+    def __init__(self, pipeline: Pipeline, instruments: Sequence[Any] = (), budget: Budget | None = None):
         self.pipeline = pipeline
         self.instruments = list(instruments)
+        self.budget = _budget.DEFAULT.merged(pipeline.budget).merged(budget)
+        self._last = "forming"
+        self.meter: Meter | None = None
+        self._skipped: list[str] = []
+        self._best: tuple[int, str, CalculatingGraph] | None = None
 
-    def run(self, graph: CalculatingGraph) -> CalculatingGraph:
+    def run(self, graph: CalculatingGraph, meter: Meter | None = None) -> CalculatingGraph:
+        """Run the pipeline on ``graph`` in place, within ``meter`` (a new meter of the budget if
+        None: the clock starts now)."""
         for ins in self.instruments:
             hook = getattr(ins, "enter_pipeline", None)
             if hook:
                 hook(graph, self.pipeline)
-        self._run_items(self.pipeline.items, graph)
+        self.meter = meter if meter is not None else Meter(self.budget)
+        self._skipped = []
+        self._best = None
+        self._last = "forming"
+        with _budget.installed(self.meter):
+            self._run_items(self.pipeline.items, graph)
+        if self._skipped:
+            self._note(f"budget: spent ({self.meter.spent}); not run: {', '.join(self._skipped)}")
+        if self.meter.spent is not None and self._best is not None:
+            now = _cost(graph)
+            if self._best[0] < now:
+                graph.restore(self._best[2])
+                for ins in self.instruments:
+                    hook = getattr(ins, "restored", None)
+                    if hook:
+                        hook(graph, self._best[1])
+                self._note(f"budget: went back to the cheapest model seen, as it was after "
+                           f"{self._best[1]} ({self._best[0]} operations against {now})")
+        self._best = None
         for ins in self.instruments:
             hook = getattr(ins, "exit_pipeline", None)
             if hook:
                 hook(graph)
         return graph
 
+    def _note(self, text: str) -> None:
+        for ins in self.instruments:
+            hook = getattr(ins, "note", None)
+            if hook:
+                hook(text)
+
     def _run_items(self, items: Sequence[Item], graph: CalculatingGraph) -> bool:
         changed = False
         for it in items:
+            if self.meter is not None and self.meter.spent is not None:
+                self._skipped.append(str(it))
+                continue
             if isinstance(it, Group):
                 rounds = it.count
                 for _ in range(rounds):
                     c = self._run_items(it.items, graph)
                     changed |= c
-                    if it.kind == "fixpoint" and not c:
+                    if (it.kind == "fixpoint" and not c) or (self.meter is not None and self.meter.spent):
                         break
             else:
                 changed |= self.run_pass(it, graph).any
@@ -444,9 +499,24 @@ class PassManager:
             hook = getattr(ins, "before_pass", None)
             if hook:
                 hook(p, graph)
+        meter = self.meter if self.meter is not None else _budget.current()
+        if p.raises_cost and self.meter is not None:
+            c = _cost(graph)
+            if self._best is None or c < self._best[0]:
+                self._best = (c, self._last, graph.copy())
+        meter.where = f"pass '{p}'"
         t0 = time.perf_counter()
-        result = p.run(graph)
+        try:
+            result = p.run(graph)
+        except BudgetExceeded as exc:
+            raise BudgetExceeded(exc.kind, exc.limit, exc.used, f"pass '{p}'") from None
+        except MemoryError:
+            limit = _budget.format_memory(meter.budget.memory) if meter.budget.memory else "none"
+            raise BudgetExceeded("memory", limit, "out of memory", f"pass '{p}'") from None
+        finally:
+            meter.where = f"the instruments after pass '{p}'"
         seconds = time.perf_counter() - t0
+        self._last = f"'{p}'"
         if result is None:
             result = PassResult()
         for ins in self.instruments:

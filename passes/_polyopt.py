@@ -62,6 +62,8 @@ from collections import defaultdict
 from fractions import Fraction
 from typing import Iterable, NamedTuple, Sequence
 
+from calcgraph.compiler import budget
+
 __all__ = [
     "Assignment", "System", "optimize", "cost", "evaluate", "verify",
     "verify_exact", "naive_program", "dedupe_outputs", "divide_products",
@@ -508,6 +510,11 @@ class _FX:
             items = list(expr.items())
             expr.clear()
             for m, c in items:
+                if budget.spent():  # stop: every expression keeps its terms; nothing is extracted
+                    expr.clear()
+                    expr.update(items)
+                    self.heap.clear()
+                    return
                 self._add_term(e, m, c)
 
     # -- table maintenance -------------------------------------------------
@@ -843,7 +850,7 @@ class _FX:
         self._apply(key)
 
     def run(self):
-        while True:
+        while not budget.spent():  # every step leaves a valid System: stop between two
             self._refresh()
             key = self._pop()
             if key is None:
@@ -1391,7 +1398,7 @@ def polish(S: System, *, iters=20, seed=0, wm=1, wa=1, split2=True,
     best_score = _score(S, wm, wa, split2)[0]
     outs = set(S.outputs)
     for _ in range(iters):
-        if time_budget is not None and time.perf_counter() - t0 > time_budget:
+        if budget.spent() or (time_budget is not None and time.perf_counter() - t0 > time_budget):
             break
         T = best.copy()
         inter = [v for v in T.live() if v not in outs]
@@ -1424,14 +1431,16 @@ def pilot_extract(S: System, *, width=3, steps=3, wm=1, wa=1, add_bias=1,
     cur = S.copy()
     best = None
     for _ in range(steps):
-        if (deadline is not None and best is not None
-                and time.perf_counter() > deadline):
+        if budget.spent() or (deadline is not None and best is not None
+                              and time.perf_counter() > deadline):
             break
         cands = _FX(cur, wm=wm, wa=wa, add_bias=add_bias).candidates(width)
         if not cands:
             break
         choice = None
         for key in cands:
+            if budget.spent() and choice is not None:
+                break
             T = cur.copy()
             fx = _FX(T, wm=wm, wa=wa, add_bias=add_bias)
             fx.force(key)
@@ -1560,8 +1569,8 @@ def optimize_system(S: System, *, seed=0, effort="default", method="fx",
         cfg["polish_iters"] = polish_iters
 
     def out_of_time():
-        return (time_budget is not None
-                and time.perf_counter() - t0 > time_budget)
+        return budget.spent() or (time_budget is not None
+                                  and time.perf_counter() - t0 > time_budget)
 
     randomised = method in RANDOMISED
     n_runs = max(cfg["runs"], 1) if randomised else 1

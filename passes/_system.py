@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from fractions import Fraction
 
+from calcgraph.compiler import budget
 from calcgraph.compiler.graph import Addend, CalculatingGraph
 from calcgraph.compiler.pipeline import PassResult
 from calcgraph.compiler.poly import poly_from_factors
@@ -26,24 +27,32 @@ def pending(graph: CalculatingGraph) -> list[str]:
     return graph.in_level_order(codes)
 
 
+def pairs(n: int) -> int:
+    """The pairs of terms of an expression of ``n`` terms, in terms of the term budget: the
+    two-term divisors' table holds one entry for each."""
+    return budget.PAIR_TERMS * (n * (n - 1) // 2)
+
+
 def batches(graph: CalculatingGraph, max_terms: int, max_expression: int) -> list[tuple[list[str], bool]]:
     """The pending expressions in groups of at most ``max_terms`` terms (each group after the ones
-    it uses), so that the optimiser's work and memory stay bounded. An expression of more than
-    ``max_expression`` terms goes in a group of its own, flagged: the two-term divisors of the
-    optimiser are quadratic in its size."""
+    it uses), so that the optimiser's work and memory stay bounded; a group's pairs of terms also
+    stay within the term budget (:mod:`compiler.budget`). An expression of more than
+    ``max_expression`` terms, or whose pairs alone pass the term budget, goes in a group of its
+    own, flagged: the two-term divisors of the optimiser are quadratic in its size."""
     out: list[tuple[list[str], bool]] = []
     group: list[str] = []
-    size = 0
+    size = held = 0
     for code in pending(graph):
         n = len(graph.analytic[code])  # type: ignore[arg-type]
-        if n > max_expression:
+        if n > max_expression or not budget.fits(pairs(n)):
             out.append(([code], True))
             continue
-        if group and size + n > max_terms:
+        if group and (size + n > max_terms or not budget.fits(held + pairs(n))):
             out.append((group, False))
-            group, size = [], 0
+            group, size, held = [], 0, 0
         group.append(code)
         size += n
+        held += pairs(n)
     if group:
         out.append((group, False))
     return out
@@ -168,10 +177,16 @@ def extract_in_groups(graph: CalculatingGraph, name: str, max_terms: int, max_ex
         notes.append(f"{name}: {sum(len(g) for g, _ in groups)} expressions in {len(groups)} "
                      f"groups of at most {max_terms} terms")
     for codes, big in groups:
+        if budget.spent():  # the expressions left keep their analytical expressions
+            notes.extend(budget.stop_note())
+            break
         S, codes = gather(graph, codes)
         program, _ = optimize_system(S, method="monomials-fx" if big else method,
                                               effort="fast" if big else effort, **options)
         created += install_program(graph, program, codes)
         changed += len(codes)
+        if budget.spent():
+            notes.extend(budget.stop_note())
+            break
     removed = graph.prune() if changed else []
     return PassResult(changed=changed, created=created, removed=len(removed), notes=tuple(notes))

@@ -24,11 +24,13 @@ import fnmatch
 
 import attrs
 
+from calcgraph.compiler import budget
 from calcgraph.compiler.graph import CalculatingGraph, VarType
 from calcgraph.compiler.pipeline import Pass, PassResult
 from calcgraph.compiler.poly import Poly, Ring
 
 TOO_BIG = None
+STOPPED = False  # the budget is spent (compiler.budget): the expansion stops where it is
 
 
 def expansion_targets(graph: CalculatingGraph) -> list[str]:
@@ -42,6 +44,7 @@ class Expand(Pass):
     """Expand the starting set (or the outputs) into analytical expressions in basic quantities."""
 
     name = "expand"
+    raises_cost = True
     max_terms: int = 100_000
     keep_parameters: bool = False
     stop: str = ""
@@ -78,16 +81,30 @@ class Expand(Pass):
         target_set = set(targets)
         memo: dict[str, Poly | None] = {}
         keep: set[str] = set()  # factors of quantities too big to expand: the fallback frontier
+        held = 0  # terms held in memo (the term budget)
+        stop: tuple[str, ...] = ()
         for code in order:
-            memo[code] = poly = self._expand_one(graph, code, ring, memo)
+            poly = STOPPED if budget.spent() else self._expand_one(graph, code, ring, memo)
+            if poly is STOPPED:
+                stop = budget.stop_note()
+                break
+            memo[code] = poly
             if poly is TOO_BIG:
                 keep.update(f for f in factors[code] if f in memo and memo[f] is not TOO_BIG)
+            else:
+                held += len(poly)
             for f in factors[code]:  # free what nothing else will need
                 if f in users_left:
                     users_left[f] -= 1
                     if users_left[f] == 0 and f not in target_set and f not in keep:
-                        memo.pop(f, None)
-        expanded = {c for c in targets if memo[c] is not TOO_BIG}
+                        gone = memo.pop(f, None)
+                        held -= len(gone) if gone else 0
+            if not budget.fits(held):
+                stop = (budget.terms_note(held, "the expansions"),)
+                break
+        expanded = {c for c in targets if memo.get(c, TOO_BIG) is not TOO_BIG}
+        if stop:  # keep the quantities expanded so far; the others keep their formulas
+            return self._install(graph, memo, expanded, stop)
         fallback = target_set - expanded
         notes = []
         if fallback and self.fallback:
@@ -103,12 +120,17 @@ class Expand(Pass):
             notes.append(f"expand: {len(fallback)} quantities exceed {self.max_terms} terms "
                          f"(e.g. {sorted(fallback)[0]}); falling back to a subgraph strategy: "
                          f"{len(frontier)} sub-quantities beneath them are expanded instead")
+        return self._install(graph, memo, expanded, tuple(notes))
+
+    @staticmethod
+    def _install(graph: CalculatingGraph, memo: dict[str, Poly | None], expanded: set[str],
+                 notes: tuple[str, ...]) -> PassResult:
         created = 0
         for code in sorted(expanded):
             if code not in graph.analytic:
                 graph.set_analytic(code, memo[code])
                 created += 1
-        return PassResult(created=created, notes=tuple(notes))
+        return PassResult(created=created, notes=notes)
 
     def _closure(self, graph: CalculatingGraph, targets: list[str]) -> tuple[list[str], set[str]]:
         """The computed quantities the targets need (stopping at analytical expressions) and the
@@ -134,11 +156,13 @@ class Expand(Pass):
         return closure, basic
 
     def _expand_one(self, graph: CalculatingGraph, code: str, ring: Ring,
-                    memo: dict[str, Poly | None]) -> Poly | None:
+                    memo: dict[str, Poly | None]) -> Poly | None | bool:
         if code in graph.analytic:
             return graph.analytic[code].convert(ring)  # type: ignore[attr-defined]
         total = ring.zero()
         for a in graph[code].formula:
+            if budget.spent():
+                return STOPPED
             coef = Fraction(a.coef)
             term: Poly | None = None
             for f, e in a.factors:

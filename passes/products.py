@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import attrs
 
+from calcgraph.compiler import budget
 from calcgraph.compiler.graph import CalculatingGraph
 from calcgraph.compiler.pipeline import Pass, PassResult
 
@@ -35,17 +36,28 @@ class Products(Pass):
         created = changed = 0
         notes = []
         for codes, big in batches(graph, self.max_terms, self.max_expression):
+            if budget.spent():  # the expressions left stay as they are
+                notes.extend(budget.stop_note())
+                break
             if big:  # two-term divisors are quadratic in an expression's size
-                notes.append(f"products: {codes[0]} has more than {self.max_expression} terms; left whole")
+                notes.append(f"products: {codes[0]} has more than {self.max_expression} terms, or "
+                             "more pairs of terms than the term budget; left whole")
                 continue
             S, codes = gather(graph, codes)
             before = S.cost()
             _polyopt.dedupe_outputs(S, up_to_scale=True)
             _polyopt.fast_extract(S, kinds="D", add_bias=2)
             _polyopt.cleanup(S)
+            stopped = budget.spent()
+            if stopped:
+                notes.extend(budget.stop_note())
             if sum(S.cost()) >= sum(before):
+                if stopped:
+                    break
                 continue
             created += install_analytic(graph, S, codes)
             changed += len(codes)
+            if stopped:
+                break
         removed = graph.prune() if changed else []
         return PassResult(changed=changed, created=created, removed=len(removed), notes=tuple(notes))

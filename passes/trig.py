@@ -20,6 +20,7 @@ from typing import Literal
 
 import attrs
 
+from calcgraph.compiler import budget
 from calcgraph.compiler.graph import Addend, CalculatingGraph, Func, VarType
 from calcgraph.compiler.pipeline import Pass, PassResult
 from calcgraph.compiler.poly import Poly, Ring, reduce_squares
@@ -148,12 +149,13 @@ class Trig(Pass):
         if self.sums:
             state = self._search(graph, state)
         if self._total(state) >= self._total(start) or all(start.polys[c] == state.polys[c] for c in codes):
-            return PassResult()  # never raise the cost: keep the expressions as they were
+            return PassResult(notes=budget.stop_note())  # never raise the cost: keep them as they were
         self._commit(graph, state)
         return PassResult(changed=sum(1 for c in codes if start.polys[c] != state.polys[c]),
                           created=sum(1 for a in state.angles if a.recipe),
                           notes=("trig: the expressions' angles are "
-                                 + ", ".join(combo_text(a.combo) for a in state.angles),))
+                                 + ", ".join(combo_text(a.combo) for a in state.angles),)
+                          + budget.stop_note())
 
     # -- cost -------------------------------------------------------------------------------------
     def _total(self, state: _State) -> int:
@@ -182,6 +184,8 @@ class Trig(Pass):
             return best
         best_cost = self._total(best)
         for a in angles:
+            if budget.spent():  # keep the best choice of squares so far
+                break
             flipped = dict(best.choice)
             flipped[a.combo] = "cos" if flipped[a.combo] == "sin" else "sin"
             trial = self._reduce_with(state, angles, flipped, codes)
@@ -194,10 +198,14 @@ class Trig(Pass):
     def _search(self, graph: CalculatingGraph, state: _State) -> _State:
         current = self._total(state)
         for _ in range(self.max_rounds):
+            if budget.spent():  # keep the best angles so far
+                break
             best: tuple[int, _State] | None = None
             used = set().union(*state.used.values()) if state.used else set()
             live = [a for a in state.angles if a.sin in used or a.cos in used]
             for _, a, b, sign in self._candidates(state, live)[: self.candidates]:
+                if budget.spent():
+                    break
                 trial = self._move(graph, state, a, b, sign, choose=False)
                 if trial is None:
                     continue
