@@ -12,18 +12,23 @@ import json
 import math
 import sqlite3
 import sys
+import warnings
 from pathlib import Path
 from typing import Sequence
 
 import numpy as np
 
-from calcgraph.compiler.errors import CalcgraphError, InputError
+from calcgraph.compiler.errors import CalcgraphError, InputError, InputWarning
 from calcgraph.compiler.evaluate import model_arrays
 
 from . import __version__, compare, convert, emit
 from .api import build, dof, is_model_file
 from .budget_options import add_budget_options, budget_of
 from .io import atomic_write
+
+
+FORM_HELP = ("the model form: closed (H, C, h^G; the default), tau, inertia, gravity or coriolis "
+             "(see calcgraph.compiler.forms)")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -83,12 +88,26 @@ def _save(graph, path: str) -> None:
                          file=str(target), key="--save") from None
 
 
+def one_form(text: str | None) -> str | None:
+    """The value of ``--form`` where a command takes one form: a known form's name, or None."""
+    from calcgraph.compiler.forms import get_form
+
+    if text is None:
+        return None
+    if "," in text:
+        raise InputError(f"this command takes one form, not '{text}'", file="--form")
+    return get_form(text).name
+
+
 def cmd_build(args: argparse.Namespace) -> int:
-    result = build(args.mechanism, args.pipeline, verify=args.verify, budget=budget_of(args))
+    from calcgraph.compiler.forms import form_of
+
+    result = build(args.mechanism, args.pipeline, form=one_form(args.form), verify=args.verify,
+                   budget=budget_of(args))
     if args.save:
         _save(result.graph, args.save)
     if args.report == "json":
-        doc = {"mechanism": result.name, "pipeline": str(result.pipeline),
+        doc = {"mechanism": result.name, "form": form_of(result.graph), "pipeline": str(result.pipeline),
                "stages": [s.as_dict() for s in result.report.stages]}
         print(json.dumps(doc, indent=2))
     else:
@@ -99,10 +118,28 @@ def cmd_build(args: argparse.Namespace) -> int:
 def cmd_eval(args: argparse.Namespace) -> int:
     from calcgraph.compiler.mechanism import load_mechanism
 
+    from calcgraph.compiler.evaluate import NAMES, Evaluator, input_size
+    from calcgraph.compiler.forms import form_of
+
     source = args.mechanism if is_model_file(args.mechanism) else load_mechanism(args.mechanism)
-    result = build(source, args.pipeline, budget=budget_of(args))
+    form = one_form(args.form)
+    given = {"qd": args.qd, "qdd": args.qdd, "sigma": args.sigma}
+    result = build(source, args.pipeline, form=form, budget=budget_of(args))
     q = _parse_q(args.q, dof(result))
-    arrays = model_arrays(result.graph, q)
+    evaluator = Evaluator(result.graph)
+    inputs = {}
+    for func in evaluator.kinds:
+        name = NAMES[func]
+        if name == "q":
+            continue
+        if given[name] is None:
+            raise InputError(f"the form '{form_of(result.graph)}' needs {name} "
+                             f"({input_size(result.graph, func)} comma-separated numbers)", file=f"--{name}")
+        inputs[name] = _parse_q(given[name], input_size(result.graph, func), f"--{name}")
+    for name, text in given.items():  # an input the model does not need must still be well formed
+        if text is not None and name not in inputs:
+            _parse_q(text, 6 if name == "sigma" else dof(result), f"--{name}")
+    arrays = model_arrays(result.graph, q, evaluator=evaluator, **inputs)
     doc = {k: v[0].tolist() for k, v in arrays.items()}
     if args.json:
         print(json.dumps(doc))
@@ -116,7 +153,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
 def cmd_print(args: argparse.Namespace) -> int:
     from calcgraph.backends.text import print_text
 
-    result = build(args.mechanism, args.pipeline, budget=budget_of(args))
+    result = build(args.mechanism, args.pipeline, form=one_form(args.form), budget=budget_of(args))
     text = print_text(result.graph)
     if args.output:
         atomic_write(Path(args.output), text)
@@ -149,6 +186,7 @@ def make_parser() -> argparse.ArgumentParser:
     b = sub.add_parser("build", help="form the model, run a pipeline, print the count of each stage")
     b.add_argument("mechanism", help="mechanism file (.toml or .urdf), or a model database (.db)")
     b.add_argument("--pipeline", help=pipeline_help + " (default: zero-one)")
+    b.add_argument("--form", help=FORM_HELP)
     b.add_argument("--report", choices=("text", "json"), default="text")
     b.add_argument("--verify", action="store_true",
                    help="check every output at random configurations before and after each pass")
@@ -157,9 +195,13 @@ def make_parser() -> argparse.ArgumentParser:
     add_budget_options(b)
     b.set_defaults(func=cmd_build)
 
-    e = sub.add_parser("eval", help="evaluate H, C and h^G at one configuration")
+    e = sub.add_parser("eval", help="evaluate the model (H, C and h^G, or a form's outputs) at one state")
     e.add_argument("mechanism", help="mechanism file (.toml or .urdf), or a model database (.db)")
     e.add_argument("--q", required=True, help="joint coordinates Q1,...,Qn (rad or m)")
+    e.add_argument("--qd", help="joint velocities, for the forms tau and coriolis")
+    e.add_argument("--qdd", help="joint accelerations, for the form tau")
+    e.add_argument("--sigma", help="the closing reaction R*, M* (6 numbers), for tau of a closed chain")
+    e.add_argument("--form", help=FORM_HELP)
     e.add_argument("--pipeline", help=pipeline_help)
     e.add_argument("--json", action="store_true")
     add_budget_options(e)
@@ -168,6 +210,7 @@ def make_parser() -> argparse.ArgumentParser:
     pr = sub.add_parser("print", help="print the model, one expression per line in level order")
     pr.add_argument("mechanism", help="mechanism file (.toml or .urdf), or a model database (.db)")
     pr.add_argument("--pipeline", help=pipeline_help)
+    pr.add_argument("--form", help=FORM_HELP)
     pr.add_argument("-o", "--output", help="write to this file instead of stdout")
     add_budget_options(pr)
     pr.set_defaults(func=cmd_print)
@@ -176,14 +219,30 @@ def make_parser() -> argparse.ArgumentParser:
     convert.add_parser(sub)
     emit.add_parser(sub)
     compare.add_parser(sub)
+    for name in ("build", "eval", "print", "emit", "compare", "convert"):
+        sub.choices[name].add_argument(
+            "--strict", action="store_true",
+            help="refuse doubtful input (an inertia that no rigid body has) with exit status 2 "
+                 "instead of a warning")
     return p
+
+
+def _warn(message, category, filename, lineno, file=None, line=None) -> None:
+    """A warning about the input (:class:`InputWarning`) as one line on stderr."""
+    if issubclass(category, InputWarning):
+        print(f"calcgraph: warning: {message}", file=sys.stderr)
+    else:
+        sys.stderr.write(warnings.formatwarning(message, category, filename, lineno, line))
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = make_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args.func(args) or 0)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error" if getattr(args, "strict", False) else "always", InputWarning)
+            warnings.showwarning = _warn
+            return int(args.func(args) or 0)
     except CalcgraphError as exc:
         print(f"calcgraph: error: {exc}", file=sys.stderr)
         return 2
