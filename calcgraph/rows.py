@@ -120,15 +120,19 @@ def _build_kwargs(form: str) -> dict[str, Any]:
 
 def run_row(job: Mapping[str, Any]) -> dict[str, Any]:
     """Build one row in this process: ``job`` has ``mechanism`` (``{"path"}``, ``{"text", "file"}``
-    or ``{"random": {...}}``), ``pipeline`` (a spec), ``form`` and ``verify``. Returns the row's
+    or ``{"random": {...}}``), ``pipeline`` (a spec), ``form``, ``verify`` and ``budget``
+    (``{"seconds", "memory"}``, optional). Returns the row's
     stages, final count and build seconds; raises what the build raises."""
     from calcgraph import __version__
     from calcgraph.api import build
+    from calcgraph.compiler.budget import Budget
 
     form = job.get("form")  # None: the default form, or a stored model's own
     with tempfile.TemporaryDirectory(prefix="calcgraph-row-") as tmp:
         source = _mechanism_source(job["mechanism"], Path(tmp))
-        result = build(source, job["pipeline"], verify=bool(job.get("verify")),
+        limits = job.get("budget")  # the row's budget (compiler.budget), below its caps
+        budget = None if limits is None else Budget(limits.get("seconds"), limits.get("memory"))
+        result = build(source, job["pipeline"], verify=bool(job.get("verify")), budget=budget,
                        **({} if form is None else _build_kwargs(form)))
     form = str(result.graph.meta.get("form", "closed"))
     final = result.report.final
