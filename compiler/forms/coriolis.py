@@ -20,7 +20,8 @@ Column k's quantities (link i in the subtree of k, its frame), a = q̇, b = e_k:
 * ``Kap_k_i`` = acc_p + V_p d_i and ``Kac_k_i`` = R_iᵀ Kap_k_i (+ q̇_i (Ku_k_i × e_i) for a
   prismatic i; at a prismatic k itself, ω_k × e_k);
 * body terms ``KF_k_i`` = m acc + V h, ``KN_k_i`` = I_O α + ½[ω × (I_O u) + u × (I_O ω)] + h × acc
-  (``KIu_k_i`` = I_O u), and the backward recursion ``Kf``, ``Kn``, ``Kfp``, ``Knp`` up to the base.
+  (the gyroscopic term as the quadratic form of :mod:`.tau` in the symmetrised products), and the
+  backward recursion ``Kf``, ``Kn``, ``Kfp``, ``Knp`` up to the base.
 
 Cmat_ik = e_i · Kn_k_i (revolute i) or e_i · Kf_k_i (prismatic i) where i is k, above k or below
 it, and 0 where i and k are on different branches.
@@ -47,9 +48,9 @@ class Polarised:
         self.lf, self.rnea, self.k0 = lf, rnea, k0
         self.k = k0 + 1
 
-    def sym(self, i: int, x: Vec, y: Vec) -> tuple[dict[tuple[int, int], str], dict[int, str]]:
+    def sym(self, i: int, x: Vec, y: Vec) -> tuple[dict, dict, dict]:
         """The codes of ½(x yᵀ + y xᵀ) − (x·y) 1 without its ½: off-diagonal sums S_ab (a < b)
-        and the diagonal D_a = −(x_b y_b + x_c y_c)."""
+        and the diagonal D_a = −(x_b y_b + x_c y_c); and the products P_ab = x_a y_b."""
         lf, k = self.lf, self.k
         P = {(a, b): lf.formula(f"KP_{k}_{i}_{a + 1}_{b + 1}", [(1, [x[a], y[b]])])
              for a in range(3) for b in range(3) if x[a] is not None and y[b] is not None}
@@ -65,12 +66,12 @@ class Polarised:
             t = [(-1, [P[b, b]]) for b in range(3) if b != a and (b, b) in P]
             if t:
                 D[a] = lf.formula(f"KD_{k}_{i}_{a + 1}", t)
-        return S, D
+        return S, D, P
 
     @staticmethod
-    def apply(SD: tuple[dict, dict], al: Vec, r: Vec) -> list[Terms]:
+    def apply(SD: tuple[dict, dict, dict], al: Vec, r: Vec) -> list[Terms]:
         """V r = Sym r + α × r: the off-diagonal sums take the ½ into r's coefficient."""
-        S, D = SD
+        S, D, _ = SD
         out: list[Terms] = []
         for a in range(3):
             t: Terms = [(1, [D[a], r[a]])] if a in D and r[a] is not None else []
@@ -108,8 +109,14 @@ class Polarised:
             h, IO = lf.h[i0], lf.IO[i0]
             F[i0] = lf.vector(f"KF_{k}_{i}", plus(times([lf.mass[i0]], terms_of(acc[i0])),
                                                    self.apply(SD[i0], al[i0], h)))
-            Iu = lf.vector(f"KIu_{k}_{i}", matvec(IO, u[i0]))
-            gyro = plus(cross(w, Iu, HALF), cross(u[i0], rnea.Iw[i0], HALF))
+            S, D, P = SD[i0]
+
+            def product(x: int, y: int, S=S, P=P) -> Terms:
+                if x == y:
+                    return [(1, [P[x, x]])] if (x, x) in P else []
+                return [(HALF, [S[x, y]])] if (x, y) in S else []
+
+            gyro = lf.gyroscopic(i0, product, f"Kwd_{k}_{i}")
             N[i0] = lf.vector(f"KN_{k}_{i}", plus(matvec(IO, al[i0]), gyro, cross(h, acc[i0])))
         above = []
         j = lf.parent[k0]

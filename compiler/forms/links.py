@@ -188,6 +188,30 @@ class LinkFrames:
                     IO[k][l] = IO[l][k] = self.formula(f"IO_{i}_{k + 1}_{l + 1}", terms)
             self.IO.append(IO)
 
+    def gyroscopic(self, i0: int, product, diff: str) -> list[Terms]:
+        """ω × (I_O ω) of link i as a quadratic form in the products of ω's components, which the
+        recursions already form: ``product(a, b)`` gives the terms of ω_a ω_b (a ≤ b, [] for 0).
+        With (k, l, m) cyclic,
+
+            (ω × I ω)_k = I_mk ω_l ω_k − I_lk ω_m ω_k + (I_mm − I_ll) ω_l ω_m + I_lm (ω_l² − ω_m²),
+
+        ``Ig_i_k`` = I_mm − I_ll (folded to a number by ``zero-one`` unless it holds symbols) and
+        ``diff_k`` = ω_l² − ω_m²: one multiplication per component for a diagonal I_O."""
+        I, i = self.IO[i0], i0 + 1
+        P = lambda a, b: product(min(a, b), max(a, b))  # noqa: E731
+        out: list[Terms] = []
+        for k, (l, m) in enumerate(((1, 2), (2, 0), (0, 1))):
+            code = f"Ig_{i}_{k + 1}"
+            if code not in self.g:
+                self.formula(code, [(1, [I[m][m]]), (-1, [I[l][l]])])
+            t: Terms = [(c, [I[m][k], *f]) for c, f in P(l, k)] + [(-c, [I[l][k], *f]) for c, f in P(m, k)]
+            t += [(c, [code, *f]) for c, f in P(l, m)]
+            squares = P(l, l) + [(-c, f) for c, f in P(m, m)]
+            if squares:
+                t.append((1, [I[l][m], self.formula(f"{diff}_{k + 1}", squares)]))
+            out.append(t)
+        return out
+
     # -- rotations -----------------------------------------------------------------------------------
     def up(self, i0: int, v: Sequence[str | None]) -> list[Terms]:
         """R_i·v: a vector of link i's frame in its parent's frame."""

@@ -14,7 +14,9 @@ gravity needs no term of its own), for link i with parent p, all in link i's fra
 
 the body's force and moment about O_i (``F_i``, ``N_i``), with h_i = m_i c_i and I_O,i:
 
-* F_i = m_i a_i + U_i h_i,   N_i = I_O,i α_i + ω_i × (I_O,i ω_i) + h_i × a_i  (``Iw_i`` = I_O,i ω_i);
+* F_i = m_i a_i + U_i h_i,   N_i = I_O,i α_i + ω_i × (I_O,i ω_i) + h_i × a_i, the gyroscopic term as
+  a quadratic form in the products ``ww``/``wq`` that U has already formed
+  (:meth:`~compiler.forms.links.LinkFrames.gyroscopic`);
 
 backward recursion, from the leaves: f_i = F_i + Σ_c ``fp_c``, n_i = N_i + Σ_c ``np_c`` with
 fp_c = R_c f_c and np_c = R_c n_c + d_c × fp_c; and τ_i = e_i · n_i (revolute) or e_i · f_i
@@ -50,6 +52,7 @@ class Rnea:
         self.wp: list[Vec] = [None] * n  # type: ignore[list-item]
         self.dw: list[Vec] = [None] * n  # type: ignore[list-item]
         self.U: list[list[list[str | None]]] = [None] * n  # type: ignore[list-item]
+        self.products: list[tuple[list, dict]] = [None] * n  # type: ignore[list-item]
         self.a: list[Vec] = [None] * n  # type: ignore[list-item]
         zero: Vec = [None, None, None]
         base_a = lf.vector("a0", [[(-1, [g])] for g in lf.gravity]) if self.gravity else zero
@@ -84,7 +87,7 @@ class Rnea:
         """U = [ω]ײ + [α]×: U_kk = −(ω_l² + ω_m²), U_kl = ω_k ω_l ∓ α_m."""
         lf = self.lf
         wq = [lf.formula(f"wq_{i}_{k + 1}", [(1, [w[k], w[k]])]) if w[k] else None for k in range(3)]
-        ww = {}
+        ww: dict[tuple[int, int], str] = {}
         for k in range(3):
             for l in range(k + 1, 3):
                 if w[k] and w[l]:
@@ -99,6 +102,7 @@ class Rnea:
                     sign = 1 if (k, l) in ((1, 0), (2, 1), (0, 2)) else -1  # [α]× = (0,-α3,α2; α3,0,-α1; ...)
                     terms = ([(1, [ww[k, l]])] if (k, l) in ww else []) + ([(sign, [dw[m]])] if dw[m] else [])
                 U[k][l] = lf.formula(f"U_{i}_{k + 1}_{l + 1}", terms) if terms else None
+        self.products[i - 1] = wq, ww
         return U
 
     def body(self) -> None:
@@ -106,14 +110,18 @@ class Rnea:
         lf = self.lf
         self.F: list[Vec] = []
         self.N: list[Vec] = []
-        self.Iw: list[Vec] = []
         for i0 in range(lf.n):
             i = i0 + 1
-            a, w, dw, U, h, IO = self.a[i0], self.w[i0], self.dw[i0], self.U[i0], lf.h[i0], lf.IO[i0]
+            a, dw, U, h, IO = self.a[i0], self.dw[i0], self.U[i0], lf.h[i0], lf.IO[i0]
+            wq, ww = self.products[i0]
+
+            def product(x: int, y: int) -> Terms:
+                code = wq[x] if x == y else ww.get((x, y))
+                return [(1, [code])] if code else []
+
             self.F.append(lf.vector(f"F_{i}", plus(times([lf.mass[i0]], terms_of(a)), matvec(U, h))))
-            Iw = lf.vector(f"Iw_{i}", matvec(IO, w))
-            self.Iw.append(Iw)
-            self.N.append(lf.vector(f"N_{i}", plus(matvec(IO, dw), cross(w, Iw), cross(h, a))))
+            gyro = lf.gyroscopic(i0, product, f"wd_{i}")
+            self.N.append(lf.vector(f"N_{i}", plus(matvec(IO, dw), gyro, cross(h, a))))
 
     def backward(self, external: dict[int, tuple[list[Terms], list[Terms]]] | None = None) -> None:
         """f_i, n_i from the leaves; ``external`` adds (force, moment about O_i) terms to a link."""
