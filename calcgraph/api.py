@@ -20,6 +20,14 @@ from calcgraph.compiler.pipeline import (PassManager, Pipeline, parse_pipeline, 
                                          pipeline_text_from_toml)
 
 DEFAULT_PIPELINE = "zero-one"
+RECURSIVE_PIPELINE = "recursive"
+"""The default pipeline of the forms other than closed (``calcgraph/pipelines/recursive.toml``)."""
+
+
+def default_pipeline(form: str | None) -> str:
+    """The pipeline a mechanism gets when none is given: zero-one for the closed form, the
+    ``recursive`` pipeline for the recursive forms."""
+    return DEFAULT_PIPELINE if (form or DEFAULT_FORM) == DEFAULT_FORM else RECURSIVE_PIPELINE
 
 
 def named_pipelines() -> dict[str, str]:
@@ -113,6 +121,8 @@ def build(mech: Mechanism | str | Path, pipeline: Pipeline | str | None = None, 
         get_form(form)  # an unknown form is refused before anything runs
     if pipeline is None and is_model_file(mech):
         pipeline = Pipeline(())  # a stored model is used as it is, unless a pipeline is given
+    elif pipeline is None:
+        pipeline = default_pipeline(form)
     if not isinstance(pipeline, Pipeline):
         pipeline = resolve_pipeline(pipeline)
     ins: list[object] = []

@@ -231,3 +231,23 @@ def test_symbols_stay_parameters_of_every_form(form):
     want = Evaluator(form_model(numeric, form)).outputs_at(**states)
     for code in graph.outputs:
         np.testing.assert_allclose(got[code], want[code], rtol=1e-10, atol=1e-10)
+
+
+@pytest.mark.parametrize("form", RECURSIVE)
+def test_the_recursive_pipeline_is_the_default_and_keeps_every_output(form):
+    """build --form F without --pipeline runs ``recursive``, every pass checked by Verify; the
+    reduced model still matches Pinocchio."""
+    mech, ref = _paper()
+    result = build(mech, form=form, verify=True)
+    assert str(result.pipeline).startswith("zero-one,cse,select")
+    assert result.report.final.total < result.report.stages[1].count.total or form == "tau"
+    Q, V, A = _states(mech.n, samples=3)
+    out = model_arrays(result.graph, Q, qd=V, qdd=A)
+    for t in range(3):
+        want = {"tau": ("tau", ref.rnea(Q[t], V[t], A[t])), "inertia": ("H", ref.H(Q[t])),
+                "gravity": ("hG", ref.hG(Q[t])), "coriolis": ("Cmat", ref.coriolis_matrix(Q[t], V[t]))}[form]
+        np.testing.assert_allclose(out[want[0]][t], want[1], atol=1e-9)
+
+
+def test_the_closed_form_keeps_zero_one_as_its_default():
+    assert str(build(random_mechanism(3, 2)).pipeline) == "zero-one"
