@@ -19,7 +19,8 @@ Column k's quantities (link i in the subtree of k, its frame), a = q̇, b = e_k:
   ``KD_k_i_a`` the diagonal), so that V r = Sym r + α × r stands for the U r of :mod:`.tau`;
 * ``Kap_k_i`` = acc_p + V_p d_i and ``Kac_k_i`` = R_iᵀ Kap_k_i (+ q̇_i (Ku_k_i × e_i) for a
   prismatic i; at a prismatic k itself, ω_k × e_k);
-* body terms ``KF_k_i`` = m acc + V h, ``KN_k_i`` = I_O α + ½[ω × (I_O u) + u × (I_O ω)] + h × acc
+* body terms ``KF_k_i`` = m acc + V h (for a revolute i without m acc, which the backward
+  recursion adds after the rotation as m Kap, as :meth:`~compiler.forms.tau.Rnea.backward` does), ``KN_k_i`` = I_O α + ½[ω × (I_O u) + u × (I_O ω)] + h × acc
   (the gyroscopic term as the quadratic form of :mod:`.tau` in the symmetrised products), and the
   backward recursion ``Kf``, ``Kn``, ``Kfp``, ``Knp`` up to the base.
 
@@ -83,7 +84,7 @@ class Polarised:
         """The terms of Cmat_ik for every i (empty where i is on another branch)."""
         lf, rnea, k0, k = self.lf, self.rnea, self.k0, self.k
         zero: Vec = [None, None, None]
-        u, al, acc, SD = {}, {}, {}, {}
+        u, al, acc, accp, SD = {}, {}, {}, {}, {}
         F, N = {}, {}
         sub = lf.subtree(k0)
         for i0 in sub:
@@ -98,6 +99,7 @@ class Polarised:
                 u[i0] = lf.vector(f"Ku_{k}_{i}", lf.down(i0, u[p]))
                 al_t = lf.down(i0, al[p])
                 ap = lf.vector(f"Kap_{k}_{i}", plus(terms_of(acc[p]), self.apply(SD[p], al[p], lf.d[i0])))
+                accp[i0] = ap
                 acc_t = lf.down(i0, ap)
                 if lf.rev[i0]:
                     al_t = plus(al_t, times([f"qd_{i}"], cross(u[i0], e, HALF)))
@@ -107,8 +109,8 @@ class Polarised:
             acc[i0] = lf.vector(f"Kac_{k}_{i}", acc_t)
             SD[i0] = self.sym(i, w, u[i0])
             h, IO = lf.h[i0], lf.IO[i0]
-            F[i0] = lf.vector(f"KF_{k}_{i}", plus(times([lf.mass[i0]], terms_of(acc[i0])),
-                                                   self.apply(SD[i0], al[i0], h)))
+            mass = [] if lf.rev[i0] else [times([lf.mass[i0]], terms_of(acc[i0]))]  # as in tau's backward
+            F[i0] = lf.vector(f"KF_{k}_{i}", plus(self.apply(SD[i0], al[i0], h), *mass))
             S, D, P = SD[i0]
 
             def product(x: int, y: int, S=S, P=P) -> Terms:
@@ -133,7 +135,8 @@ class Polarised:
                     ft, nt = plus(ft, terms_of(fp[c])), plus(nt, terms_of(np_[c]))
             f[i0], nm[i0] = lf.vector(f"Kf_{k}_{i}", ft), lf.vector(f"Kn_{k}_{i}", nt)
             if lf.parent[i0] != BASE:
-                fp[i0] = lf.vector(f"Kfp_{k}_{i}", lf.up(i0, f[i0]))
+                mass = [times([lf.mass[i0]], terms_of(accp[i0]))] if lf.rev[i0] and i0 in accp else []
+                fp[i0] = lf.vector(f"Kfp_{k}_{i}", plus(lf.up(i0, f[i0]), *mass))
                 np_[i0] = lf.vector(f"Knp_{k}_{i}", plus(lf.up(i0, nm[i0]), cross(lf.d[i0], fp[i0])))
         return [dot(lf.el[i0], nm[i0] if lf.rev[i0] else f[i0]) if i0 in f else [] for i0 in range(lf.n)]
 

@@ -14,7 +14,8 @@ gravity needs no term of its own), for link i with parent p, all in link i's fra
 
 the body's force and moment about O_i (``F_i``, ``N_i``), with h_i = m_i c_i and I_O,i:
 
-* F_i = m_i a_i + U_i h_i,   N_i = I_O,i α_i + ω_i × (I_O,i ω_i) + h_i × a_i, the gyroscopic term as
+* F_i = m_i a_i + U_i h_i (its m_i a_i carried apart, see :meth:`Rnea.backward`),
+  N_i = I_O,i α_i + ω_i × (I_O,i ω_i) + h_i × a_i, the gyroscopic term as
   a quadratic form in the products ``ww``/``wq`` that U has already formed
   (:meth:`~compiler.forms.links.LinkFrames.gyroscopic`);
 
@@ -54,6 +55,7 @@ class Rnea:
         self.U: list[list[list[str | None]]] = [None] * n  # type: ignore[list-item]
         self.products: list[tuple[list, dict]] = [None] * n  # type: ignore[list-item]
         self.a: list[Vec] = [None] * n  # type: ignore[list-item]
+        self.ap: list[Vec] = [None] * n  # type: ignore[list-item]
         zero: Vec = [None, None, None]
         base_a = lf.vector("a0", [[(-1, [g])] for g in lf.gravity]) if self.gravity else zero
         for i0 in range(n):
@@ -76,6 +78,7 @@ class Rnea:
             a_p = base_a if p == BASE else self.a[p]
             U_p = [[None] * 3 for _ in range(3)] if p == BASE else self.U[p]
             ap = lf.vector(f"ap_{i}", plus(terms_of(a_p), matvec(U_p, lf.d[i0])))
+            self.ap[i0] = ap
             a_terms = lf.down(i0, ap)
             if not lf.rev[i0]:
                 a_terms = plus(a_terms, times([f"qd_{i}"], cross(w, e, 2)))
@@ -119,12 +122,18 @@ class Rnea:
                 code = wq[x] if x == y else ww.get((x, y))
                 return [(1, [code])] if code else []
 
-            self.F.append(lf.vector(f"F_{i}", plus(times([lf.mass[i0]], terms_of(a)), matvec(U, h))))
+            mass = [] if lf.rev[i0] else [times([lf.mass[i0]], terms_of(a))]  # (see backward)
+            self.F.append(lf.vector(f"F_{i}", plus(matvec(U, h), *mass)))
             gyro = lf.gyroscopic(i0, product, f"wd_{i}")
             self.N.append(lf.vector(f"N_{i}", plus(matvec(IO, dw), gyro, cross(h, a))))
 
     def backward(self, external: dict[int, tuple[list[Terms], list[Terms]]] | None = None) -> None:
-        """f_i, n_i from the leaves; ``external`` adds (force, moment about O_i) terms to a link."""
+        """f_i, n_i from the leaves; ``external`` adds (force, moment about O_i) terms to a link.
+
+        For a revolute joint the force is carried without its m_i a_i part (``fh_i``, from F_i =
+        U_i h_i): R_i (m_i a_i) = m_i ap_i since a_i = R_iᵀ ap_i, so fp_i = m_i ap_i + R_i fh_i, and
+        a link whose h_i is 0 and that has no children needs neither a_i nor a rotation of its
+        force. A prismatic joint's τ needs its whole force in its frame (``f_i``)."""
         lf = self.lf
         n = lf.n
         self.f: list[Vec] = [None] * n  # type: ignore[list-item]
@@ -138,10 +147,11 @@ class Rnea:
                 ft, nt = plus(ft, terms_of(fp[c])), plus(nt, terms_of(np_[c]))
             if external and i0 in external:
                 ft, nt = plus(ft, external[i0][0]), plus(nt, external[i0][1])
-            self.f[i0] = lf.vector(f"f_{i}", ft)
+            self.f[i0] = lf.vector(f"fh_{i}" if lf.rev[i0] else f"f_{i}", ft)
             self.nm[i0] = lf.vector(f"n_{i}", nt)
             if lf.parent[i0] != BASE:
-                fp[i0] = lf.vector(f"fp_{i}", lf.up(i0, self.f[i0]))
+                mass = [times([lf.mass[i0]], terms_of(self.ap[i0]))] if lf.rev[i0] else []
+                fp[i0] = lf.vector(f"fp_{i}", plus(lf.up(i0, self.f[i0]), *mass))
                 np_[i0] = lf.vector(f"np_{i}", plus(lf.up(i0, self.nm[i0]), cross(lf.d[i0], fp[i0])))
 
     def projections(self, prefix: str) -> list[str]:
