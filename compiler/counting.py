@@ -40,6 +40,15 @@ class OpCount:
         return f"{self.mult} mult / {self.add} add / {self.sin} sin / {self.cos} cos"
 
 
+def term_mults(coef: object, degree: int) -> int:
+    """The paper's multiplications of one addend K·Π X_j^E_j of degree d = Σ E_j: d − 1, plus one
+    for K ≠ ±1; none for a constant (d = 0). The one counting rule: the optimiser's programs and
+    systems (``calcgraph.passes.polyopt``) count by it."""
+    if degree == 0:
+        return 0
+    return degree - 1 + (0 if coef == 1 or coef == -1 else 1)
+
+
 def addend_mults(a: Addend) -> int:
     """Binary multiplications of K·Π X^E: degree − 1, plus one for K ≠ ±1 (none for a constant)."""
     return a.mults

@@ -1,7 +1,7 @@
-"""Between the calculating graph and the optimiser of :mod:`passes._polyopt`.
+"""Between the calculating graph and the optimiser of the optimiser (:mod:`calcgraph.passes.polyopt`).
 
 :func:`gather` turns the pending analytical expressions of a graph into a
-:class:`~passes._polyopt.System`; :func:`install_analytic` writes a System back as analytical
+:class:`~calcgraph.passes.polyopt.System`; :func:`install_analytic` writes a System back as analytical
 expressions (after product division), and :func:`install_program` writes an optimised program
 back as formulas of the calculating graph (the new calculating graph of monomial extraction).
 """
@@ -15,7 +15,7 @@ from calcgraph.compiler.graph import Addend, CalculatingGraph
 from calcgraph.compiler.pipeline import PassResult
 from calcgraph.compiler.poly import poly_from_factors
 
-from ._polyopt import Assignment, System, optimize_system
+from .polyopt import Assignment, System, optimize_system
 
 PREFIX = "P"
 
@@ -167,7 +167,7 @@ def install_program(graph: CalculatingGraph, program: list[Assignment], codes: l
 
 def extract_in_groups(graph: CalculatingGraph, name: str, max_terms: int, max_expression: int,
                       method: str, effort: str, **options) -> PassResult:
-    """Form the calculating graph of every pending analytical expression with ``_polyopt``'s
+    """Form the calculating graph of every pending analytical expression with the optimiser's
     ``method``, in bounded groups (:func:`batches`); an expression too large for ``method`` is
     formed alone by the fast monomial extraction. What ``factor`` and ``monomials`` share."""
     created = changed = 0
@@ -181,7 +181,7 @@ def extract_in_groups(graph: CalculatingGraph, name: str, max_terms: int, max_ex
             notes.extend(budget.stop_note())
             break
         S, codes = gather(graph, codes)
-        program, _ = optimize_system(S, method="monomials-fx" if big else method,
+        program, _ = optimize_system(S, method="monomials-fx" if big and method == "fx" else method,
                                               effort="fast" if big else effort, **options)
         created += install_program(graph, program, codes)
         changed += len(codes)

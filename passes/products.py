@@ -6,13 +6,22 @@ expressions (also up to a constant factor) is computed once. The factors become 
 that hold analytical expressions of their own, and Y's analytical expression is written over them;
 ``monomials`` then forms the calculating graph of all of them.
 
-The division is greedy with exact gains: at each step the two-term divisor (a kernel with its
-co-kernel) whose extraction lowers mult + add most, over all expressions, is extracted; kernels of
-more addends grow from two-term ones. The expressions are divided in groups of at most
-``max-terms`` terms; one of more than ``max-expression`` terms is left whole (the pass says so).
+``algorithm`` chooses how the divisors are found:
+
+* ``fx`` (the default, beyond the paper): the FX extraction of two-term divisors with exact gains
+  (:mod:`calcgraph.passes.polyopt.fast_extract`): at each step the divisor (a kernel with its
+  co-kernel) whose extraction lowers mult + add most, over all expressions, is extracted; kernels
+  of more addends grow from two-term ones.
+* ``paper``: the paper's literal kernel division (:func:`calcgraph.passes.polyopt.divide_products`),
+  so that the paper's sequence can be compared with ours.
+
+The expressions are divided in groups of at most ``max-terms`` terms; one of more than
+``max-expression`` terms is left whole (the pass says so).
 """
 
 from __future__ import annotations
+
+from typing import Literal
 
 import attrs
 
@@ -20,7 +29,7 @@ from calcgraph.compiler import budget
 from calcgraph.compiler.graph import CalculatingGraph
 from calcgraph.compiler.pipeline import Pass, PassResult
 
-from . import _polyopt
+from . import polyopt
 from ._system import batches, gather, install_analytic
 
 
@@ -29,6 +38,7 @@ class Products(Pass):
     """Divide the analytical expressions into products of sums (eq. (16))."""
 
     name = "products"
+    algorithm: Literal["fx", "paper"] = "fx"
     max_terms: int = 20_000
     max_expression: int = 1_500
 
@@ -45,9 +55,13 @@ class Products(Pass):
                 continue
             S, codes = gather(graph, codes)
             before = S.cost()
-            _polyopt.dedupe_outputs(S, up_to_scale=True)
-            _polyopt.fast_extract(S, kinds="D", add_bias=2)
-            _polyopt.cleanup(S)
+            if self.algorithm == "paper":  # the paper merges outputs equal up to sign only
+                polyopt.dedupe_outputs(S, up_to_scale=False)
+                polyopt.divide_products(S)
+            else:
+                polyopt.dedupe_outputs(S, up_to_scale=True)
+                polyopt.fast_extract(S, kinds="D", add_bias=2)
+            polyopt.cleanup(S)
             stopped = budget.spent()
             if stopped:
                 notes.extend(budget.stop_note())

@@ -1,4 +1,4 @@
-"""The optimiser behind products/monomials/factor (passes._polyopt): correctness (numeric and
+"""The optimiser behind products/monomials/factor (calcgraph.passes.polyopt): correctness (numeric and
 exact), cost accounting, never worse than the naive sum of terms, determinism.
 
 The data are calcgraph's own: the analytical expressions of the paper robot (and of the same robot
@@ -11,7 +11,8 @@ from fractions import Fraction
 import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
-from calcgraph.passes import _polyopt as O
+import polyopt_checks as C
+from calcgraph.passes import polyopt as O
 from mechanisms import random_mechanism
 
 FILES = ["paper6", "paper6_other_numbers", "arm3"]
@@ -74,8 +75,8 @@ def independent_cost(program):
 
 
 def check_program(prog, outputs, variables):
-    O.verify(prog, outputs, variables)
-    O.verify_exact(prog, outputs, variables)
+    C.verify(prog, outputs, variables)
+    C.verify_exact(prog, outputs, variables)
     # well formed: each factor defined before use, each target once
     defined = set(variables)
     for a in prog:
@@ -90,7 +91,7 @@ def check_program(prog, outputs, variables):
 
 
 def naive_total(outputs, variables):
-    m, a = O.cost(O.naive_program(outputs, variables))
+    m, a = O.cost(C.naive_program(outputs, variables))
     return m + a
 
 
@@ -98,7 +99,7 @@ def naive_total(outputs, variables):
 @pytest.mark.parametrize("method", O.METHODS)
 def test_files_all_methods(name, method):
     outputs, variables = load(name)
-    prog = O.optimize(outputs, variables, method=method, effort=2)
+    prog = C.optimize(outputs, variables, method=method, effort=2)
     check_program(prog, outputs, variables)
     m, a = O.cost(prog)
     assert m + a <= naive_total(outputs, variables)
@@ -106,7 +107,7 @@ def test_files_all_methods(name, method):
 
 def test_paper6_target():
     outputs, variables = load("paper6")
-    prog = O.optimize(outputs, variables)
+    prog = C.optimize(outputs, variables)
     check_program(prog, outputs, variables)
     m, a = O.cost(prog)
     assert m <= 98 and a <= 83, (m, a)  # 2 more additions for the angle sums make <= 100/85
@@ -129,7 +130,7 @@ def test_naive_baseline_matches_the_notes():
     """APPENDIX-NOTES.md: the reduced expanded polynomials cost 442 mult (the paper's "simplified
     expressions" row); outputs equal up to sign are computed once."""
     outputs, variables = load("paper6")
-    mult, add = O.cost(O.naive_program(outputs, variables))
+    mult, add = O.cost(C.naive_program(outputs, variables))
     assert abs(mult - 442) <= 5 and add <= 160
 
 
@@ -161,8 +162,8 @@ def test_separate_passes_compose():
 def test_deterministic():
     outputs, variables = load("paper6_other_numbers")
     # 8 runs: the 8th uses seeded random tie-breaking; polish is seeded too
-    p1 = O.optimize(outputs, variables, seed=3, effort=8)
-    p2 = O.optimize(outputs, variables, seed=3, effort=8)
+    p1 = C.optimize(outputs, variables, seed=3, effort=8)
+    p2 = C.optimize(outputs, variables, seed=3, effort=8)
     assert p1 == p2
 
 
@@ -178,10 +179,10 @@ def test_edge_cases():
         "_t0": {(1, 1): Fraction(1)},
     }
     for method in O.METHODS:
-        prog = O.optimize(outputs, variables, method=method)
+        prog = C.optimize(outputs, variables, method=method)
         check_program(prog, outputs, variables)
     # zero and constant outputs cost nothing
-    prog = O.optimize(outputs, variables)
+    prog = C.optimize(outputs, variables)
     by = {a.target: a for a in prog}
     assert O.cost([by["zero"]]) == (0, 0)
     assert O.cost([by["const"]]) == (0, 0)
@@ -196,7 +197,7 @@ def test_split_doubles():
 def test_synthetic_scale():
     from synthetic_polys import make_synthetic
     outputs, variables = make_synthetic(120, seed=1)
-    prog = O.optimize(outputs, variables, effort="fast")
+    prog = C.optimize(outputs, variables, effort="fast")
     check_program(prog, outputs, variables)
     m, a = O.cost(prog)
     assert m + a < 0.5 * naive_total(outputs, variables)
@@ -238,7 +239,7 @@ def poly_sets(draw):
 @given(poly_sets(), st.sampled_from(O.METHODS), st.integers(0, 3))
 def test_random_polynomial_sets(data, method, seed):
     outputs, variables = data
-    prog = O.optimize(outputs, variables, method=method, seed=seed, effort=2)
+    prog = C.optimize(outputs, variables, method=method, seed=seed, effort=2)
     check_program(prog, outputs, variables)
     m, a = O.cost(prog)
     assert m + a <= naive_total(outputs, variables)

@@ -71,7 +71,8 @@ def test_expand_keeps_every_output(g):
 
 @pytest.mark.parametrize("simplifying", ["trig", "cse", "trig{sums=false}", "trig{squares=cos}", "products",
                                          "monomials", "products,monomials", "factor{effort=fast}",
-                                         "trig,cse,factor"])
+                                         "trig,cse,factor", "monomials{algorithm=paper}",
+                                         "products{algorithm=paper},monomials{algorithm=paper}"])
 @settings(max_examples=40, deadline=None)
 @given(g=random_graphs(max_formulas=10))
 def test_simplifying_passes_keep_outputs_and_never_raise_the_count(simplifying, g):
