@@ -82,7 +82,7 @@ r = build(mech, spec["pipeline"])
 out["seconds"] = time.perf_counter() - t0
 out["peak_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 out["final"] = r.report.final.as_dict()
-out["notes"] = [n for n in r.report.notes if "budget" in n]
+out["notes"] = [n for n in r.report.notes if "budget" in n or "substitute" in n]
 out["stages"] = [s.as_dict() for s in r.report.stages]
 if spec["verify"]:
     from reference import PinocchioReference

@@ -10,6 +10,11 @@ With ``stop`` (shell patterns over codes, e.g. ``"a*,w*"``) the expansion stops 
 quantities, which then act as basic quantities of the expressions (a partial expansion: the
 reductions that follow work over them, and their own formulas stay).
 
+With ``max-growth`` G > 0, nothing is expanded when the expansions of the starting set would cost
+more than G times the formulas they replace (mult + add): a subgraph whose expansion grows that
+much is not worth reducing, and the rest of its stage (trig, cse, factor, substitute) then has
+nothing to do. It is measured, from the expressions, before any reduction runs.
+
 A quantity whose expansion would exceed ``max-terms`` terms is not expanded. The pass says so and
 falls back to a subgraph strategy: with ``fallback`` (patterns, like ``stop``) it expands every
 quantity down to those quantities instead; without it, the largest quantities below the ones that
@@ -25,6 +30,7 @@ import fnmatch
 import attrs
 
 from calcgraph.compiler import budget
+from calcgraph.compiler.counting import count
 from calcgraph.compiler.graph import CalculatingGraph, VarType
 from calcgraph.compiler.pipeline import Pass, PassResult
 from calcgraph.compiler.poly import Poly, Ring
@@ -49,6 +55,7 @@ class Expand(Pass):
     keep_parameters: bool = False
     stop: str = ""
     fallback: str = ""
+    max_growth: float = 0.0
 
     def stops(self) -> list[str]:
         return [p.strip() for p in self.stop.split(",") if p.strip()]
@@ -105,6 +112,13 @@ class Expand(Pass):
         expanded = {c for c in targets if memo.get(c, TOO_BIG) is not TOO_BIG}
         if stop:  # keep the quantities expanded so far; the others keep their formulas
             return self._install(graph, memo, expanded, stop)
+        if self.max_growth > 0 and expanded:
+            old = count(graph, [c for c in closure if c not in graph.analytic])
+            new = sum(sum(memo[c].cost()) for c in expanded)  # type: ignore[union-attr]
+            if new > self.max_growth * max(old.mult + old.add, 1):
+                return PassResult(notes=(
+                    f"expand: the expansions would cost {new} mult + add, more than {self.max_growth:g} "
+                    f"times the {old.mult + old.add} of their formulas; nothing expanded",))
         fallback = target_set - expanded
         notes = []
         if fallback and self.fallback:

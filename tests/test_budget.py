@@ -192,7 +192,13 @@ def test_a_bad_budget_in_a_pipeline_file_names_its_key(table, key):
     assert e.value.key == key and e.value.file == "x.toml"
 
 
-@pytest.mark.parametrize("name", ["paper", "best", "large"])
+def named():
+    from calcgraph.api import named_pipelines
+
+    return sorted(named_pipelines())
+
+
+@pytest.mark.parametrize("name", named())
 def test_every_named_pipeline_has_a_budget(name):
     b = resolve_pipeline(name).budget
     assert b is not None and b.seconds and b.memory and b.memory <= 2 << 30
@@ -219,3 +225,14 @@ def test_the_watchdog_stops_what_does_not_poll(monkeypatch):
     with pytest.raises(BudgetExceeded, match="forming the model exceeded the memory budget"):
         with budget.watched(Meter(Budget(memory=1 << 30)), every=0.01):
             time.sleep(2)
+
+
+@pytest.mark.parametrize("n, prismatic", [(2, 0.0), (4, 0.0)])
+def test_the_scale_pipeline_gives_the_model(n, prismatic):
+    from mechanisms import random_mechanism
+    from reference import assert_matches_pinocchio
+
+    mech = random_mechanism(7, n, prismatic=prismatic)
+    result = build(mech, "scale", verify=True)
+    assert_matches_pinocchio(result.graph, mech, samples=5)
+    assert total(result.graph) <= total(build(mech, "zero-one").graph)

@@ -185,3 +185,15 @@ def test_factor_works_in_bounded_groups():
     assert not g.analytic
     assert any("groups of at most 20 terms" in n for n in rep.notes)
     assert exact_outputs(g) == before
+
+
+def test_expand_max_growth_expands_nothing_when_the_expansion_grows_too_much():
+    """D = (S_1 + C_2 + 1)^4 as formulas costs 2 mult + 4 add; its 15-term expansion far more."""
+    g = parse_graph(BUDGET_GRAPH + "    outputs D\n")
+    before = exact_outputs(g)
+    rep = run_reported(g, "expand{max-growth=2}")
+    assert not g.analytic
+    assert any("nothing expanded" in n for n in rep.notes)
+    assert exact_outputs(g) == before
+    run(g, "expand{max-growth=100}")
+    assert "D" in g.analytic
