@@ -20,7 +20,8 @@ import numpy as np
 from calcgraph.compiler.errors import CalcgraphError, InputError
 from calcgraph.compiler.evaluate import model_arrays
 
-from . import __version__, compare, convert, emit
+from . import __version__, compare, convert, draw, emit
+from .study import cli as study_cli
 from .api import build, dof, is_model_file
 from .io import atomic_write
 
@@ -172,6 +173,8 @@ def make_parser() -> argparse.ArgumentParser:
     convert.add_parser(sub)
     emit.add_parser(sub)
     compare.add_parser(sub)
+    study_cli.add_parser(sub)
+    draw.add_parser(sub)
     return p
 
 

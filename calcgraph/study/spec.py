@@ -1,0 +1,398 @@
+"""The study file: which mechanisms, pipelines and model forms to build, under which caps.
+
+A study is a TOML file; every path in it is relative to the study file::
+
+    name = "orderings"                  # required; names the study in its results database
+    forms = ["closed"]                  # optional (default ["closed"])
+    verify = false                      # optional: the Verify instrument between passes
+
+    [limits]                            # optional: the caps of every row
+    memory = "2GB"                      # resident memory of the row's process (default 2GB)
+    seconds = 600                       # its wall time (default 600)
+
+    [[mechanism]]
+    path = "../paper_6dof.toml"         # a mechanism file, .toml or .urdf
+    [[mechanism]]
+    glob = "robots/*.urdf"              # every matching file, in sorted order
+    [[mechanism]]
+    random = {kind = "tree", n = 8, seed = 1}   # also prismatic = 0.2, rotated = true
+    name = "tree8"                      # optional label; limits = {seconds = 60} overrides [limits]
+
+    [[pipeline]]
+    spec = "paper"                      # a named pipeline, a pipeline file, or a one-line spec
+    [[pipeline]]
+    permute = "best"                    # orderings of its top-level passes and groups:
+    max = 20                            # all when there are at most max, else the given
+    seed = 0                            # order and a seeded sample (as compare --permute)
+    [[pipeline]]
+    spec = "best"
+    grid = {"factor.effort" = ["fast", "high"], "trig.squares" = ["sin", "cos"]}
+                                        # every combination, set on every pass of that name
+
+Rows are every (mechanism, pipeline, form). A row's identity is a digest of the mechanism's
+content, the pipeline spec, the form and ``verify``: running the study again (or after an
+interruption) builds only the rows that its results database does not hold. Caps come from
+``[limits]``, overridden by a mechanism's ``limits``, overridden by a pipeline's.
+"""
+
+from __future__ import annotations
+
+import glob as globbing
+import hashlib
+import itertools
+import json
+import os
+import tomllib
+from pathlib import Path
+from typing import Any, Mapping
+
+import attrs
+
+from calcgraph.compiler.errors import CalcgraphError, InputError
+from calcgraph.compiler.pipeline import (Group, Pipeline, make_pass, parse_pipeline, pipeline_from_toml,
+                                         pipeline_text_from_toml)
+
+from .. import rows as capped
+
+TOP_KEYS = ("name", "description", "forms", "verify", "limits", "mechanism", "pipeline")
+MECHANISM_KEYS = ("path", "glob", "random", "name", "limits")
+PIPELINE_KEYS = ("spec", "permute", "max", "seed", "grid", "label", "limits")
+LIMIT_KEYS = ("memory", "seconds")
+MAX_ROWS = 100_000
+MAX_PERMUTATIONS = 10_000
+
+
+@attrs.frozen
+class Row:
+    """One build of a study."""
+
+    id: str
+    mechanism: str
+    """The mechanism's label (its name, or the study's ``name`` for it)."""
+    source: str
+    """Where it comes from: a path relative to the study file, or the random table."""
+    pipeline: str
+    """The pipeline's label: its name, ``NAME~K`` for the K-th ordering, with a grid's options."""
+    spec: str
+    form: str
+    limits: capped.Limits
+    job: Mapping[str, Any] = attrs.field(eq=False, repr=False)
+    """What :func:`calcgraph.rows.run_row` takes (the mechanism's text travels with it)."""
+
+
+@attrs.frozen
+class Study:
+    name: str
+    file: str
+    rows: tuple[Row, ...]
+    verify: bool = False
+    forms: tuple[str, ...] = ("closed",)
+
+
+@attrs.frozen
+class _Mechanism:
+    label: str
+    source: str
+    payload: Mapping[str, Any]
+    digest: str
+    limits: Mapping[str, Any]
+
+
+@attrs.frozen
+class _Pipeline:
+    label: str
+    spec: str
+    limits: Mapping[str, Any]
+
+
+def _where(file: str, element: str | None = None):
+    def error(message: str, key: str | None = None) -> InputError:
+        return InputError(message, file=file, element=element, key=key)
+    return error
+
+
+def load_study(path: str | Path) -> Study:
+    """Read and check a study file; every row it names is checked too (its mechanism loads, its
+    pipeline parses), so that a bad study stops before anything runs."""
+    path = Path(path)
+    file = str(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise InputError("no such study file", file=file) from None
+    except IsADirectoryError:
+        raise InputError("is a directory, not a study file", file=file) from None
+    except UnicodeDecodeError:
+        raise InputError("not a text file", file=file) from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"not valid TOML: {exc}", file=file) from None
+    except RecursionError:
+        raise InputError("nested too deeply", file=file) from None
+    except OSError as exc:
+        raise InputError(f"cannot read: {exc.strerror}", file=file) from None
+    return study_from_dict(data, file, path.resolve().parent)
+
+
+def study_from_dict(data: Mapping[str, Any], file: str, base: Path) -> Study:
+    err = _where(file)
+    for key in data:
+        if key not in TOP_KEYS:
+            raise err(f"unknown key (known: {', '.join(TOP_KEYS)})", key)
+    name = data.get("name")
+    if not isinstance(name, str) or not name.strip():
+        raise err("missing key" if name is None else f"expected a non-empty string, got {name!r}", "name")
+    verify = data.get("verify", False)
+    if not isinstance(verify, bool):
+        raise err(f"expected true or false, got {verify!r}", "verify")
+    forms = _forms(data.get("forms", ["closed"]), err)
+    defaults = _limits(data.get("limits", {}), file, "limits")
+    mechs = _tables(data, "mechanism", file)
+    pipes = _tables(data, "pipeline", file)
+    mechanisms = [m for i, t in enumerate(mechs, 1) for m in _mechanism(t, file, f"mechanism[{i}]", base)]
+    pipelines = [p for i, t in enumerate(pipes, 1) for p in _pipeline(t, file, f"pipeline[{i}]", base)]
+    _unique_labels(mechanisms)
+    rows: dict[str, Row] = {}
+    for m, p, form in itertools.product(mechanisms, pipelines, forms):
+        limits = capped.Limits(**{**defaults, **m.limits, **p.limits})
+        ident = hashlib.sha256(json.dumps({"mechanism": m.digest, "spec": p.spec, "form": form,
+                                           "verify": verify}, sort_keys=True).encode()).hexdigest()[:16]
+        if ident in rows:  # the same build named twice (an ordering that is the given order) runs once
+            continue
+        job = {"mechanism": dict(m.payload), "pipeline": p.spec, "form": form, "verify": verify}
+        rows[ident] = Row(ident, m.label, m.source, p.label, p.spec, form, limits, job)
+        if len(rows) > MAX_ROWS:
+            raise err(f"names more than {MAX_ROWS} rows")
+    return Study(name.strip(), file, tuple(rows.values()), verify, forms)
+
+
+def _tables(data: Mapping[str, Any], key: str, file: str) -> list[Mapping[str, Any]]:
+    tables = data.get(key)
+    if tables is None:
+        raise InputError(f"missing: a study names at least one [[{key}]]", file=file, key=key)
+    if not isinstance(tables, list) or not tables or not all(isinstance(t, dict) for t in tables):
+        raise InputError(f"expected one or more [[{key}]] tables", file=file, key=key)
+    return tables
+
+
+def _forms(value: Any, err) -> tuple[str, ...]:
+    if not isinstance(value, list) or not value or not all(isinstance(f, str) for f in value):
+        raise err(f"expected a list of model form names, got {value!r}", "forms")
+    known = available_forms()
+    for f in value:
+        if known is not None and f not in known:
+            raise err(f"unknown model form '{f}' (known: {', '.join(known)})", "forms")
+    return tuple(dict.fromkeys(value))
+
+
+def available_forms() -> tuple[str, ...] | None:
+    """The model forms ``build`` takes: ``("closed",)`` while it has no ``form`` argument; None (any
+    name, checked by the build) once it has."""
+    import inspect
+
+    from calcgraph.api import build
+
+    if "form" not in inspect.signature(build).parameters:
+        return ("closed",)
+    forms = getattr(__import__("calcgraph.api", fromlist=["FORMS"]), "FORMS", None)
+    return tuple(forms) if forms else None
+
+
+def _limits(value: Any, file: str, element: str) -> dict[str, Any]:
+    if not isinstance(value, dict):
+        raise InputError(f"expected a table {{memory, seconds}}, got {value!r}", file=file, key=element)
+    out: dict[str, Any] = {}
+    for key, v in value.items():
+        if key not in LIMIT_KEYS:
+            raise InputError(f"unknown key (known: {', '.join(LIMIT_KEYS)})", file=file, key=f"{element}.{key}")
+        if key == "memory":
+            out["memory"] = capped.parse_size(v, file, f"{element}.memory")
+        else:
+            out["seconds"] = capped.parse_seconds(v, file, f"{element}.seconds")
+    return out
+
+
+def _check_keys(table: Mapping[str, Any], known: tuple[str, ...], err) -> None:
+    for key in table:
+        if key not in known:
+            raise err(f"unknown key (known: {', '.join(known)})", key)
+
+
+def _mechanism(t: Mapping[str, Any], file: str, element: str, base: Path) -> list[_Mechanism]:
+    from calcgraph.compiler.mechanism import load_mechanism
+    from calcgraph.compiler.random_mechanisms import check_random_spec, random_mechanism_from_spec
+
+    err = _where(file, element)
+    _check_keys(t, MECHANISM_KEYS, err)
+    given = [k for k in ("path", "glob", "random") if k in t]
+    if len(given) != 1:
+        raise err("give exactly one of path, glob and random" + (f" (got {', '.join(given)})" if given else ""),
+                  given[1] if len(given) > 1 else "path")
+    label = t.get("name")
+    if label is not None and (not isinstance(label, str) or not label.strip()):
+        raise err(f"expected a non-empty string, got {label!r}", "name")
+    limits = _limits(t.get("limits", {}), file, f"{element}.limits")
+    key = given[0]
+    if key == "random":
+        spec = check_random_spec(t["random"], f"{file}: {element}")
+        try:
+            mech = random_mechanism_from_spec(spec)
+        except CalcgraphError as exc:
+            raise err(str(exc), "random") from None
+        payload = {"random": spec}
+        digest = hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
+        source = "random " + ", ".join(f"{k}={v}" for k, v in spec.items())
+        return [_Mechanism(label or mech.name, source, payload, digest, limits)]
+    pattern = t[key]
+    if not isinstance(pattern, str) or not pattern:
+        raise err(f"expected a path, got {pattern!r}", key)
+    if key == "glob":
+        found = sorted(Path(p) for p in globbing.glob(str(base / pattern), recursive=True)
+                       if Path(p).suffix.lower() in (".toml", ".urdf") and Path(p).is_file())
+        if not found:
+            raise err(f"matches no .toml or .urdf file (relative to {base})", key)
+        if label is not None and len(found) > 1:
+            raise err("a name labels one mechanism; this glob matches several", "name")
+    else:
+        found = [base / pattern]
+        if found[0].suffix.lower() not in (".toml", ".urdf"):
+            raise err("a mechanism file is .toml or .urdf", key)
+        if not found[0].is_file():
+            raise err(f"no such file (relative to {base})", key)
+    out = []
+    for p in found:
+        try:
+            mech = load_mechanism(p)
+        except CalcgraphError as exc:
+            raise err(str(exc), key) from None
+        text = p.read_text(encoding="utf-8")
+        payload = {"text": text, "file": p.name}
+        digest = hashlib.sha256((p.suffix.lower() + "\0" + text).encode()).hexdigest()
+        out.append(_Mechanism(label or mech.name, _relative(p, base), payload, digest, limits))
+    return out
+
+
+def _relative(p: Path, base: Path) -> str:
+    return os.path.relpath(p, base)
+
+
+def _unique_labels(mechanisms: list[_Mechanism]) -> None:
+    """Two sources with one name (two files of robot 'arm') get their sources in their labels."""
+    seen: dict[str, set[str]] = {}
+    for m in mechanisms:
+        seen.setdefault(m.label, set()).add(m.digest)
+    for i, m in enumerate(mechanisms):
+        if len(seen[m.label]) > 1:
+            mechanisms[i] = attrs.evolve(m, label=f"{m.label} ({m.source})")
+
+
+def resolve_in(text: str, base: Path, where: str) -> tuple[Pipeline, str | None]:
+    """A pipeline from a name, a file relative to ``base``, or a one-line spec, and its name (the
+    named pipeline's, or the file's stem; None for a spec)."""
+    from calcgraph.api import _looks_like_file, named_pipelines
+
+    named = named_pipelines()
+    if text in named:
+        return pipeline_text_from_toml(named[text], f"pipeline '{text}'"), text
+    if _looks_like_file(text):
+        path = base / text
+        if not path.is_file():
+            raise InputError(f"no such pipeline file (relative to {base})", file=where)
+        return pipeline_from_toml(path), Path(text).stem
+    return parse_pipeline(text, where=where), None
+
+
+def _pipeline(t: Mapping[str, Any], file: str, element: str, base: Path) -> list[_Pipeline]:
+    from calcgraph.compare import orderings
+
+    err = _where(file, element)
+    _check_keys(t, PIPELINE_KEYS, err)
+    given = [k for k in ("spec", "permute") if k in t]
+    if len(given) != 1:
+        raise err("give exactly one of spec and permute" + (" (got both)" if len(given) > 1 else ""),
+                  "permute" if given else "spec")
+    key = given[0]
+    text = t[key]
+    if not isinstance(text, str) or not text.strip():
+        raise err(f"expected a pipeline name, file or spec, got {text!r}", key)
+    for k in ("max", "seed"):
+        if k in t and key != "permute":
+            raise err(f"'{k}' belongs to a permute table", k)
+    label = t.get("label")
+    if label is not None and (not isinstance(label, str) or not label.strip()):
+        raise err(f"expected a non-empty string, got {label!r}", "label")
+    limits = _limits(t.get("limits", {}), file, f"{element}.limits")
+    pipeline, name = resolve_in(text, base, f"{file}: {element}: key '{key}'")
+    name = label or name  # None: a spec, whose rows are labelled by the spec that runs
+    if key == "permute":
+        limit, seed = t.get("max", 24), t.get("seed", 0)
+        for k, v in (("max", limit), ("seed", seed)):
+            if isinstance(v, bool) or not isinstance(v, int) or v < (1 if k == "max" else 0):
+                raise err(f"expected a{' positive' if k == 'max' else ' non-negative'} integer, got {v!r}", k)
+        if limit > MAX_PERMUTATIONS:
+            raise err(f"at most {MAX_PERMUTATIONS} orderings, got {limit}", "max")
+        bases = [(f"{name}~{i}" if name else s, parse_pipeline(s, where=f"{file}: {element}"))
+                 for i, s in enumerate(orderings(pipeline, limit, seed))]
+    else:
+        bases = [(name or str(pipeline), pipeline)]
+    grid = _grid(t.get("grid"), err)
+    out = []
+    for lab, pipe in bases:
+        for combo in grid:
+            spec = str(_with_options(pipe, combo, err)) if combo else str(pipe)
+            suffix = "{" + ",".join(f"{k}={_show(v)}" for k, v in combo) + "}" if combo else ""
+            out.append(_Pipeline(lab + suffix, spec, limits))
+    return out
+
+
+def _show(v: Any) -> str:
+    return str(v).lower() if isinstance(v, bool) else str(v)
+
+
+def _grid(value: Any, err) -> list[tuple[tuple[str, Any], ...]]:
+    if value is None:
+        return [()]
+    if not isinstance(value, dict) or not value:
+        raise err(f"expected a table {{\"pass.option\" = [values]}}, got {value!r}", "grid")
+    axes = []
+    for key, values in value.items():
+        if key.count(".") != 1 or not all(key.split(".")):
+            raise err("expected PASS.OPTION, such as factor.effort", f"grid.{key}")
+        if not isinstance(values, list) or not values:
+            raise err(f"expected a non-empty list of values, got {values!r}", f"grid.{key}")
+        axes.append([(key, v) for v in values])
+    combos = list(itertools.product(*axes))
+    if len(combos) > MAX_PERMUTATIONS:
+        raise err(f"names {len(combos)} combinations, more than {MAX_PERMUTATIONS}", "grid")
+    return combos
+
+
+def _with_options(pipeline: Pipeline, combo: tuple[tuple[str, Any], ...], err) -> Pipeline:
+    """The pipeline with each ``pass.option = value`` of ``combo`` set on every pass of that name
+    (validated as a spec's options are)."""
+    used: set[str] = set()
+
+    def opts(p: Any) -> dict[str, Any]:
+        return {f.name.replace("_", "-"): getattr(p, f.name) for f in p.options()
+                if f.default is attrs.NOTHING or getattr(p, f.name) != f.default}
+
+    def walk(items: tuple) -> tuple:
+        out = []
+        for it in items:
+            if isinstance(it, Group):
+                out.append(attrs.evolve(it, items=walk(it.items)))
+                continue
+            mine = {k.split(".")[1]: v for k, v in combo if k.split(".")[0] == it.name}
+            if mine:
+                used.update(f"{it.name}.{k}" for k in mine)
+                try:
+                    it = make_pass(it.name, {**opts(it), **mine}, where="grid")
+                except InputError as exc:
+                    raise err(exc.message, f"grid.{it.name}") from None
+            out.append(it)
+        return tuple(out)
+
+    new = Pipeline(walk(pipeline.items))
+    for k, _ in combo:
+        if k not in used:
+            raise err(f"the pipeline {pipeline} has no pass '{k.split('.')[0]}'", f"grid.{k}")
+    return new
