@@ -24,7 +24,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         counts = run_study(study, args.output, executor, retry_errors=args.retry_errors)
     finally:
         executor.close()
-    return 0 if counts["failed"] == 0 or not args.strict else 1
+    return 0 if counts["failed"] == 0 or not args.fail_on_error else 1
 
 
 def cmd_show(args: argparse.Namespace) -> int:
@@ -92,7 +92,10 @@ def add_parser(sub: Any) -> None:
     r.add_argument("--connect-timeout", type=float, default=10.0, metavar="SECONDS",
                    help="how long to try to reach a dask:// scheduler (default 10)")
     r.add_argument("--retry-errors", action="store_true", help="run the error rows again")
-    r.add_argument("--strict", action="store_true", help="exit 1 if any row is an error row")
+    r.add_argument("--fail-on-error", action="store_true", help="exit 1 if any row is an error row")
+    r.add_argument("--strict", action="store_true",
+                   help="refuse doubtful input (an inertia that no rigid body has) in any mechanism of "
+                        "the study with exit status 2 instead of a warning")
     r.set_defaults(func=cmd_run)
 
     sh = ss.add_parser("show", help="the best row per mechanism and form, and the Pareto front")
