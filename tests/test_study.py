@@ -398,3 +398,14 @@ def test_study_report_is_one_self_contained_page_that_chromium_shows_without_err
     seen = browser.load_page(bad.as_uri(), tmp_path / "bad.png")
     assert seen["broken_images"] == 1 and "console: boom" in seen["errors"]
     assert any("nosuch is not defined" in e for e in seen["errors"])
+
+
+def test_strict_refuses_a_study_whose_mechanism_has_a_doubtful_inertia(tmp_path, capsys, root):
+    text = (root / "examples" / "paper_6dof.toml").read_text().replace(
+        "inertia = [0.1, 0.1, 0.2]", "inertia = [0.0, 0.0, 0.2]", 1)  # Table I's link 1, as printed
+    (tmp_path / "table1.toml").write_text(text)
+    study = write(tmp_path, 'name = "s"\n[[mechanism]]\npath = "table1.toml"\n[[pipeline]]\nspec = "zero-one"\n')
+    assert main(["study", "run", str(study), "-o", str(tmp_path / "out"), "--strict"]) == 2
+    err = capsys.readouterr().err
+    assert f"{study}: mechanism[1]: key 'path'" in err and "inertia is not physical" in err
+    assert not (tmp_path / "out").exists()
