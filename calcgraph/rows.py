@@ -125,10 +125,12 @@ def run_row(job: Mapping[str, Any]) -> dict[str, Any]:
     from calcgraph import __version__
     from calcgraph.api import build
 
-    form = job.get("form", "closed")
+    form = job.get("form")  # None: the default form, or a stored model's own
     with tempfile.TemporaryDirectory(prefix="calcgraph-row-") as tmp:
         source = _mechanism_source(job["mechanism"], Path(tmp))
-        result = build(source, job["pipeline"], verify=bool(job.get("verify")), **_build_kwargs(form))
+        result = build(source, job["pipeline"], verify=bool(job.get("verify")),
+                       **({} if form is None else _build_kwargs(form)))
+    form = str(result.graph.meta.get("form", "closed"))
     final = result.report.final
     return {"status": "ok", "mechanism": result.name, "spec": str(result.pipeline), "form": form,
             "stages": [s.as_dict() for s in result.report.stages],
