@@ -105,19 +105,6 @@ def _mechanism_source(source: Mapping[str, Any], tmp: Path) -> Any:
     return source["path"]
 
 
-def _build_kwargs(form: str) -> dict[str, Any]:
-    import inspect
-
-    from calcgraph.api import build
-
-    if "form" in inspect.signature(build).parameters:
-        return {"form": form}
-    if form != "closed":
-        raise InputError(f"model form '{form}' is not available in this calcgraph (known: closed)",
-                         file="form")
-    return {}
-
-
 def run_row(job: Mapping[str, Any]) -> dict[str, Any]:
     """Build one row in this process: ``job`` has ``mechanism`` (``{"path"}``, ``{"text", "file"}``
     or ``{"random": {...}}``), ``pipeline`` (a spec), ``form`` and ``verify``. Returns the row's
@@ -128,8 +115,7 @@ def run_row(job: Mapping[str, Any]) -> dict[str, Any]:
     form = job.get("form")  # None: the default form, or a stored model's own
     with tempfile.TemporaryDirectory(prefix="calcgraph-row-") as tmp:
         source = _mechanism_source(job["mechanism"], Path(tmp))
-        result = build(source, job["pipeline"], verify=bool(job.get("verify")),
-                       **({} if form is None else _build_kwargs(form)))
+        result = build(source, job["pipeline"], form=form, verify=bool(job.get("verify")))
     form = str(result.graph.meta.get("form", "closed"))
     final = result.report.final
     return {"status": "ok", "mechanism": result.name, "spec": str(result.pipeline), "form": form,

@@ -409,3 +409,17 @@ def test_strict_refuses_a_study_whose_mechanism_has_a_doubtful_inertia(tmp_path,
     err = capsys.readouterr().err
     assert f"{study}: mechanism[1]: key 'path'" in err and "inertia is not physical" in err
     assert not (tmp_path / "out").exists()
+
+
+def test_a_study_builds_each_model_form_it_names(tmp_path):
+    study = load_study(write(tmp_path, 'name = "f"\nforms = ["closed", "tau", "inertia"]\n[[mechanism]]\n'
+                             'random = {kind = "chain", n = 2, seed = 1}\n[[pipeline]]\nspec = "zero-one"\n'))
+    assert [r.form for r in study.rows] == ["closed", "tau", "inertia"]
+    run_study(study, tmp_path / "out", LocalExecutor(2), progress=quiet())
+    con = sqlite3.connect(tmp_path / "out" / "results.db")
+    got = dict(con.execute("SELECT form, cost FROM row WHERE status = 'ok'").fetchall())
+    mech = random_mechanism_from_spec({"kind": "chain", "n": 2, "seed": 1})
+    for form in ("closed", "tau", "inertia"):
+        c = build(mech, "zero-one", form=form).report.final
+        assert got[form] == c.mult + c.add + c.sin + c.cos
+    assert len(set(got.values())) == 3  # three different models

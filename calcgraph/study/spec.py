@@ -3,7 +3,7 @@
 A study is a TOML file; every path in it is relative to the study file::
 
     name = "orderings"                  # required; names the study in its results database
-    forms = ["closed"]                  # optional (default ["closed"])
+    forms = ["closed", "tau"]           # optional (default ["closed"]); see calcgraph.compiler.forms
     verify = false                      # optional: the Verify instrument between passes
 
     [limits]                            # optional: the caps of every row
@@ -175,26 +175,14 @@ def _tables(data: Mapping[str, Any], key: str, file: str) -> list[Mapping[str, A
 
 
 def _forms(value: Any, err) -> tuple[str, ...]:
+    from calcgraph.compiler.forms import FORMS
+
     if not isinstance(value, list) or not value or not all(isinstance(f, str) for f in value):
         raise err(f"expected a list of model form names, got {value!r}", "forms")
-    known = available_forms()
     for f in value:
-        if known is not None and f not in known:
-            raise err(f"unknown model form '{f}' (known: {', '.join(known)})", "forms")
+        if f not in FORMS:
+            raise err(f"unknown model form '{f}' (known: {', '.join(FORMS)})", "forms")
     return tuple(dict.fromkeys(value))
-
-
-def available_forms() -> tuple[str, ...] | None:
-    """The model forms ``build`` takes: ``("closed",)`` while it has no ``form`` argument; None (any
-    name, checked by the build) once it has."""
-    import inspect
-
-    from calcgraph.api import build
-
-    if "form" not in inspect.signature(build).parameters:
-        return ("closed",)
-    forms = getattr(__import__("calcgraph.api", fromlist=["FORMS"]), "FORMS", None)
-    return tuple(forms) if forms else None
 
 
 def _limits(value: Any, file: str, element: str) -> dict[str, Any]:
