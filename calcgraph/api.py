@@ -10,6 +10,7 @@ from typing import Sequence
 
 import attrs
 
+from calcgraph.compiler.budget import Budget, Meter, watched
 from calcgraph.compiler.errors import InputError
 from calcgraph.compiler.forms import DEFAULT_FORM, form_model, form_of, get_form
 from calcgraph.compiler.graph import CalculatingGraph
@@ -101,32 +102,39 @@ def dof(result: BuildResult) -> int:
 
 
 def build(mech: Mechanism | str | Path, pipeline: Pipeline | str | None = None, *,
-          form: str | None = None, verify: bool = False, instruments: Sequence[object] = ()) -> BuildResult:
+          form: str | None = None, verify: bool = False, instruments: Sequence[object] = (),
+          budget: Budget | None = None) -> BuildResult:
     """Form the model of ``mech`` by ``form`` (default: closed; see :mod:`compiler.forms`) and run
     ``pipeline`` on it, recording every stage. ``mech`` may also be a stored model (a ``.db``
-    file): then the pipeline continues from it, and ``form``, if given, must be the stored one."""
+    file): then the pipeline continues from it, and ``form``, if given, must be the stored one.
+    ``budget`` overrides the limits it sets of the pipeline's budget (see
+    :mod:`calcgraph.compiler.budget`); the budget covers forming and the passes."""
     if form is not None:
         get_form(form)  # an unknown form is refused before anything runs
     if pipeline is None and is_model_file(mech):
         pipeline = Pipeline(())  # a stored model is used as it is, unless a pipeline is given
     if not isinstance(pipeline, Pipeline):
         pipeline = resolve_pipeline(pipeline)
-    t0 = time.perf_counter()
-    if is_model_file(mech):
-        graph = load_model(mech)  # type: ignore[arg-type]
-        if form is not None and form != form_of(graph):
-            raise InputError(f"the model in {mech} is of the form '{form_of(graph)}', not '{form}'",
-                             file="--form")
-        mechanism = None
-        report = StageReport("loaded", time.perf_counter() - t0)
-    else:
-        mechanism = mech if isinstance(mech, Mechanism) else load_mechanism(mech)
-        t0 = time.perf_counter()
-        graph = form_model(mechanism, form or DEFAULT_FORM)
-        report = StageReport("formed", time.perf_counter() - t0)
-    ins: list[object] = [report]
+    ins: list[object] = []
     if verify:
         ins += [Invariants(), Verify()]
     ins += list(instruments)
-    PassManager(pipeline, ins).run(graph)
+    manager = PassManager(pipeline, ins, budget)
+    # the budget covers forming too: the watchdog stops a model too large to form (exit 2)
+    with watched(Meter(manager.budget)) as meter:
+        t0 = time.perf_counter()
+        if is_model_file(mech):
+            graph = load_model(mech)  # type: ignore[arg-type]
+            if form is not None and form != form_of(graph):
+                raise InputError(f"the model in {mech} is of the form '{form_of(graph)}', not '{form}'",
+                                 file="--form")
+            mechanism = None
+            report = StageReport("loaded", time.perf_counter() - t0)
+        else:
+            mechanism = mech if isinstance(mech, Mechanism) else load_mechanism(mech)
+            t0 = time.perf_counter()
+            graph = form_model(mechanism, form or DEFAULT_FORM)
+            report = StageReport("formed", time.perf_counter() - t0)
+        manager.instruments.insert(0, report)
+        manager.run(graph, meter)
     return BuildResult(mechanism, graph, pipeline, report)

@@ -24,6 +24,7 @@ from calcgraph.compiler.evaluate import model_arrays
 from . import __version__, compare, convert, draw, emit
 from .study import cli as study_cli
 from .api import build, dof, is_model_file
+from .budget_options import add_budget_options, budget_of
 from .io import atomic_write
 
 
@@ -102,7 +103,8 @@ def one_form(text: str | None) -> str | None:
 def cmd_build(args: argparse.Namespace) -> int:
     from calcgraph.compiler.forms import form_of
 
-    result = build(args.mechanism, args.pipeline, form=one_form(args.form), verify=args.verify)
+    result = build(args.mechanism, args.pipeline, form=one_form(args.form), verify=args.verify,
+                   budget=budget_of(args))
     if args.save:
         _save(result.graph, args.save)
     if args.report == "json":
@@ -123,7 +125,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
     source = args.mechanism if is_model_file(args.mechanism) else load_mechanism(args.mechanism)
     form = one_form(args.form)
     given = {"qd": args.qd, "qdd": args.qdd, "sigma": args.sigma}
-    result = build(source, args.pipeline, form=form)
+    result = build(source, args.pipeline, form=form, budget=budget_of(args))
     q = _parse_q(args.q, dof(result))
     evaluator = Evaluator(result.graph)
     inputs = {}
@@ -152,7 +154,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
 def cmd_print(args: argparse.Namespace) -> int:
     from calcgraph.backends.text import print_text
 
-    result = build(args.mechanism, args.pipeline, form=one_form(args.form))
+    result = build(args.mechanism, args.pipeline, form=one_form(args.form), budget=budget_of(args))
     text = print_text(result.graph)
     if args.output:
         atomic_write(Path(args.output), text)
@@ -191,6 +193,7 @@ def make_parser() -> argparse.ArgumentParser:
                    help="check every output at random configurations before and after each pass")
     b.add_argument("--save", metavar="FILE.db",
                    help="store the final model in SQLite, in the paper's EMOC schema (compiler.store)")
+    add_budget_options(b)
     b.set_defaults(func=cmd_build)
 
     e = sub.add_parser("eval", help="evaluate the model (H, C and h^G, or a form's outputs) at one state")
@@ -202,6 +205,7 @@ def make_parser() -> argparse.ArgumentParser:
     e.add_argument("--form", help=FORM_HELP)
     e.add_argument("--pipeline", help=pipeline_help)
     e.add_argument("--json", action="store_true")
+    add_budget_options(e)
     e.set_defaults(func=cmd_eval)
 
     pr = sub.add_parser("print", help="print the model, one expression per line in level order")
@@ -209,6 +213,7 @@ def make_parser() -> argparse.ArgumentParser:
     pr.add_argument("--pipeline", help=pipeline_help)
     pr.add_argument("--form", help=FORM_HELP)
     pr.add_argument("-o", "--output", help="write to this file instead of stdout")
+    add_budget_options(pr)
     pr.set_defaults(func=cmd_print)
     ps = sub.add_parser("passes", help="list the passes and their options")
     ps.set_defaults(func=cmd_passes)
