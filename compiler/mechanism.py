@@ -43,6 +43,7 @@ from __future__ import annotations
 import enum
 import math
 import re
+import reprlib
 import tomllib
 import warnings
 from decimal import Decimal
@@ -57,6 +58,9 @@ from .numbers import IDENTITY, ZERO, Mat3, Vec3, exact, format_exact, rotation_f
 
 if TYPE_CHECKING:
     from .graph import CalculatingGraph
+
+_REPR = reprlib.Repr()
+_REPR.maxlevel, _REPR.maxlist, _REPR.maxstring, _REPR.maxother = 3, 4, 60, 60
 
 BASE = -1
 """The parent index of a joint that sits on the base."""
@@ -292,11 +296,16 @@ class _Where:
         return ": ".join(parts)
 
 
+def _brief(value: Any) -> str:
+    """A value as a message quotes it: at most a few levels and about 60 characters."""
+    return _REPR.repr(value)
+
+
 def _number(where: _Where, key: str, value: Any) -> Fraction:
     try:
         return exact(value)
     except TypeError:
-        raise where.error(f"expected a number, got {value!r}", key) from None
+        raise where.error(f"expected a number, got {_brief(value)}", key) from None
     except ValueError as exc:
         raise where.error(str(exc), key) from None
 
@@ -305,7 +314,7 @@ def symbol(where: _Where, key: str | None, name: str, code: str) -> Symbol:
     """The symbol ``name`` written where the number of conventional code ``code`` goes: an
     identifier, and not of the shape of calcgraph's own codes unless it is ``code`` itself."""
     if not IDENTIFIER.match(name):
-        raise where.error(f"a string names a symbol, and {name!r} is not an identifier (letters, "
+        raise where.error(f"a string names a symbol, and {_brief(name)} is not an identifier (letters, "
                           "digits and _, not starting with a digit); write a number without "
                           "quotes", key)
     if GENERATED.match(name) and name != code:
@@ -328,7 +337,7 @@ def _vector(where: _Where, key: str, value: Any,
             codes: Sequence[str] | None = None) -> tuple[Scalar, Scalar, Scalar]:
     """Three numbers; with ``codes`` (their conventional codes) any of them may be a symbol."""
     if not isinstance(value, list):
-        raise where.error(f"expected a list of 3 numbers, got {value!r}", key)
+        raise where.error(f"expected a list of 3 numbers, got {_brief(value)}", key)
     if len(value) != 3:
         raise where.error(f"expected 3 numbers, got {len(value)}", key)
     if codes is None:
@@ -445,6 +454,10 @@ def load_mechanism(path: str | Path) -> Mechanism:
     file = str(path)
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"), parse_float=Decimal)
+        return mechanism_from_dict(data, file)
+    except RecursionError:  # tomllib parses nested arrays recursively
+        raise InputError("nested too deeply (arrays or tables within each other hundreds of "
+                         "levels deep)", file=file) from None
     except FileNotFoundError:
         raise InputError("no such file", file=file) from None
     except IsADirectoryError:
@@ -453,7 +466,6 @@ def load_mechanism(path: str | Path) -> Mechanism:
         raise InputError("not a text file", file=file) from None
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"not valid TOML: {exc}", file=file) from None
-    return mechanism_from_dict(data, file)
 
 
 def mechanism_from_dict(data: dict[str, Any], file: str = "<mechanism>") -> Mechanism:
@@ -495,12 +507,12 @@ def mechanism_from_dict(data: dict[str, Any], file: str = "<mechanism>") -> Mech
         try:
             jtype = JointType(kind)
         except ValueError:
-            raise where.error(f"unknown joint type {kind!r} (expected 'revolute' or 'prismatic')",
+            raise where.error(f"unknown joint type {_brief(kind)} (expected 'revolute' or 'prismatic')",
                               "type") from None
         if "parent" in t:
             pname = t["parent"]
             if not isinstance(pname, str):
-                raise where.error(f"expected a joint name or 'base', got {pname!r}", "parent")
+                raise where.error(f"expected a joint name or 'base', got {_brief(pname)}", "parent")
             if pname == "base":
                 parent = BASE
             elif pname in names:
@@ -536,7 +548,7 @@ def mechanism_from_dict(data: dict[str, Any], file: str = "<mechanism>") -> Mech
 
 def _link(where: _Where, key: str, value: Any, mech: Mechanism, allow_base: bool) -> int:
     if not isinstance(value, str):
-        raise where.error(f"expected a link (joint) name or 'base', got {value!r}", key)
+        raise where.error(f"expected a link (joint) name or 'base', got {_brief(value)}", key)
     if value == "base":
         if allow_base:
             return BASE

@@ -119,3 +119,62 @@ def test_booleans_are_not_numbers():
         mechanism_from_dict({"name": "x", "joint": [{"name": "a", "axis": [0, 0, 1], "from_parent": [0, 0, 0],
                                                     "to_joint": [0, 0, 0], "mass": True, "inertia": [1, 1, 1]}]})
     assert info.value.key == "mass"
+
+
+def test_joint_and_mechanism_built_in_python_convert_their_numbers_exactly():
+    """A float is the decimal its repr shows (0.1 is 1/10, not 3602879701896397/2**55), as when
+    the same number is read from a file; the model formed from it is then the file's model."""
+    from calcgraph.compiler.mechanism import Joint, LoopClosure, Mechanism
+
+    j = Joint("a", "revolute", BASE, [0.0, 0.6, 0.8], [0.1, 0.0, 0.0], (0, 0, 0.4), 0.1,
+              [[0.1, 0.0, 0.0], [0.0, 0.2, 0.0], [0.0, 0.0, 0.3]])
+    assert j.mass == Fraction(1, 10) and type(j.mass) is Fraction
+    assert j.axis == (0, Fraction(3, 5), Fraction(4, 5)) and j.from_parent[0] == Fraction(1, 10)
+    assert j.inertia[2][2] == Fraction(3, 10) and isinstance(j.inertia, tuple)
+    assert j.type is JointType.REVOLUTE and all(type(x) is Fraction for r in j.rotation for x in r)
+    m = Mechanism("m", [j], gravity=[0.0, 0.0, -9.81])
+    assert m.gravity[2] == Fraction("-9.81") and m.joints == (j,)
+    loop = LoopClosure(0, BASE, [0.1, 0, 0], [[1, 0, 0], [0, 1, 0], [0, 0, 1]], (0.0, 0.2, 0.0),
+                       [[1.0, 0, 0], [0, 1.0, 0], [0, 0, 1.0]])
+    assert loop.point[0] == Fraction(1, 10) and loop.other_point[1] == Fraction(1, 5)
+    with pytest.raises(ValueError):
+        Joint("b", "revolute", BASE, [0, 0, 1], [0, 0], [0, 0, 0], 1, [[1, 0, 0]] * 3)
+    with pytest.raises(ValueError):
+        Joint("b", "revolute", BASE, [0, 0, 1], [0, 0, 0], [0, 0, 0], float("nan"), [[1, 0, 0]] * 3)
+
+
+def test_the_python_joint_forms_the_files_model(tmp_path):
+    from calcgraph.api import build
+    from calcgraph.backends.text import print_text
+    from calcgraph.compiler.mechanism import Joint, Mechanism
+
+    p = tmp_path / "m.toml"
+    p.write_text(GOOD)
+    from_file = load_mechanism(p)
+    floats = Mechanism("two", [Joint(j.name, j.type, j.parent, [float(x) for x in j.axis],
+                                     [float(x) for x in j.from_parent], [float(x) for x in j.to_joint],
+                                     float(j.mass), [[float(x) for x in r] for r in j.inertia])
+                               for j in from_file.joints], [0.0, 0.0, -9.81])
+    assert floats == from_file
+    assert print_text(build(floats).graph) == print_text(build(from_file).graph)
+
+
+def test_a_quoted_decimal_is_a_number(tmp_path):
+    p = tmp_path / "m.toml"
+    p.write_text(_edit(GOOD, "mass = 1.5", 'mass = "1.5"'))
+    assert load_mechanism(p).joints[0].mass == Fraction(3, 2)
+
+
+@pytest.mark.parametrize("depth", [500, 1000, 100_000])
+@pytest.mark.parametrize("where", ["mass = 5.0", 'name = "two"'])
+def test_deep_nesting_is_refused(tmp_path, capsys, depth, where):
+    """Arrays or inline tables nested hundreds of levels deep: exit 2 and one line, not a
+    RecursionError traceback (tomllib parses them recursively)."""
+    p = tmp_path / "deep.toml"
+    nested = "[" * depth + "]" * depth if where.startswith("mass") else "{a=" * depth + "1" + "}" * depth
+    key = where.split(" = ")[0]
+    p.write_text(_edit(GOOD, where, f"{where}\nextra_{key} = {nested}" if key == "name" else f"mass = {nested}"))
+    assert main(["build", str(p)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err and str(p) in err
+    assert "nested too deeply" in err or "expected a number" in err
