@@ -14,7 +14,7 @@ from calcgraph.compiler.errors import InputError
 from calcgraph.compiler.forming import form_model
 from calcgraph.compiler.graph import CalculatingGraph
 from calcgraph.compiler.instruments import Invariants, StageReport, Verify
-from calcgraph.compiler.mechanism import Mechanism, load_mechanism
+from calcgraph.compiler.mechanism import Mechanism, load_mechanism, make_symbolic
 from calcgraph.compiler.pipeline import (PassManager, Pipeline, parse_pipeline, pipeline_from_toml,
                                          pipeline_text_from_toml)
 
@@ -93,6 +93,22 @@ def load_model(path: str | Path) -> CalculatingGraph:
     return graph
 
 
+def restrict(graph: CalculatingGraph, codes: Sequence[str]) -> None:
+    """Make the quantities ``codes`` the model's only outputs and drop what they do not need."""
+    from calcgraph.compiler.graph import VarType
+
+    from .query import check_codes
+
+    codes = check_codes(graph, dict.fromkeys(codes), "--only")
+    if not codes:
+        raise InputError("expected one or more variable codes, such as H_4_4", file="--only")
+    for c in codes:
+        if graph[c].type != VarType.FORMULA:
+            raise InputError(f"'{c}' is a basic quantity, not computed by a formula", file="--only")
+    graph.outputs = list(codes)
+    graph.prune()
+
+
 def dof(result: BuildResult) -> int:
     """The number of generalized coordinates of the model."""
     if result.mechanism is not None:
@@ -100,10 +116,28 @@ def dof(result: BuildResult) -> int:
     return int(result.graph.meta.get("dof", len(result.graph.coordinates())))  # type: ignore[arg-type]
 
 
+def load_source(mech: Mechanism | str | Path, symbolic: str | None = None) -> Mechanism | Path:
+    """What :func:`build` forms: a stored model's path as it is, or the mechanism (read from its
+    file), with ``symbolic`` (``"inertial"`` or ``"all"``, :func:`compiler.mechanism.make_symbolic`)
+    its numbers of that kind made symbols."""
+    if is_model_file(mech):
+        if symbolic:
+            raise InputError("--symbolic applies to a mechanism file; a stored model keeps the "
+                             "parameters it was formed with", file=str(mech))
+        return Path(mech)  # type: ignore[arg-type]
+    mechanism = mech if isinstance(mech, Mechanism) else load_mechanism(mech)
+    return make_symbolic(mechanism, symbolic) if symbolic else mechanism
+
+
 def build(mech: Mechanism | str | Path, pipeline: Pipeline | str | None = None, *,
-          verify: bool = False, instruments: Sequence[object] = ()) -> BuildResult:
+          verify: bool = False, instruments: Sequence[object] = (),
+          symbolic: str | None = None, only: Sequence[str] | None = None) -> BuildResult:
     """Form the model of ``mech`` and run ``pipeline`` on it, recording every stage. ``mech`` may
-    also be a stored model (a ``.db`` file): then the pipeline continues from it."""
+    also be a stored model (a ``.db`` file): then the pipeline continues from it. ``symbolic``
+    makes the mechanism's numbers of that kind symbols (see :func:`load_source`). With ``only``
+    (variable codes), those quantities are the model's outputs, and the rest is dropped before
+    the pipeline runs: the analytical expression of a desired quantity (section 2.2.3)."""
+    mech = load_source(mech, symbolic)
     if pipeline is None and is_model_file(mech):
         pipeline = Pipeline(())  # a stored model is used as it is, unless a pipeline is given
     if not isinstance(pipeline, Pipeline):
@@ -118,6 +152,8 @@ def build(mech: Mechanism | str | Path, pipeline: Pipeline | str | None = None, 
         t0 = time.perf_counter()
         graph = form_model(mechanism)
         report = StageReport("formed", time.perf_counter() - t0)
+    if only is not None:
+        restrict(graph, only)
     ins: list[object] = [report]
     if verify:
         ins += [Invariants(), Verify()]

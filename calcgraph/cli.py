@@ -21,8 +21,10 @@ import numpy as np
 from calcgraph.compiler.errors import CalcgraphError, InputError, InputWarning
 from calcgraph.compiler.evaluate import model_arrays
 
-from . import __version__, compare, convert, emit
-from .api import build, dof, is_model_file
+from calcgraph.compiler.mechanism import SYMBOLIC_CHOICES
+
+from . import __version__, compare, convert, emit, query
+from .api import build, dof
 from .io import atomic_write
 
 
@@ -53,13 +55,22 @@ def _stage_table(result) -> str:
     stages = result.report.stages
     width = max(len("stage"), *(len(s.name) for s in stages))
     sub = any(s.subgraph is not None for s in stages)
+    split = any(s.per_parameter_set is not None for s in stages)
     head = f"{'stage':<{width}}  {'mult':>7} {'add':>7} {'sin':>4} {'cos':>4} {'seconds':>8}"
+    if split:
+        head += f"   {'per θ mult':>10} {'add':>6}"
     if sub:
         head += f"   {'subgraph mult':>13} {'add':>6}"
-    lines = [f"{result.name}: pipeline {str(result.pipeline) or '(none)'}", head]
+    lines = [f"{result.name}: pipeline {str(result.pipeline) or '(none)'}"]
+    if split:
+        lines.append("(symbolic: mult, add, sin, cos per configuration; 'per θ' once per parameter set)")
+    lines.append(head)
     for s in stages:
         c = s.count
         line = f"{s.name:<{width}}  {c.mult:>7} {c.add:>7} {c.sin:>4} {c.cos:>4} {s.seconds:>8.3f}"
+        if split:
+            k = s.per_parameter_set
+            line += f"   {k.mult:>10} {k.add:>6}" if k is not None else f"   {'':>10} {'':>6}"
         if s.subgraph is not None:
             line += f"   {s.subgraph.mult:>13} {s.subgraph.add:>6}"
         lines.append(line.rstrip())
@@ -83,8 +94,16 @@ def _save(graph, path: str) -> None:
                          file=str(target), key="--save") from None
 
 
+def _only(args: argparse.Namespace, graph) -> list[str] | None:
+    from .query import parse_codes
+
+    return None if args.only is None else parse_codes(args.only, graph, "--only")
+
+
 def cmd_build(args: argparse.Namespace) -> int:
-    result = build(args.mechanism, args.pipeline, verify=args.verify)
+    only = None if args.only is None else [c.strip() for c in args.only.split(",") if c.strip()]
+    result = build(args.mechanism, args.pipeline, verify=args.verify, symbolic=args.symbolic,
+                   only=only)
     if args.save:
         _save(result.graph, args.save)
     if args.report == "json":
@@ -96,13 +115,68 @@ def cmd_build(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_eval(args: argparse.Namespace) -> int:
-    from calcgraph.compiler.mechanism import load_mechanism
+def parameter_values(pairs: Sequence[str], files: Sequence[str], graph) -> dict[str, float]:
+    """The values of the model's symbols from ``--params FILE.toml`` (``name = number`` lines; the
+    files first, in order) and ``--param NAME=VALUE`` (last, so that they override)."""
+    import tomllib
 
-    source = args.mechanism if is_model_file(args.mechanism) else load_mechanism(args.mechanism)
-    result = build(source, args.pipeline)
+    from calcgraph.compiler.evaluate import free_parameters
+    from calcgraph.compiler.mechanism import IDENTIFIER
+
+    given: dict[str, tuple[float, str]] = {}
+    for file in files:
+        try:
+            data = tomllib.loads(Path(file).read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            raise InputError("no such file", file=file, key="--params") from None
+        except (OSError, UnicodeDecodeError):
+            raise InputError("cannot read it as a text file", file=file, key="--params") from None
+        except (tomllib.TOMLDecodeError, RecursionError) as exc:
+            raise InputError(f"not valid TOML: {exc}", file=file, key="--params") from None
+        for name, value in data.items():
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise InputError(f"expected a number, got {type(value).__name__}", file=file, key=name)
+            given[name] = (float(value), f"{file}: key '{name}'")
+    for pair in pairs:
+        name, sep, text = pair.partition("=")
+        name = name.strip()
+        if not sep or not IDENTIFIER.match(name):
+            raise InputError(f"expected NAME=VALUE, got {pair!r}", file="--param")
+        try:
+            given[name] = (float(text), f"--param {name}")
+        except ValueError:
+            raise InputError(f"'{text.strip()}' is not a number", file="--param", key=name) from None
+    known = set(free_parameters(graph, graph)) | set(graph.meta.get("theta", ()))
+    for name, (value, where) in given.items():
+        if name not in known:
+            names = ", ".join(sorted(known)) or "none: the model is numeric"
+            raise InputError(f"'{name}' is not a parameter of the model without a value (they are: "
+                             f"{names})", file=where.split(": key")[0] if ": key" in where else "--param",
+                             key=name)
+        if not math.isfinite(value):
+            raise InputError(f"{value} is not a finite number", file=where, key=name)
+    return {name: value for name, (value, _) in given.items()}
+
+
+def cmd_eval(args: argparse.Namespace) -> int:
+    from calcgraph.compiler.evaluate import Evaluator
+
+    result = build(args.mechanism, args.pipeline, symbolic=args.symbolic)
     q = _parse_q(args.q, dof(result))
-    arrays = model_arrays(result.graph, q)
+    params = parameter_values(args.param, args.params, result.graph)
+    only = _only(args, result.graph)
+    if only is not None:
+        ev = Evaluator(result.graph, params, only)
+        values = {c: float(v[0]) for c, v in ev.outputs_at(q).items()}
+        doc = {"values": values, "evaluated": len(ev.order), "variables": len(result.graph.live())}
+        if args.json:
+            print(json.dumps(doc))
+        else:
+            for c, v in values.items():
+                print(f"{c} = {v!r}")
+            print(f"evaluated {doc['evaluated']} of the model's {doc['variables']} variables")
+        return 0
+    arrays = model_arrays(result.graph, q, params)
     doc = {k: v[0].tolist() for k, v in arrays.items()}
     if args.json:
         print(json.dumps(doc))
@@ -116,7 +190,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
 def cmd_print(args: argparse.Namespace) -> int:
     from calcgraph.backends.text import print_text
 
-    result = build(args.mechanism, args.pipeline)
+    result = build(args.mechanism, args.pipeline, symbolic=args.symbolic)
     text = print_text(result.graph)
     if args.output:
         atomic_write(Path(args.output), text)
@@ -154,12 +228,22 @@ def make_parser() -> argparse.ArgumentParser:
                    help="check every output at random configurations before and after each pass")
     b.add_argument("--save", metavar="FILE.db",
                    help="store the final model in SQLite, in the paper's EMOC schema (compiler.store)")
+    b.add_argument("--only", metavar="CODES",
+                   help="form and reduce only these quantities (comma-separated codes, such as "
+                   "H_4_4): the analytical expression of a desired quantity")
     b.set_defaults(func=cmd_build)
 
     e = sub.add_parser("eval", help="evaluate H, C and h^G at one configuration")
     e.add_argument("mechanism", help="mechanism file (.toml or .urdf), or a model database (.db)")
     e.add_argument("--q", required=True, help="joint coordinates Q1,...,Qn (rad or m)")
     e.add_argument("--pipeline", help=pipeline_help)
+    e.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                   help="the value of a parameter without one (symbolic modelling); repeatable")
+    e.add_argument("--params", action="append", default=[], metavar="FILE.toml",
+                   help="values of parameters, one 'NAME = VALUE' per line (--param overrides)")
+    e.add_argument("--only", metavar="CODES",
+                   help="evaluate only these quantities (comma-separated codes, such as "
+                   "H_2_3,hG_2), by bottom-up navigation, and say how many variables it took")
     e.add_argument("--json", action="store_true")
     e.set_defaults(func=cmd_eval)
 
@@ -173,11 +257,17 @@ def make_parser() -> argparse.ArgumentParser:
     convert.add_parser(sub)
     emit.add_parser(sub)
     compare.add_parser(sub)
-    for name in ("build", "eval", "print", "emit", "compare", "convert"):
+    query.add_parser(sub)
+    for name in ("build", "eval", "print", "emit", "compare", "convert", "query"):
         sub.choices[name].add_argument(
             "--strict", action="store_true",
             help="refuse doubtful input (an inertia that no rigid body has) with exit status 2 "
                  "instead of a warning")
+        sub.choices[name].add_argument(
+            "--symbolic", nargs="?", const="inertial", choices=SYMBOLIC_CHOICES,
+            help="symbolic modelling: every non-zero mass and inertia entry a parameter without a "
+                 "value, named m_3, J_3_xx, ...; --symbolic=all also every non-zero length "
+                 "(r_3_x: to_joint, p_3_x: from_parent) and gravity (g_z)")
     return p
 
 

@@ -95,7 +95,10 @@ def cmd_compare(args: argparse.Namespace) -> int:
     limits = capped.Limits(capped.parse_size(args.memory, "--memory"), capped.parse_seconds(args.timeout))
     workers = max(1, min(args.jobs or os.cpu_count() or 1, len(specs)))
     source = {"path": str(Path(args.mechanism).resolve())}
-    jobs = [(s, {"mechanism": source, "pipeline": s, "verify": args.verify}, limits) for s in specs]
+    job = {"mechanism": source, "verify": args.verify}
+    if getattr(args, "symbolic", None):
+        job["symbolic"] = args.symbolic
+    jobs = [(s, {**job, "pipeline": s}, limits) for s in specs]
     rows: list[dict[str, Any]] = []
     capped.run_local(jobs, workers, lambda spec, row: rows.append(table_row(spec, row)))
     rows = rows_sorted(rows)

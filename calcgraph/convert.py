@@ -28,7 +28,7 @@ from pathlib import Path
 from typing import Sequence
 
 from calcgraph.compiler.errors import InputError
-from calcgraph.compiler.mechanism import BASE, Mechanism, load_mechanism
+from calcgraph.compiler.mechanism import BASE, Mechanism, Symbol, load_mechanism, make_symbolic
 from calcgraph.compiler.numbers import IDENTITY, Mat3, Vec3, format_exact, rotation_from_rpy
 
 from .io import atomic_write
@@ -43,7 +43,9 @@ class _Numbers:
     def __init__(self) -> None:
         self.rounded = 0
 
-    def __call__(self, x: Fraction) -> str:
+    def __call__(self, x: Fraction | Symbol) -> str:
+        if isinstance(x, Symbol):  # a parameter without a value: its name, as a string
+            return json.dumps(x.name)
         s = format_exact(x)
         if "/" not in s:
             return s
@@ -128,15 +130,18 @@ def mechanism_to_toml(mech: Mechanism, rpy: Sequence[Vec3 | None] | None = None,
     return "\n".join(head + body) + "\n"
 
 
-def convert_text(path: str | Path) -> str:
-    """The TOML text of the mechanism in ``path`` (a URDF file or a mechanism file)."""
+def convert_text(path: str | Path, symbolic: str | None = None) -> str:
+    """The TOML text of the mechanism in ``path`` (a URDF file or a mechanism file), with
+    ``symbolic`` (see :func:`calcgraph.compiler.mechanism.make_symbolic`) numbers made symbols."""
     path = Path(path)
     if path.suffix.lower() != ".urdf":
-        return mechanism_to_toml(load_mechanism(path), comments=[f"normalised by calcgraph convert from {path.name}"])
+        mech = load_mechanism(path)
+        return mechanism_to_toml(make_symbolic(mech, symbolic) if symbolic else mech,
+                                 comments=[f"normalised by calcgraph convert from {path.name}"])
     from calcgraph.compiler.urdf import read_urdf
 
     model = read_urdf(path)
-    mech = model.mechanism
+    mech = make_symbolic(model.mechanism, symbolic) if symbolic else model.mechanism
     comments = [f"converted by calcgraph convert from {path.name}: the base is link '{model.root}';",
                 "each link frame is its URDF joint frame; links on fixed joints are merged into",
                 "the body that carries them. Continuous joints are revolute joints."]
@@ -152,7 +157,7 @@ def convert_text(path: str | Path) -> str:
 
 
 def cmd_convert(args: argparse.Namespace) -> int:
-    text = convert_text(args.mechanism)
+    text = convert_text(args.mechanism, getattr(args, "symbolic", None))
     if args.output is None:
         print(text, end="")
         return 0

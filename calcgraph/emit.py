@@ -46,7 +46,7 @@ def cmd_emit(args: argparse.Namespace) -> int:
         raise InputError("the output directory does not exist", file=str(out))
     if not out.is_dir():
         raise InputError("is not a directory", file=str(out))
-    result = build(args.mechanism, args.pipeline)
+    result = build(args.mechanism, args.pipeline, symbolic=getattr(args, "symbolic", None))
     files = emit_files(result.graph, args.target)
     atomic_write_many({out / name: text for name, text in files.items()})
     for name in files:

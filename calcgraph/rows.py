@@ -120,7 +120,8 @@ def _build_kwargs(form: str) -> dict[str, Any]:
 
 def run_row(job: Mapping[str, Any]) -> dict[str, Any]:
     """Build one row in this process: ``job`` has ``mechanism`` (``{"path"}``, ``{"text", "file"}``
-    or ``{"random": {...}}``), ``pipeline`` (a spec), ``form`` and ``verify``. Returns the row's
+    or ``{"random": {...}}``), ``pipeline`` (a spec), ``form``, ``verify`` and optionally
+    ``symbolic`` (as ``build`` takes it). Returns the row's
     stages, final count and build seconds; raises what the build raises."""
     from calcgraph import __version__
     from calcgraph.api import build
@@ -128,7 +129,9 @@ def run_row(job: Mapping[str, Any]) -> dict[str, Any]:
     form = job.get("form", "closed")
     with tempfile.TemporaryDirectory(prefix="calcgraph-row-") as tmp:
         source = _mechanism_source(job["mechanism"], Path(tmp))
-        result = build(source, job["pipeline"], verify=bool(job.get("verify")), **_build_kwargs(form))
+        extra = {"symbolic": job["symbolic"]} if job.get("symbolic") else {}
+        result = build(source, job["pipeline"], verify=bool(job.get("verify")), **extra,
+                       **_build_kwargs(form))
     final = result.report.final
     return {"status": "ok", "mechanism": result.name, "spec": str(result.pipeline), "form": form,
             "stages": [s.as_dict() for s in result.report.stages],

@@ -8,6 +8,10 @@
 
 Only the variables the outputs need in the model as it stands are counted; a variable that holds an
 analytical expression is counted by it, term by term.
+
+In symbolic modelling the cost has two parts (:func:`count_parts`): what is computed once per
+parameter set (the variables that depend on parameters without a value and on no coordinate) and
+what is computed at every configuration (the rest).
 """
 
 from __future__ import annotations
@@ -76,3 +80,30 @@ def count(graph: CalculatingGraph, codes: Iterable[str] | None = None) -> OpCoun
     for code in graph.live() if codes is None else codes:
         total = total + variable_count(graph, code)
     return total
+
+
+def parameter_set_variables(graph: CalculatingGraph, codes: Iterable[str] | None = None) -> set[str]:
+    """The variables (among ``codes``, default all) computed once per parameter set: the
+    parameters without a value, and every variable that depends on one of them and on no
+    coordinate (type 2). Variables of numbers alone are not among them: numeric-symbolic
+    modelling folds them (``zero-one``)."""
+    state: dict[str, int] = {}  # 0: numbers alone, 1: parameters (and numbers), 2: a coordinate
+    for code in graph.in_level_order():
+        var = graph[code]
+        if var.type == VarType.COORDINATE:
+            state[code] = 2
+        elif var.type == VarType.PARAMETER and var.value is None:
+            state[code] = 1
+        else:
+            state[code] = max((state[d] for d in graph.dependencies(code)), default=0)
+    wanted = state if codes is None else codes
+    return {c for c in wanted if state[c] == 1}
+
+
+def count_parts(graph: CalculatingGraph) -> tuple[OpCount, OpCount]:
+    """(per configuration, per parameter set): the cost of computing every output, split into
+    what depends on the configuration and what is computed once per parameter set (see
+    :func:`parameter_set_variables`). For a numeric model the second part is zero."""
+    live = graph.live()
+    once = parameter_set_variables(graph, live)
+    return count(graph, live - once), count(graph, once)

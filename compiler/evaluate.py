@@ -8,7 +8,7 @@ holds an analytical expression is computed from it.
 from __future__ import annotations
 
 import re
-from typing import Mapping
+from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 
@@ -26,19 +26,36 @@ def parse_output(code: str) -> tuple[str, tuple[int, ...]] | None:
     return m.group(1), tuple(int(x) - 1 for x in m.group(2)[1:].split("_"))
 
 
+def free_parameters(graph: CalculatingGraph, codes: Iterable[str] | None = None) -> list[str]:
+    """The parameters without a value (symbols) among ``codes`` (default: what the outputs need),
+    in the order of θ (``meta["theta"]``) and then by code."""
+    codes = graph.live() if codes is None else set(codes)
+    free = {c for c in codes if graph[c].type == VarType.PARAMETER and graph[c].value is None}
+    theta = [c for c in graph.meta.get("theta", ()) if c in free]  # type: ignore[union-attr]
+    return theta + sorted(free - set(theta))
+
+
 class Evaluator:
     """Numeric evaluation of a calculating graph's outputs.
 
     ``params`` gives values to parameters that have none (symbolic modelling) and may override the
-    others.
+    others. With ``only`` (variable codes), those variables are the outputs, and only what they
+    need is evaluated: ``len(order)`` variables.
     """
 
-    def __init__(self, graph: CalculatingGraph, params: Mapping[str, float] | None = None):
+    def __init__(self, graph: CalculatingGraph, params: Mapping[str, float] | None = None,
+                 only: Sequence[str] | None = None):
         self.graph = graph
         self.params = dict(params or {})
-        live = graph.live()
+        live = graph.live(only)  # bottom-up navigation computes these alone (section 2.2.3)
+        missing = [c for c in free_parameters(graph, live) if c not in self.params]
+        if missing:
+            raise InputError(f"{len(missing)} parameter{'s have' if len(missing) > 1 else ' has'} "
+                             f"no value: {', '.join(missing)}; give "
+                             f"{'them values' if len(missing) > 1 else 'it a value'} to evaluate "
+                             "(eval --param NAME=VALUE or --params FILE.toml)")
         self.order = graph.in_level_order(live)
-        self.outputs = list(graph.outputs)
+        self.outputs = list(graph.outputs if only is None else only)
         self.steps = []
         for code in self.order:
             var = graph[code]
@@ -47,8 +64,6 @@ class Evaluator:
             elif var.type in (VarType.CONSTANT, VarType.PARAMETER):
                 if code in self.params:
                     value = float(self.params[code])
-                elif var.value is None:
-                    raise InputError(f"parameter '{code}' has no value; give it one to evaluate")
                 else:
                     value = float(var.value)
                 self.steps.append((code, "value", value))

@@ -261,10 +261,11 @@ class CalculatingGraph:
         self._levels_ok = False
 
     # ------------------------------------------------------------------ traversal
-    def live(self) -> set[str]:
-        """Every variable the outputs need in the model as it stands."""
+    def live(self, codes: Iterable[str] | None = None) -> set[str]:
+        """Every variable the outputs (or the variables ``codes``) need in the model as it stands,
+        themselves included."""
         seen: set[str] = set()
-        stack = [c for c in self.outputs]
+        stack = list(self.outputs if codes is None else codes)
         while stack:
             c = stack.pop()
             if c in seen:

@@ -12,10 +12,10 @@ from typing import Any, Sequence
 import attrs
 import numpy as np
 
-from .counting import OpCount, count
+from .counting import OpCount, count, count_parts
 from .errors import GraphError, VerificationError
-from .evaluate import Evaluator
-from .graph import CalculatingGraph
+from .evaluate import Evaluator, free_parameters
+from .graph import CalculatingGraph, VarType
 
 
 @attrs.frozen
@@ -27,12 +27,25 @@ class Stage:
     count: OpCount
     seconds: float
     subgraph: OpCount | None = None
+    per_parameter_set: OpCount | None = None
+    """For a model with parameters without a value: the cost computed once per parameter set;
+    ``count`` is then the cost per configuration (see :func:`compiler.counting.count_parts`)."""
 
     def as_dict(self) -> dict[str, Any]:
         d = {"name": self.name, **self.count.as_dict(), "seconds": round(self.seconds, 6)}
         if self.subgraph is not None:
             d["subgraph"] = self.subgraph.as_dict()
+        if self.per_parameter_set is not None:
+            d["per_parameter_set"] = self.per_parameter_set.as_dict()
         return d
+
+
+def stage(name: str, graph: CalculatingGraph, seconds: float) -> Stage:
+    """The row of the model as it stands after a pass (or as formed)."""
+    if any(v.type == VarType.PARAMETER and v.value is None for v in graph.variables()):
+        per_configuration, per_parameter_set = count_parts(graph)
+        return Stage(name, per_configuration, seconds, subgraph_count(graph), per_parameter_set)
+    return Stage(name, count(graph), seconds, subgraph_count(graph))
 
 
 def subgraph_count(graph: CalculatingGraph) -> OpCount | None:
@@ -60,10 +73,10 @@ class StageReport:
 
     def enter_pipeline(self, graph: CalculatingGraph, pipeline: Any) -> None:
         if self.first:
-            self.stages.append(Stage(self.first, count(graph), self.first_seconds, subgraph_count(graph)))
+            self.stages.append(stage(self.first, graph, self.first_seconds))
 
     def after_pass(self, p: Any, graph: CalculatingGraph, result: Any, seconds: float) -> None:
-        self.stages.append(Stage(str(p), count(graph), seconds, subgraph_count(graph)))
+        self.stages.append(stage(str(p), graph, seconds))
         self.notes.extend(f"stage {len(self.stages) - 1}, {n}" for n in getattr(result, "notes", ()))
 
     @property
@@ -91,6 +104,12 @@ def random_configurations(graph: CalculatingGraph, samples: int, seed: int = 0) 
     return rng.uniform(-np.pi, np.pi, size=(samples, n))
 
 
+def random_parameters(graph: CalculatingGraph, seed: int = 0) -> dict[str, float]:
+    """Random values in [0.5, 1.5) for the parameters without a value (symbols), by code."""
+    rng = np.random.default_rng(seed + 1)
+    return {c: float(rng.uniform(0.5, 1.5)) for c in sorted(free_parameters(graph))}
+
+
 def compare_outputs(before: dict[str, np.ndarray], after: dict[str, np.ndarray], rtol: float
                     ) -> tuple[str, float, float] | None:
     """The first output that differs by more than ``rtol`` relative, as (code, before, after)."""
@@ -111,7 +130,8 @@ def compare_outputs(before: dict[str, np.ndarray], after: dict[str, np.ndarray],
 
 class Verify:
     """Evaluates every output at random configurations before and after each pass and stops with
-    an error naming the pass if any output moved by more than ``rtol`` (relative)."""
+    an error naming the pass if any output moved by more than ``rtol`` (relative). Parameters
+    without a value get random values (``params`` gives them instead), the same for every pass."""
 
     def __init__(self, samples: int = 16, rtol: float = 1e-9, seed: int = 0,
                  params: dict[str, float] | None = None):
@@ -125,6 +145,8 @@ class Verify:
     def _values(self, graph: CalculatingGraph) -> dict[str, np.ndarray]:
         if self._q is None:
             self._q = random_configurations(graph, self.samples, self.seed)
+        if self.params is None:  # symbolic modelling: random values of the parameters too
+            self.params = random_parameters(graph, self.seed)
         return Evaluator(graph, self.params).outputs_at(self._q)
 
     def before_pass(self, p: Any, graph: CalculatingGraph) -> None:

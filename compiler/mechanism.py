@@ -604,6 +604,57 @@ def loop_chain(mech: Mechanism, loop: LoopClosure) -> list[tuple[int, int]]:
             + [(j, +1) for j in to_end if j not in shared])
 
 
+SYMBOLIC_CHOICES = ("inertial", "all")
+"""What ``--symbolic`` makes symbols: ``inertial`` (the default) every non-zero mass and inertia
+entry; ``all`` also every non-zero length (r_ii, r_{p,i}) and gravity."""
+
+
+def make_symbolic(mech: Mechanism, which: str = "inertial") -> Mechanism:
+    """The mechanism with every non-zero number of the kind ``which`` (:data:`SYMBOLIC_CHOICES`)
+    replaced by a symbol named by its conventional code (``m_3``, ``J_3_xx``, ``r_3_z``,
+    ``p_3_y``, ``g_z``): symbolic modelling, in which only the zero values are prescribed
+    (section 2.2.1). Numbers that are already symbols stay as they are."""
+    if which not in SYMBOLIC_CHOICES:
+        raise InputError(f"expected one of {', '.join(SYMBOLIC_CHOICES)}, got {_brief(which)}",
+                         file="--symbolic")
+    origin = f"{mech.source or mech.name}: --symbolic"
+
+    def sym(code: str, value: Scalar) -> Scalar:
+        return value if isinstance(value, Symbol) or value == 0 else Symbol(code, origin)
+
+    joints = []
+    for i, jt in enumerate(mech.joints, start=1):
+        changes: dict[str, Any] = {
+            "mass": sym(mass_code(i), jt.mass),
+            "inertia": [[sym(inertia_code(i, k, l), jt.inertia[k][l]) for l in range(3)] for k in range(3)]}
+        if which == "all":
+            changes["to_joint"] = [sym(to_joint_code(i, k), jt.to_joint[k]) for k in range(3)]
+            changes["from_parent"] = [sym(from_parent_code(i, k), jt.from_parent[k]) for k in range(3)]
+        joints.append(attrs.evolve(jt, **changes))
+    gravity = mech.gravity
+    if which == "all":
+        gravity = tuple(sym(gravity_code(k), g) for k, g in enumerate(mech.gravity))  # type: ignore
+    out = attrs.evolve(mech, joints=tuple(joints), gravity=gravity)
+    check_symbols(out)
+    return out
+
+
+def with_values(mech: Mechanism, values: Any) -> Mechanism:
+    """The numeric mechanism with each symbol replaced by its value in ``values`` (a mapping of
+    names to numbers, converted exactly). Every symbol needs a value."""
+    missing = [n for n in mech.symbols() if n not in values]
+    if missing:
+        raise InputError(f"no value for {', '.join(missing)}", file=mech.source or mech.name)
+
+    def num(x: Scalar) -> Scalar:
+        return exact(values[x.name]) if isinstance(x, Symbol) else x
+
+    joints = tuple(attrs.evolve(jt, mass=num(jt.mass), inertia=[[num(x) for x in r] for r in jt.inertia],
+                                to_joint=[num(x) for x in jt.to_joint],
+                                from_parent=[num(x) for x in jt.from_parent]) for jt in mech.joints)
+    return attrs.evolve(mech, joints=joints, gravity=[num(g) for g in mech.gravity])
+
+
 def check_symbols(mech: Mechanism) -> None:
     """A symbol named like the conventional code of another number (``J_2_xx`` written as link
     3's mass) is that number's parameter: allowed when that number is the same symbol, refused

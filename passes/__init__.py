@@ -8,6 +8,7 @@ name.
 from .cse import Cse
 from .expand import Expand
 from .factor import Factor
+from .hoist import Hoist
 from .monomials import Monomials
 from .products import Products
 from .select import Select
@@ -15,6 +16,6 @@ from .substitute import Substitute
 from .trig import Trig
 from .zero_one import ZeroOne
 
-PASSES = (ZeroOne, Select, Expand, Trig, Cse, Products, Monomials, Factor, Substitute)
+PASSES = (ZeroOne, Select, Expand, Trig, Cse, Products, Monomials, Factor, Substitute, Hoist)
 
 __all__ = ["PASSES", *(cls.__name__ for cls in PASSES)]
