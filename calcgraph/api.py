@@ -88,6 +88,8 @@ def load_model(path: str | Path) -> CalculatingGraph:
     try:
         graph = store.load(path)
         graph.verify()
+    except store.SchemaError as exc:
+        raise InputError(f"model database of another version: {exc}", file=str(path)) from None
     except (sqlite3.Error, KeyError, ValueError, TypeError, GraphError) as exc:
         raise InputError(f"not a calcgraph model database ({exc})", file=str(path)) from None
     return graph

@@ -9,7 +9,13 @@ The tables follow the paper's EMOC model:
   by ``kind`` into *expadd* (the formulas) and *anaadd* (the analytical expressions).
 * ``multiply(code, ser_num, factor, exponent)``: the connection of an *expadd* to its factors.
 * ``anavar(code, ser_num, factor, exponent)``: the connection of an *anaadd* to its factors.
-* ``outputs(position, code)`` and ``meta(key, value)``.
+* ``outputs(position, code)`` and ``meta(key, value)``: the model's outputs in order, and what it
+  is (``meta``'s values are JSON: the mechanism's name, its joints, θ's order as ``theta``, ...).
+
+The file carries its schema version (SQLite's ``user_version``, :data:`SCHEMA_VERSION`); a file of
+another version is refused with the version named. A model is written to a temporary file in the
+target's directory, synced, then renamed over the target, so that an interrupted save (even
+``kill -9``) leaves the previous model intact.
 """
 
 from __future__ import annotations
@@ -23,6 +29,15 @@ from pathlib import Path
 
 from .graph import Addend, CalculatingGraph, Func, VarType
 from .poly import poly_from_factors
+
+SCHEMA_VERSION = 2
+"""The version of the schema below. Version 1 is the same schema without a version stamp
+(calcgraph before symbolic modelling named its parameters m_i, J_i_xx, ...)."""
+
+
+class SchemaError(ValueError):
+    """A model database of another schema version."""
+
 
 SCHEMA = """
 CREATE TABLE variable (code TEXT PRIMARY KEY, type INTEGER NOT NULL CHECK (type IN (0, 1, 2, 3)),
@@ -60,8 +75,11 @@ def save(graph: CalculatingGraph, path: str | Path) -> None:
     os.chmod(tmp, 0o666 & ~mask)  # mkstemp makes 0600; a written file gets the usual mode
     try:
         con = sqlite3.connect(tmp)
+        con.execute("PRAGMA journal_mode=OFF")  # a new file renamed into place: no journal needed
+        con.execute("PRAGMA synchronous=OFF")  # one fsync below, before the rename
         with con:
             con.executescript(SCHEMA)
+            con.execute(f"PRAGMA user_version = {SCHEMA_VERSION}")
             for var in graph.variables():
                 con.execute("INSERT INTO variable VALUES (?,?,?,?,?,?,?)",
                             (var.code, int(var.type), _q(var.value), var.level,
@@ -83,19 +101,53 @@ def save(graph: CalculatingGraph, path: str | Path) -> None:
                                      "members": sorted(graph.selection.members)}
             con.executemany("INSERT INTO meta VALUES (?,?)", [(k, json.dumps(v)) for k, v in meta.items()])
         con.close()
+        fd = os.open(tmp, os.O_RDONLY)
+        try:
+            os.fsync(fd)  # the new model is on disk before it replaces the old one
+        finally:
+            os.close(fd)
         os.replace(tmp, path)
+        _sync_directory(path.parent)
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
 
 
+def _sync_directory(directory: Path) -> None:
+    """Make a rename in ``directory`` durable (where the platform allows it)."""
+    try:
+        fd = os.open(directory if str(directory) else ".", os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def schema_version(con: sqlite3.Connection) -> int:
+    """The schema version of an open model database (1 for a file without a stamp)."""
+    version = int(con.execute("PRAGMA user_version").fetchone()[0])
+    return version or 1
+
+
 def load(path: str | Path) -> CalculatingGraph:
-    """Read a graph stored by :func:`save`."""
+    """Read a graph stored by :func:`save`. A file of another schema version raises
+    :class:`SchemaError` naming both versions."""
     from .graph import Selection
 
     con = sqlite3.connect(f"file:{Path(path)}?mode=ro", uri=True)
     try:
+        version = schema_version(con)
+        if version != SCHEMA_VERSION:
+            relation = "older" if version < SCHEMA_VERSION else "newer"
+            advice = ("form and save the model again with this calcgraph (calcgraph build ... --save)"
+                      if relation == "older" else "read it with the calcgraph that wrote it, or a newer one")
+            raise SchemaError(f"schema version {version} is {relation} than this calcgraph's "
+                              f"({SCHEMA_VERSION}); {advice}")
         meta = {k: json.loads(v) for k, v in con.execute("SELECT key, value FROM meta")}
         g = CalculatingGraph(meta.pop("name", ""))
         selection = meta.pop("selection", None)
