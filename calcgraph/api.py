@@ -10,8 +10,9 @@ from typing import Sequence
 
 import attrs
 
+from calcgraph.compiler.budget import Budget, Meter, watched
 from calcgraph.compiler.errors import InputError
-from calcgraph.compiler.forming import form_model
+from calcgraph.compiler.forms import DEFAULT_FORM, form_model, form_of, get_form
 from calcgraph.compiler.graph import CalculatingGraph
 from calcgraph.compiler.instruments import Invariants, StageReport, Verify
 from calcgraph.compiler.mechanism import Mechanism, load_mechanism, make_symbolic
@@ -132,33 +133,46 @@ def load_source(mech: Mechanism | str | Path, symbolic: str | None = None) -> Me
 
 
 def build(mech: Mechanism | str | Path, pipeline: Pipeline | str | None = None, *,
-          verify: bool = False, instruments: Sequence[object] = (),
-          symbolic: str | None = None, only: Sequence[str] | None = None) -> BuildResult:
-    """Form the model of ``mech`` and run ``pipeline`` on it, recording every stage. ``mech`` may
-    also be a stored model (a ``.db`` file): then the pipeline continues from it. ``symbolic``
+          form: str | None = None, verify: bool = False, instruments: Sequence[object] = (),
+          budget: Budget | None = None, symbolic: str | None = None,
+          only: Sequence[str] | None = None) -> BuildResult:
+    """Form the model of ``mech`` by ``form`` (default: closed; see :mod:`compiler.forms`) and run
+    ``pipeline`` on it, recording every stage. ``mech`` may also be a stored model (a ``.db``
+    file): then the pipeline continues from it, and ``form``, if given, must be the stored one.
+    ``budget`` overrides the limits it sets of the pipeline's budget (see
+    :mod:`calcgraph.compiler.budget`); the budget covers forming and the passes. ``symbolic``
     makes the mechanism's numbers of that kind symbols (see :func:`load_source`). With ``only``
     (variable codes), those quantities are the model's outputs, and the rest is dropped before
     the pipeline runs: the analytical expression of a desired quantity (section 2.2.3)."""
     mech = load_source(mech, symbolic)
+    if form is not None:
+        get_form(form)  # an unknown form is refused before anything runs
     if pipeline is None and is_model_file(mech):
         pipeline = Pipeline(())  # a stored model is used as it is, unless a pipeline is given
     if not isinstance(pipeline, Pipeline):
         pipeline = resolve_pipeline(pipeline)
-    t0 = time.perf_counter()
-    if is_model_file(mech):
-        graph = load_model(mech)  # type: ignore[arg-type]
-        mechanism = None
-        report = StageReport("loaded", time.perf_counter() - t0)
-    else:
-        mechanism = mech if isinstance(mech, Mechanism) else load_mechanism(mech)
-        t0 = time.perf_counter()
-        graph = form_model(mechanism)
-        report = StageReport("formed", time.perf_counter() - t0)
-    if only is not None:
-        restrict(graph, only)
-    ins: list[object] = [report]
+    ins: list[object] = []
     if verify:
         ins += [Invariants(), Verify()]
     ins += list(instruments)
-    PassManager(pipeline, ins).run(graph)
+    manager = PassManager(pipeline, ins, budget)
+    # the budget covers forming too: the watchdog stops a model too large to form (exit 2)
+    with watched(Meter(manager.budget)) as meter:
+        t0 = time.perf_counter()
+        if is_model_file(mech):
+            graph = load_model(mech)  # type: ignore[arg-type]
+            if form is not None and form != form_of(graph):
+                raise InputError(f"the model in {mech} is of the form '{form_of(graph)}', not '{form}'",
+                                 file="--form")
+            mechanism = None
+            report = StageReport("loaded", time.perf_counter() - t0)
+        else:
+            mechanism = mech if isinstance(mech, Mechanism) else load_mechanism(mech)
+            t0 = time.perf_counter()
+            graph = form_model(mechanism, form or DEFAULT_FORM)
+            report = StageReport("formed", time.perf_counter() - t0)
+        if only is not None:
+            restrict(graph, only)
+        manager.instruments.insert(0, report)
+        manager.run(graph, meter)
     return BuildResult(mechanism, graph, pipeline, report)

@@ -25,7 +25,12 @@ from calcgraph.compiler.mechanism import SYMBOLIC_CHOICES
 
 from . import __version__, compare, convert, emit, query
 from .api import build, dof
+from .budget_options import add_budget_options, budget_of
 from .io import atomic_write
+
+
+FORM_HELP = ("the model form: closed (H, C, h^G; the default), tau, inertia, gravity or coriolis "
+             "(see calcgraph.compiler.forms)")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -100,14 +105,27 @@ def _only(args: argparse.Namespace, graph) -> list[str] | None:
     return None if args.only is None else parse_codes(args.only, graph, "--only")
 
 
+def one_form(text: str | None) -> str | None:
+    """The value of ``--form`` where a command takes one form: a known form's name, or None."""
+    from calcgraph.compiler.forms import get_form
+
+    if text is None:
+        return None
+    if "," in text:
+        raise InputError(f"this command takes one form, not '{text}'", file="--form")
+    return get_form(text).name
+
+
 def cmd_build(args: argparse.Namespace) -> int:
+    from calcgraph.compiler.forms import form_of
+
     only = None if args.only is None else [c.strip() for c in args.only.split(",") if c.strip()]
-    result = build(args.mechanism, args.pipeline, verify=args.verify, symbolic=args.symbolic,
-                   only=only)
+    result = build(args.mechanism, args.pipeline, form=one_form(args.form), verify=args.verify,
+                   budget=budget_of(args), symbolic=args.symbolic, only=only)
     if args.save:
         _save(result.graph, args.save)
     if args.report == "json":
-        doc = {"mechanism": result.name, "pipeline": str(result.pipeline),
+        doc = {"mechanism": result.name, "form": form_of(result.graph), "pipeline": str(result.pipeline),
                "stages": [s.as_dict() for s in result.report.stages]}
         print(json.dumps(doc, indent=2))
     else:
@@ -159,16 +177,30 @@ def parameter_values(pairs: Sequence[str], files: Sequence[str], graph) -> dict[
 
 
 def cmd_eval(args: argparse.Namespace) -> int:
-    from calcgraph.compiler.evaluate import Evaluator
+    from calcgraph.compiler.evaluate import NAMES, Evaluator, input_size
+    from calcgraph.compiler.forms import form_of
 
-    result = build(args.mechanism, args.pipeline, symbolic=args.symbolic)
+    form = one_form(args.form)
+    given = {"qd": args.qd, "qdd": args.qdd, "sigma": args.sigma}
+    result = build(args.mechanism, args.pipeline, form=form, budget=budget_of(args), symbolic=args.symbolic)
     q = _parse_q(args.q, dof(result))
     params = parameter_values(args.param, args.params, result.graph)
-    only = _only(args, result.graph)
-    if only is not None:
-        ev = Evaluator(result.graph, params, only)
-        values = {c: float(v[0]) for c, v in ev.outputs_at(q).items()}
-        doc = {"values": values, "evaluated": len(ev.order), "variables": len(result.graph.live())}
+    evaluator = Evaluator(result.graph, params, _only(args, result.graph))
+    inputs = {}
+    for func in evaluator.kinds:
+        name = NAMES[func]
+        if name == "q":
+            continue
+        if given[name] is None:
+            raise InputError(f"the form '{form_of(result.graph)}' needs {name} "
+                             f"({input_size(result.graph, func)} comma-separated numbers)", file=f"--{name}")
+        inputs[name] = _parse_q(given[name], input_size(result.graph, func), f"--{name}")
+    for name, text in given.items():  # an input the model does not need must still be well formed
+        if text is not None and name not in inputs:
+            _parse_q(text, 6 if name == "sigma" else dof(result), f"--{name}")
+    if args.only is not None:  # bottom-up navigation: the needed variables alone (section 2.2.3)
+        values = {c: float(v[0]) for c, v in evaluator.outputs_at(q, **inputs).items()}
+        doc = {"values": values, "evaluated": len(evaluator.order), "variables": len(result.graph.live())}
         if args.json:
             print(json.dumps(doc))
         else:
@@ -176,7 +208,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
                 print(f"{c} = {v!r}")
             print(f"evaluated {doc['evaluated']} of the model's {doc['variables']} variables")
         return 0
-    arrays = model_arrays(result.graph, q, params)
+    arrays = model_arrays(result.graph, q, evaluator=evaluator, **inputs)
     doc = {k: v[0].tolist() for k, v in arrays.items()}
     if args.json:
         print(json.dumps(doc))
@@ -190,7 +222,8 @@ def cmd_eval(args: argparse.Namespace) -> int:
 def cmd_print(args: argparse.Namespace) -> int:
     from calcgraph.backends.text import print_text
 
-    result = build(args.mechanism, args.pipeline, symbolic=args.symbolic)
+    result = build(args.mechanism, args.pipeline, form=one_form(args.form), budget=budget_of(args),
+                   symbolic=args.symbolic)
     text = print_text(result.graph)
     if args.output:
         atomic_write(Path(args.output), text)
@@ -223,6 +256,7 @@ def make_parser() -> argparse.ArgumentParser:
     b = sub.add_parser("build", help="form the model, run a pipeline, print the count of each stage")
     b.add_argument("mechanism", help="mechanism file (.toml or .urdf), or a model database (.db)")
     b.add_argument("--pipeline", help=pipeline_help + " (default: zero-one)")
+    b.add_argument("--form", help=FORM_HELP)
     b.add_argument("--report", choices=("text", "json"), default="text")
     b.add_argument("--verify", action="store_true",
                    help="check every output at random configurations before and after each pass")
@@ -231,11 +265,16 @@ def make_parser() -> argparse.ArgumentParser:
     b.add_argument("--only", metavar="CODES",
                    help="form and reduce only these quantities (comma-separated codes, such as "
                    "H_4_4): the analytical expression of a desired quantity")
+    add_budget_options(b)
     b.set_defaults(func=cmd_build)
 
-    e = sub.add_parser("eval", help="evaluate H, C and h^G at one configuration")
+    e = sub.add_parser("eval", help="evaluate the model (H, C and h^G, or a form's outputs) at one state")
     e.add_argument("mechanism", help="mechanism file (.toml or .urdf), or a model database (.db)")
     e.add_argument("--q", required=True, help="joint coordinates Q1,...,Qn (rad or m)")
+    e.add_argument("--qd", help="joint velocities, for the forms tau and coriolis")
+    e.add_argument("--qdd", help="joint accelerations, for the form tau")
+    e.add_argument("--sigma", help="the closing reaction R*, M* (6 numbers), for tau of a closed chain")
+    e.add_argument("--form", help=FORM_HELP)
     e.add_argument("--pipeline", help=pipeline_help)
     e.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                    help="the value of a parameter without one (symbolic modelling); repeatable")
@@ -245,12 +284,15 @@ def make_parser() -> argparse.ArgumentParser:
                    help="evaluate only these quantities (comma-separated codes, such as "
                    "H_2_3,hG_2), by bottom-up navigation, and say how many variables it took")
     e.add_argument("--json", action="store_true")
+    add_budget_options(e)
     e.set_defaults(func=cmd_eval)
 
     pr = sub.add_parser("print", help="print the model, one expression per line in level order")
     pr.add_argument("mechanism", help="mechanism file (.toml or .urdf), or a model database (.db)")
     pr.add_argument("--pipeline", help=pipeline_help)
+    pr.add_argument("--form", help=FORM_HELP)
     pr.add_argument("-o", "--output", help="write to this file instead of stdout")
+    add_budget_options(pr)
     pr.set_defaults(func=cmd_print)
     ps = sub.add_parser("passes", help="list the passes and their options")
     ps.set_defaults(func=cmd_passes)

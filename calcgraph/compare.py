@@ -82,6 +82,9 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from calcgraph.compiler.errors import InputError
     from calcgraph.compiler.mechanism import load_mechanism
 
+    from .cli import one_form
+
+    form = one_form(args.form)
     if is_model_file(args.mechanism):  # bad input stops here, before any worker starts
         name = model_name(load_model(args.mechanism))
     else:
@@ -95,10 +98,13 @@ def cmd_compare(args: argparse.Namespace) -> int:
     limits = capped.Limits(capped.parse_size(args.memory, "--memory"), capped.parse_seconds(args.timeout))
     workers = max(1, min(args.jobs or os.cpu_count() or 1, len(specs)))
     source = {"path": str(Path(args.mechanism).resolve())}
-    job = {"mechanism": source, "verify": args.verify}
+    extra = {} if form is None else {"form": form}
     if getattr(args, "symbolic", None):
-        job["symbolic"] = args.symbolic
-    jobs = [(s, {**job, "pipeline": s}, limits) for s in specs]
+        extra["symbolic"] = args.symbolic
+    # each row's passes stop at a budget below its caps (keeping the cheapest model seen), so that
+    # the caps catch only what the budget's polls miss
+    extra["budget"] = {"seconds": limits.seconds * 0.8, "memory": int(limits.memory * 0.6)}
+    jobs = [(s, {"mechanism": source, "pipeline": s, "verify": args.verify, **extra}, limits) for s in specs]
     rows: list[dict[str, Any]] = []
     capped.run_local(jobs, workers, lambda spec, row: rows.append(table_row(spec, row)))
     rows = rows_sorted(rows)
@@ -119,6 +125,7 @@ def add_parser(sub: Any) -> None:
     c.add_argument("--max", type=int, default=24, help="at most this many orderings (default 24)")
     c.add_argument("--jobs", type=int, default=0, help="worker processes (default: one per core)")
     c.add_argument("--verify", action="store_true", help="verify every pass of every pipeline")
+    c.add_argument("--form", help="the model form (default: closed)")
     c.add_argument("--memory", default="2GB",
                    help="memory cap of each row's process, such as 2GB or 500MB (default 2GB)")
     c.add_argument("--timeout", default=capped.DEFAULT_SECONDS, type=float, metavar="SECONDS",

@@ -120,18 +120,22 @@ def _build_kwargs(form: str) -> dict[str, Any]:
 
 def run_row(job: Mapping[str, Any]) -> dict[str, Any]:
     """Build one row in this process: ``job`` has ``mechanism`` (``{"path"}``, ``{"text", "file"}``
-    or ``{"random": {...}}``), ``pipeline`` (a spec), ``form``, ``verify`` and optionally
-    ``symbolic`` (as ``build`` takes it). Returns the row's
-    stages, final count and build seconds; raises what the build raises."""
+    or ``{"random": {...}}``), ``pipeline`` (a spec), ``form``, ``verify``, ``budget``
+    (``{"seconds", "memory"}``, optional) and ``symbolic`` (optional, as ``build`` takes it).
+    Returns the row's stages, final count and build seconds; raises what the build raises."""
     from calcgraph import __version__
     from calcgraph.api import build
+    from calcgraph.compiler.budget import Budget
 
-    form = job.get("form", "closed")
+    form = job.get("form")  # None: the default form, or a stored model's own
     with tempfile.TemporaryDirectory(prefix="calcgraph-row-") as tmp:
         source = _mechanism_source(job["mechanism"], Path(tmp))
+        limits = job.get("budget")  # the row's budget (compiler.budget), below its caps
+        budget = None if limits is None else Budget(limits.get("seconds"), limits.get("memory"))
         extra = {"symbolic": job["symbolic"]} if job.get("symbolic") else {}
-        result = build(source, job["pipeline"], verify=bool(job.get("verify")), **extra,
-                       **_build_kwargs(form))
+        result = build(source, job["pipeline"], verify=bool(job.get("verify")), budget=budget,
+                       **extra, **({} if form is None else _build_kwargs(form)))
+    form = str(result.graph.meta.get("form", "closed"))
     final = result.report.final
     return {"status": "ok", "mechanism": result.name, "spec": str(result.pipeline), "form": form,
             "stages": [s.as_dict() for s in result.report.stages],

@@ -14,8 +14,8 @@ import numpy as np
 
 from .counting import OpCount, count, count_parts
 from .errors import GraphError, VerificationError
-from .evaluate import Evaluator, free_parameters
-from .graph import CalculatingGraph, VarType
+from .evaluate import NAMES, Evaluator, free_parameters, input_size
+from .graph import INPUTS, CalculatingGraph, VarType
 
 
 @attrs.frozen
@@ -79,6 +79,14 @@ class StageReport:
         self.stages.append(stage(str(p), graph, seconds))
         self.notes.extend(f"stage {len(self.stages) - 1}, {n}" for n in getattr(result, "notes", ()))
 
+    def restored(self, graph: CalculatingGraph, after: str) -> None:
+        """The manager went back to the model as it was after ``after`` (a spent budget)."""
+        self.stages.append(Stage(f"(budget: back to after {after})", count(graph), 0.0, subgraph_count(graph)))
+
+    def note(self, text: str) -> None:
+        """A note of the pass manager (such as the passes a spent budget skipped)."""
+        self.notes.append(text)
+
     @property
     def final(self) -> OpCount:
         return self.stages[-1].count
@@ -110,6 +118,18 @@ def random_parameters(graph: CalculatingGraph, seed: int = 0) -> dict[str, float
     return {c: float(rng.uniform(0.5, 1.5)) for c in sorted(free_parameters(graph))}
 
 
+def random_inputs(graph: CalculatingGraph, samples: int, seed: int = 0) -> dict[str, np.ndarray]:
+    """Random states for every kind of input the graph has: q uniform in (−π, π) (as
+    :func:`random_configurations`), q̇, q̈ and Σ normal with spread 2, keyed as
+    :meth:`Evaluator.values` takes them."""
+    out = {"q": random_configurations(graph, samples, seed)}
+    rng = np.random.default_rng(seed + 1)
+    for func in INPUTS[1:]:
+        if graph.inputs(func):
+            out[NAMES[func]] = rng.normal(0.0, 2.0, size=(samples, input_size(graph, func)))
+    return out
+
+
 def compare_outputs(before: dict[str, np.ndarray], after: dict[str, np.ndarray], rtol: float
                     ) -> tuple[str, float, float] | None:
     """The first output that differs by more than ``rtol`` relative, as (code, before, after)."""
@@ -129,9 +149,10 @@ def compare_outputs(before: dict[str, np.ndarray], after: dict[str, np.ndarray],
 
 
 class Verify:
-    """Evaluates every output at random configurations before and after each pass and stops with
-    an error naming the pass if any output moved by more than ``rtol`` (relative). Parameters
-    without a value get random values (``params`` gives them instead), the same for every pass."""
+    """Evaluates every output at random states (:func:`random_inputs`) before and after each pass
+    and stops with an error naming the pass if any output moved by more than ``rtol``
+    (relative). Parameters without a value get random values (``params`` gives them instead),
+    the same for every pass."""
 
     def __init__(self, samples: int = 16, rtol: float = 1e-9, seed: int = 0,
                  params: dict[str, float] | None = None):
@@ -140,14 +161,14 @@ class Verify:
         self.seed = seed
         self.params = params
         self._before: dict[str, np.ndarray] | None = None
-        self._q: np.ndarray | None = None
+        self._inputs: dict[str, np.ndarray] | None = None
 
     def _values(self, graph: CalculatingGraph) -> dict[str, np.ndarray]:
-        if self._q is None:
-            self._q = random_configurations(graph, self.samples, self.seed)
+        if self._inputs is None:
+            self._inputs = random_inputs(graph, self.samples, self.seed)
         if self.params is None:  # symbolic modelling: random values of the parameters too
             self.params = random_parameters(graph, self.seed)
-        return Evaluator(graph, self.params).outputs_at(self._q)
+        return Evaluator(graph, self.params).outputs_at(**self._inputs)
 
     def before_pass(self, p: Any, graph: CalculatingGraph) -> None:
         if self._before is None:
