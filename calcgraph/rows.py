@@ -107,9 +107,9 @@ def _mechanism_source(source: Mapping[str, Any], tmp: Path) -> Any:
 
 def run_row(job: Mapping[str, Any]) -> dict[str, Any]:
     """Build one row in this process: ``job`` has ``mechanism`` (``{"path"}``, ``{"text", "file"}``
-    or ``{"random": {...}}``), ``pipeline`` (a spec), ``form``, ``verify`` and ``budget``
-    (``{"seconds", "memory"}``, optional). Returns the row's
-    stages, final count and build seconds; raises what the build raises."""
+    or ``{"random": {...}}``), ``pipeline`` (a spec), ``form``, ``verify``, ``budget``
+    (``{"seconds", "memory"}``, optional) and ``symbolic`` (optional, as ``build`` takes it).
+    Returns the row's stages, final count and build seconds; raises what the build raises."""
     from calcgraph import __version__
     from calcgraph.api import build
     from calcgraph.compiler.budget import Budget
@@ -119,7 +119,9 @@ def run_row(job: Mapping[str, Any]) -> dict[str, Any]:
         source = _mechanism_source(job["mechanism"], Path(tmp))
         limits = job.get("budget")  # the row's budget (compiler.budget), below its caps
         budget = None if limits is None else Budget(limits.get("seconds"), limits.get("memory"))
-        result = build(source, job["pipeline"], form=form, verify=bool(job.get("verify")), budget=budget)
+        extra = {"symbolic": job["symbolic"]} if job.get("symbolic") else {}
+        result = build(source, job["pipeline"], form=form, verify=bool(job.get("verify")), budget=budget,
+                       **extra)
     form = str(result.graph.meta.get("form", "closed"))
     final = result.report.final
     return {"status": "ok", "mechanism": result.name, "spec": str(result.pipeline), "form": form,
