@@ -8,7 +8,8 @@ side in one process.
 For each robot:
 
 * calcgraph's C: ``calcgraph emit ROBOT --pipeline P --target c`` (with ``--form`` and
-  ``--functions`` when given); every function that ``NAME.h`` declares and the benchmark knows is
+  ``--functions`` when given; ``--form`` repeated emits each form, and each is timed beside the
+  others, its rows marked ``[--form F]``); every function that ``NAME.h`` declares and the benchmark knows is
   used (``NAME_tau``, ``NAME_inertia``, ``NAME_gravity``, ``NAME_coriolis``, ``NAME_model``), read
   from the header's prototypes, so new functions are picked up as they come. h^G without
   ``NAME_gravity`` is ``NAME_tau(q, 0, 0)``, and c + h^G is always ``NAME_tau(q, q̇, 0)``; the
@@ -92,9 +93,13 @@ ROBOTS = {
     "ur5": (ROOT / "tests" / "fixtures" / "ur5.urdf", "best"),
     "panda": (ROOT / "tests" / "fixtures" / "panda_arm.urdf", "large"),
     "xarm7": (ERD / "xarm_description" / "urdf" / "xarm7.urdf", "large"),
+    "solo12": (ROOT / "tests" / "fixtures" / "solo12.urdf", "best"),
+    "talos": (ERD / "talos_data" / "robots" / "talos_reduced.urdf", "zero-one"),
 }
 """Short names, each with its file and the default pipeline (``large`` for the skew-axis arms,
-where ``best`` runs past its budget)."""
+where ``best`` runs past its budget). solo12 is a tree of four legs; talos (32 joints, a tree,
+fixed base) only with ``--form``: the closed form of 32 joints is far too large."""
+NEEDS_FORM = {"talos"}
 
 FLAGS = {
     "O3-native": ["-O3", "-march=native"],
@@ -215,10 +220,10 @@ def c_operations(source: str, function: str) -> dict[str, int]:
 
 
 # ------------------------------------------------------------------------------------ CasADi
-def emit_casadi(mech: Mechanism, prefix: str, out: Path) -> dict:
-    """CasADi's C for every quantity of :mod:`sx_dynamics`: file, function names, op counts, seconds."""
+def emit_casadi(mech: Mechanism, prefix: str, out: Path, quantities) -> dict:
+    """CasADi's C for ``quantities`` (of :mod:`sx_dynamics`): file, function names, op counts, seconds."""
     t0 = time.perf_counter()
-    fs = sx_dynamics.functions(mech, prefix)
+    fs = sx_dynamics.functions(mech, prefix, quantities)
     cg = ca.CodeGenerator(f"{prefix}.c", {"with_header": True, "casadi_real": "double"})
     for f in fs.values():
         cg.add(f)
@@ -278,12 +283,26 @@ def write_model(model: pin.Model, out: Path) -> None:
 
 
 # ------------------------------------------------------------------------------------ the adapters
-def adapters(cname: str, protos: dict[str, list[tuple[bool, str]]], cas: dict, n: int,
-             casadi_header: str) -> tuple[str, list[dict]]:
-    """The C file that puts calcgraph's and CasADi's functions behind bench.h's interface, and the
-    rows it lists (quantity, implementation, via)."""
-    lines = ['#include "bench.h"', f'#include "{cname}.h"', f'#include "{casadi_header}"', "",
-             f"#define N {n}", "static const double zero[N];",
+def _adapter(fn: str, body: str) -> list[str]:
+    return [f"static void {fn}(const double *q, const double *qd, const double *qdd, double *out)", "{",
+            "    (void)q; (void)qd; (void)qdd; (void)out;", f"    {body}", "}", ""]
+
+
+def _export(rows: list[dict]) -> list[str]:
+    """The table of bench.h's ``bench_impl`` and the function that the harness looks up."""
+    table = ",\n".join(f'    {{"{r["quantity"]}", "{r["impl"]}", "{r["via"]}", {r["fn"]}}}' for r in rows)
+    return ["static const struct bench_impl impls[] = {", table, "};", "",
+            "const struct bench_impl *bench_impls(int *count);",
+            "const struct bench_impl *bench_impls(int *count)", "{",
+            "    *count = (int)(sizeof impls / sizeof impls[0]);", "    return impls;", "}", ""]
+
+
+def calcgraph_adapters(cname: str, protos: dict[str, list[tuple[bool, str]]], n: int,
+                       form: str | None = None) -> tuple[str, list[dict]]:
+    """The C file that puts calcgraph's functions behind bench.h's interface, and the rows it lists
+    (quantity, implementation, via: the function called, with the emitted ``--form``)."""
+    tag = f" [--form {form}]" if form else ""
+    lines = ['#include "bench.h"', f'#include "{cname}.h"', "", f"#define N {n}", "static const double zero[N];",
              "static double scratch[N * N * N + N * N + N];", ""]
     rows: list[dict] = []
     have: set[str] = set()
@@ -299,34 +318,34 @@ def adapters(cname: str, protos: dict[str, list[tuple[bool, str]]], cas: dict, n
             where = {a: f"out + {offsets[k]}" for k, a in enumerate(found)}
             call = [a if inp else where.get(a, "scratch") for inp, a in args]
             fn = f"cg_{func}_{quantity}"
-            lines += [f"static void {fn}(const double *q, const double *qd, const double *qdd, double *out)",
-                      "{", "    (void)q; (void)qd; (void)qdd;", f"    {cname}_{func}({', '.join(call)});", "}", ""]
-            rows.append({"quantity": quantity, "impl": "calcgraph", "via": f"{cname}_{func}", "fn": fn,
+            lines += _adapter(fn, f"{cname}_{func}({', '.join(call)});")
+            rows.append({"quantity": quantity, "impl": "calcgraph", "via": f"{cname}_{func}{tag}", "fn": fn,
                          "counts_of": f"{cname}_{func}"})
             have.add(quantity)
     if "tau" in protos:
         fallbacks = [("nle", "qd", "q̇, 0")] + ([("hG", "zero", "0, 0")] if "hG" not in have else [])
         for quantity, velocity, text in fallbacks:
-            lines += [f"static void cg_tau_{quantity}(const double *q, const double *qd, const double *qdd, double *out)",
-                      "{", "    (void)qd; (void)qdd;", f"    {cname}_tau(q, {velocity}, zero, out);", "}", ""]
-            rows.append({"quantity": quantity, "impl": "calcgraph", "via": f"{cname}_tau(q, {text})",
-                         "fn": f"cg_tau_{quantity}", "counts_of": f"{cname}_tau"})
+            fn = f"cg_tau_{quantity}"
+            lines += _adapter(fn, f"{cname}_tau(q, {velocity}, zero, out);")
+            rows.append({"quantity": quantity, "impl": "calcgraph", "via": f"{cname}_tau(q, {text}){tag}",
+                         "fn": fn, "counts_of": f"{cname}_tau"})
+    return "\n".join(lines + _export(rows)), rows
+
+
+def casadi_adapters(cas: dict, header: str) -> tuple[str, list[dict]]:
+    """The C file that puts CasADi's generated functions (and an empty one) behind bench.h's
+    interface, and the rows it lists."""
+    lines = ['#include "bench.h"', f'#include "{header}"', ""]
+    rows: list[dict] = []
     for quantity, fname in cas["functions"].items():
-        lines += [f"static void cas_{quantity}(const double *q, const double *qd, const double *qdd, double *out)",
-                  "{", f"    const double *arg[{fname}_SZ_ARG] = {{q, qd, qdd}};",
-                  f"    double *res[{fname}_SZ_RES] = {{out}};",
-                  f"    static casadi_int iw[{fname}_SZ_IW + 1];", f"    static double w[{fname}_SZ_W + 1];",
-                  f"    {fname}(arg, res, iw, w, 0);", "}", ""]
+        lines += _adapter(f"cas_{quantity}", "\n    ".join([
+            f"const double *arg[{fname}_SZ_ARG] = {{q, qd, qdd}};", f"double *res[{fname}_SZ_RES] = {{out}};",
+            f"static casadi_int iw[{fname}_SZ_IW + 1];", f"static double w[{fname}_SZ_W + 1];",
+            f"{fname}(arg, res, iw, w, 0);"]))
         rows.append({"quantity": quantity, "impl": "casadi", "via": fname, "fn": f"cas_{quantity}"})
-    lines += ["static void empty(const double *q, const double *qd, const double *qdd, double *out)",
-              "{", "    (void)q; (void)qd; (void)qdd; (void)out;", "}", ""]
+    lines += _adapter("empty", "return;")
     rows.append({"quantity": "empty", "impl": "empty", "via": "a function that does nothing", "fn": "empty"})
-    table = ",\n".join(f'    {{"{r["quantity"]}", "{r["impl"]}", "{r["via"]}", {r["fn"]}}}' for r in rows)
-    lines += ["static const struct bench_impl impls[] = {", table, "};", "",
-              "const struct bench_impl *bench_impls(int *count);",
-              "const struct bench_impl *bench_impls(int *count)", "{",
-              "    *count = (int)(sizeof impls / sizeof impls[0]);", "    return impls;", "}", ""]
-    return "\n".join(lines), rows
+    return "\n".join(lines + _export(rows)), rows
 
 
 # ------------------------------------------------------------------------------------ building
@@ -365,49 +384,62 @@ def build_library(where: Path, label: str, flags: list[str], sources: list[Path]
 
 # ------------------------------------------------------------------------------------ one robot
 def prepare_robot(key: str, path: Path, pipeline: str, args, build: Path) -> dict:
-    """Generate calcgraph's and CasADi's C, Pinocchio's model file, the adapters, and compile them."""
+    """Generate calcgraph's C (one emit per ``--form``), CasADi's C, Pinocchio's model file and the
+    adapters, and compile them: per flag set, one library for each emit and one for CasADi."""
     mech = load_mechanism(path)
     where = build / re.sub(r"\W", "_", key)
     where.mkdir()
-    emitted = emit_calcgraph(path, pipeline, where, args.form, args.functions)
-    header = emitted["header"].read_text()
-    cname = emitted["header"].stem
-    protos = prototypes(header, cname)
-    cas = emit_casadi(mech, f"cas_{cname}", where)
+    emits, libs = [], []
+    for k, form in enumerate(args.form):
+        out = where / f"calcgraph{k}"
+        out.mkdir()
+        emitted = emit_calcgraph(path, pipeline, out, form, args.functions)
+        cname = emitted["header"].stem
+        protos = prototypes(emitted["header"].read_text(), cname)
+        source, rows = calcgraph_adapters(cname, protos, mech.n, form)
+        (out / "impl.c").write_text(source)
+        emits.append({**emitted, "form": form, "protos": protos, "rows": rows, "dir": out})
+    # the Christoffel symbols (n³ of them) only beside a calcgraph NAME_model
+    quantities = [x for x in sx_dynamics.QUANTITIES if x != "model" or any("model" in e["protos"] for e in emits)]
+    cas_dir = where / "casadi"
+    cas_dir.mkdir()
+    cas = emit_casadi(mech, "cas_" + re.sub(r"\W", "_", key), cas_dir, quantities)
+    source, _ = casadi_adapters(cas, cas["source"].with_suffix(".h").name)
+    (cas_dir / "impl.c").write_text(source)
     model_file = where / "pinocchio_model.txt"
     write_model(pinocchio_model(path, mech), model_file)
-    source, rows = adapters(cname, protos, cas, mech.n, f"cas_{cname}.h")
-    (where / "impl.c").write_text(source)
-    libs = {}
     t0 = time.perf_counter()
     for label in args.flags:
-        libs[label] = build_library(where, label, FLAGS[label], [emitted["source"], cas["source"], where / "impl.c"])
-    compile_seconds = time.perf_counter() - t0
-    return {"key": key, "path": path, "pipeline": pipeline, "mech": mech, "emitted": emitted, "protos": protos,
-            "cas": cas, "model_file": model_file, "rows": rows, "libs": libs, "where": where,
-            "compile_seconds": compile_seconds}
+        for e in emits:
+            libs.append((label, build_library(e["dir"], label, FLAGS[label], [e["source"], e["dir"] / "impl.c"])))
+        libs.append((label, build_library(cas_dir, label, FLAGS[label], [cas["source"], cas_dir / "impl.c"])))
+    return {"key": key, "path": path, "pipeline": pipeline, "mech": mech, "emits": emits, "cas": cas,
+            "model_file": model_file, "libs": libs, "compile_seconds": time.perf_counter() - t0}
 
 
 def measure_robot(prep: dict, args, harness: Path) -> dict:
     """Run the harness on a prepared robot; its entries with op counts, and what was run."""
-    key, path, pipeline, mech, emitted = prep["key"], prep["path"], prep["pipeline"], prep["mech"], prep["emitted"]
-    protos, cas, rows, where = prep["protos"], prep["cas"], prep["rows"], prep["where"]
+    mech, cas = prep["mech"], prep["cas"]
     cmd = [str(harness), str(prep["model_file"]), str(args.samples), str(args.batch_us), repr(args.tol),
-           *[f"{label}={lib}" for label, lib in prep["libs"].items()]]
+           *[f"{label}={lib}" for label, lib in prep["libs"]]]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0:
-        raise SystemExit(f"bench_native: the harness failed on {key}:\n{proc.stderr.strip()}")
+        raise SystemExit(f"bench_native: the harness failed on {prep['key']}:\n{proc.stderr.strip()}")
     result = json.loads(proc.stdout)
-    cg_source = emitted["source"].read_text()
-    counts = {r["via"]: c_operations(cg_source, r["counts_of"]) for r in rows if r["impl"] == "calcgraph"}
+    counts = {}
+    for e in prep["emits"]:
+        source = e["source"].read_text()
+        counts.update({r["via"]: c_operations(source, r["counts_of"]) for r in e["rows"]})
     for e in result["entries"]:
         if e["impl"] == "calcgraph":
             e["ops"] = counts[e["via"]]
         elif e["impl"] == "casadi":
             e["ops"] = cas["counts"][e["quantity"]]
-    return {"robot": key, "mechanism": mech.name, "file": _shown_path(path), "dof": mech.n, "pipeline": pipeline,
-            "form": args.form, "emit": {k: emitted[k] for k in ("seconds", "peak_mb", "command")},
-            "functions": sorted(protos), "casadi_seconds": cas["seconds"], "compile_seconds": prep["compile_seconds"],
+    return {"robot": prep["key"], "mechanism": mech.name, "file": _shown_path(prep["path"]), "dof": mech.n,
+            "pipeline": prep["pipeline"],
+            "emits": [{"form": e["form"], "functions": sorted(e["protos"]),
+                       **{k: e[k] for k in ("seconds", "peak_mb", "command")}} for e in prep["emits"]],
+            "casadi_seconds": cas["seconds"], "compile_seconds": prep["compile_seconds"],
             "flags": {label: " ".join(C_STD[:1] + FLAGS[label]) for label in args.flags},
             "harness": {k: v for k, v in result.items() if k != "entries"}, "entries": result["entries"]}
 
@@ -428,68 +460,73 @@ def _ns(e: dict | None) -> str:
     return f"{e['min_ns']:.4g} ({e['median_ns']:.4g})"
 
 
+def _find(entries: list[dict], quantity: str, impl: str, flags: str) -> list[dict]:
+    """The entries of ``quantity`` by ``impl`` (Pinocchio's under any flags: it is built once)."""
+    return [e for e in entries if e["quantity"] == quantity and e["impl"] == impl
+            and (impl == "pinocchio" or e["flags"] == flags)]
+
+
+def _ratio(a: dict | None, b: dict | None) -> str:
+    if a is None or b is None or not a["ok"] or not b["ok"]:
+        return ""
+    return f"{a['min_ns'] / b['min_ns']:.2f}"
+
+
 def table(results: list[dict], flags: str) -> str:
-    """One table for the generated C compiled with ``flags``."""
+    """One table for the generated C compiled with ``flags``: a row per quantity and calcgraph
+    function (one per ``--form`` emitted), beside Pinocchio's and CasADi's."""
     head = ("| robot | quantity | calcgraph via | calcgraph ns | Pinocchio ns | CasADi ns | cg / CasADi | "
             "cg / Pinocchio | calcgraph ops | CasADi ops |")
     out = [head, "|" + "---|" * 4 + "---:|" * 5 + "---:|"]
     for r in results:
         ent = r["entries"]
-
-        def find(quantity: str, impl: str) -> dict | None:
-            for e in ent:
-                if e["quantity"] == quantity and e["impl"] == impl and (impl == "pinocchio" or e["flags"] == flags):
-                    return e
-            return None
-
         for quantity in QUANTITIES:
-            cg, pi, cs = find(quantity, "calcgraph"), find(quantity, "pinocchio"), find(quantity, "casadi")
-            if cg is None and pi is None and cs is None:
+            pi = next(iter(_find(ent, quantity, "pinocchio", flags)), None)
+            cs = next(iter(_find(ent, quantity, "casadi", flags)), None)
+            cgs = _find(ent, quantity, "calcgraph", flags) or [None]
+            if cgs == [None] and pi is None and cs is None:
                 continue
-
-            def ratio(a: dict | None, b: dict | None) -> str:
-                if a is None or b is None or not a["ok"] or not b["ok"]:
-                    return ""
-                return f"{a['min_ns'] / b['min_ns']:.2f}"
-
-            out.append(f"| {r['robot']} ({r['dof']}) | {LABELS[quantity]} | {cg['via'] if cg else '—'} | {_ns(cg)} | "
-                       f"{_ns(pi)} | {_ns(cs)} | {ratio(cg, cs)} | {ratio(cg, pi)} | "
-                       f"{_ops(cg.get('ops') if cg else None)} | {_ops(cs.get('ops') if cs else None)} |")
-        empty = find("empty", "empty")
-        if empty is not None:
+            for cg in cgs:
+                out.append(f"| {r['robot']} ({r['dof']}) | {LABELS[quantity]} | {cg['via'] if cg else '—'} | "
+                           f"{_ns(cg)} | {_ns(pi)} | {_ns(cs)} | {_ratio(cg, cs)} | {_ratio(cg, pi)} | "
+                           f"{_ops(cg.get('ops') if cg else None)} | {_ops(cs.get('ops') if cs else None)} |")
+        for empty in _find(ent, "empty", "empty", flags)[:1]:
             out.append(f"| {r['robot']} ({r['dof']}) | empty loop | | {_ns(empty)} | | | | | | |")
     return "\n".join(out)
 
 
 def flags_table(results: list[dict], flags: list[str]) -> str:
     """calcgraph's and CasADi's minimum ns under each flag set, side by side."""
-    head = "| robot | quantity | " + " | ".join(f"calcgraph `{f}` | CasADi `{f}`" for f in flags) + " |"
-    out = [head, "|---|---|" + "---:|" * (2 * len(flags))]
+    head = "| robot | quantity | calcgraph via | " + " | ".join(f"calcgraph `{f}` | CasADi `{f}`" for f in flags) + " |"
+    out = [head, "|---|---|---|" + "---:|" * (2 * len(flags))]
+
+    def cell(e: dict | None) -> str:
+        return "—" if e is None else f"{e['min_ns']:.4g}" if e["ok"] else "DIFFERS"
+
     for r in results:
         for quantity in QUANTITIES:
-            cells, seen = [], False
-            for f in flags:
-                for impl in ("calcgraph", "casadi"):
-                    e = next((e for e in r["entries"] if e["quantity"] == quantity and e["impl"] == impl
-                              and e["flags"] == f), None)
-                    seen |= e is not None and impl == "calcgraph"
-                    cells.append("—" if e is None else f"{e['min_ns']:.4g}" if e["ok"] else "DIFFERS")
-            if seen:
-                out.append(f"| {r['robot']} | {LABELS[quantity]} | " + " | ".join(cells) + " |")
+            vias = dict.fromkeys(e["via"] for e in r["entries"] if e["quantity"] == quantity and e["impl"] == "calcgraph")
+            for via in vias:
+                cells = []
+                for f in flags:
+                    cg = next((e for e in _find(r["entries"], quantity, "calcgraph", f) if e["via"] == via), None)
+                    cells += [cell(cg), cell(next(iter(_find(r["entries"], quantity, "casadi", f)), None))]
+                out.append(f"| {r['robot']} | {LABELS[quantity]} | {via} | " + " | ".join(cells) + " |")
     return "\n".join(out)
 
 
 def summary(results: list[dict]) -> str:
     lines = []
     for r in results:
-        bad = [e for e in r["entries"] if not e["ok"]]
-        lines.append(f"{r['robot']}: {r['mechanism']}, {r['dof']} joints, {r['file']}; "
-                     f"`{r['emit']['command']}` took {r['emit']['seconds']:.1f} s, {r['emit']['peak_mb']:.0f} MB; "
-                     f"functions {', '.join(r['functions'])}; CasADi {r['casadi_seconds']:.1f} s; "
-                     f"compiling {r['compile_seconds']:.1f} s")
-        for e in bad:
-            lines.append(f"  NOT TIMED: {e['impl']} {e['via']} ({e['flags']}) differs from Pinocchio by "
-                         f"{e['error']:.3g} (relative), tolerance {r['harness']['tol']:g}")
+        lines.append(f"{r['robot']}: {r['mechanism']}, {r['dof']} joints, {r['file']}; CasADi "
+                     f"{r['casadi_seconds']:.1f} s; compiling {r['compile_seconds']:.1f} s")
+        for e in r["emits"]:
+            lines.append(f"  `{e['command']}` took {e['seconds']:.1f} s, {e['peak_mb']:.0f} MB; functions "
+                         f"{', '.join(e['functions'])}")
+        for e in r["entries"]:
+            if not e["ok"]:
+                lines.append(f"  NOT TIMED: {e['impl']} {e['via']} ({e['flags']}) differs from Pinocchio by "
+                             f"{e['error']:.3g} (relative), tolerance {r['harness']['tol']:g}")
     return "\n".join(lines)
 
 
@@ -497,10 +534,11 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--robots", default="paper,ur5,panda,xarm7",
                    help=f"comma-separated: {', '.join(ROBOTS)} or paths to .toml/.urdf files "
-                        "(default: paper,ur5,panda,xarm7)")
+                        "(default: paper,ur5,panda,xarm7; talos needs --form)")
     p.add_argument("--pipeline", help="calcgraph pipeline for every robot (default: best for paper and "
                                       "ur5, large for panda, xarm7 and files)")
-    p.add_argument("--form", help="passed to calcgraph emit --form")
+    p.add_argument("--form", action="append",
+                   help="passed to calcgraph emit --form; repeat to emit (and time) several forms side by side")
     p.add_argument("--functions", help="passed to calcgraph emit --functions")
     p.add_argument("--flags", default=",".join(FLAGS), help=f"comma-separated flag sets: {', '.join(FLAGS)}")
     p.add_argument("--samples", type=int, default=51, help="interleaved rounds (default 51)")
@@ -510,12 +548,15 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--keep", type=Path, help="build in this (new) directory and keep it")
     args = p.parse_args(argv)
     args.flags = [f for f in args.flags.split(",") if f]
+    args.form = args.form or [None]
     for f in args.flags:
         if f not in FLAGS:
             p.error(f"--flags: unknown flag set {f!r} (known: {', '.join(FLAGS)})")
     robots = []
     for item in args.robots.split(","):
         if item in ROBOTS:
+            if item in NEEDS_FORM and args.form == [None]:
+                p.error(f"--robots: {item} needs --form (its closed form is far too large)")
             path, default = ROBOTS[item]
             robots.append((item, path, args.pipeline or default))
         elif Path(item).is_file():
@@ -528,6 +569,7 @@ def main(argv: list[str] | None = None) -> int:
     else:
         tmp = tempfile.mkdtemp(prefix="bench_native_")
         build = Path(tmp)
+    proc = None
     try:
         proc, harness = start_harness_build(build)  # in the background, while the code is generated
         done = []
@@ -558,6 +600,9 @@ def main(argv: list[str] | None = None) -> int:
         if args.json is not None:
             args.json.write_text(json.dumps({"info": info, "results": done}, indent=1, default=str))
     finally:
+        if proc is not None and proc.poll() is None:  # the harness build, when something failed first
+            proc.kill()
+            proc.wait()
         if args.keep is None:
             shutil.rmtree(build, ignore_errors=True)
     return 0

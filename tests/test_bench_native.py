@@ -117,13 +117,14 @@ def test_adapters_follow_the_prototypes():
               "model": [(True, "q"), (False, "H"), (False, "C"), (False, "hG")],
               "closure": [(True, "q"), (False, "B")],
               "inertia": [(True, "q"), (True, "sigma"), (False, "H")]}
-    source, rows = bench_native.adapters("x", protos, {"functions": {"tau": "cas_x_tau"}}, 3, "cas.h")
-    assert [(r["quantity"], r["impl"], r["via"]) for r in rows] == [
-        ("tau", "calcgraph", "x_tau"), ("hG", "calcgraph", "x_gravity"), ("Cmat", "calcgraph", "x_coriolis"),
-        ("c", "calcgraph", "x_coriolis"), ("model", "calcgraph", "x_model"),
-        ("nle", "calcgraph", "x_tau(q, q̇, 0)"), ("tau", "casadi", "cas_x_tau"), ("empty", "empty",
-                                                                                 "a function that does nothing")]
+    source, rows = bench_native.calcgraph_adapters("x", protos, 3)
+    assert [(r["quantity"], r["via"]) for r in rows] == [
+        ("tau", "x_tau"), ("hG", "x_gravity"), ("Cmat", "x_coriolis"), ("c", "x_coriolis"), ("model", "x_model"),
+        ("nle", "x_tau(q, q̇, 0)")]
     assert "x_gravity(q, out + 0);" in source
     assert "x_coriolis(q, qd, scratch, out + 0);" in source and "x_coriolis(q, qd, out + 0, scratch);" in source
     assert "x_model(q, out + 0, out + 9, out + 36);" in source
     assert "x_tau(q, qd, zero, out);" in source and "x_tau(q, zero, zero, out)" not in source
+    _, rows = bench_native.calcgraph_adapters("x", {"tau": protos["tau"]}, 3, form="tau")
+    assert [(r["quantity"], r["via"]) for r in rows] == [
+        ("tau", "x_tau [--form tau]"), ("nle", "x_tau(q, q̇, 0) [--form tau]"), ("hG", "x_tau(q, 0, 0) [--form tau]")]
