@@ -15,7 +15,7 @@ from calcgraph.compiler.errors import InputError
 from calcgraph.compiler.forms import DEFAULT_FORM, form_model, form_of, get_form
 from calcgraph.compiler.graph import CalculatingGraph
 from calcgraph.compiler.instruments import Invariants, StageReport, Verify
-from calcgraph.compiler.mechanism import Mechanism, load_mechanism
+from calcgraph.compiler.mechanism import Mechanism, load_mechanism, make_symbolic
 from calcgraph.compiler.pipeline import (PassManager, Pipeline, parse_pipeline, pipeline_from_toml,
                                          pipeline_text_from_toml)
 
@@ -97,9 +97,27 @@ def load_model(path: str | Path) -> CalculatingGraph:
     try:
         graph = store.load(path)
         graph.verify()
+    except store.SchemaError as exc:
+        raise InputError(f"model database of another version: {exc}", file=str(path)) from None
     except (sqlite3.Error, KeyError, ValueError, TypeError, GraphError) as exc:
         raise InputError(f"not a calcgraph model database ({exc})", file=str(path)) from None
     return graph
+
+
+def restrict(graph: CalculatingGraph, codes: Sequence[str]) -> None:
+    """Make the quantities ``codes`` the model's only outputs and drop what they do not need."""
+    from calcgraph.compiler.graph import VarType
+
+    from .query import check_codes
+
+    codes = check_codes(graph, dict.fromkeys(codes), "--only")
+    if not codes:
+        raise InputError("expected one or more variable codes, such as H_4_4", file="--only")
+    for c in codes:
+        if graph[c].type != VarType.FORMULA:
+            raise InputError(f"'{c}' is a basic quantity, not computed by a formula", file="--only")
+    graph.outputs = list(codes)
+    graph.prune()
 
 
 def dof(result: BuildResult) -> int:
@@ -109,14 +127,32 @@ def dof(result: BuildResult) -> int:
     return int(result.graph.meta.get("dof", len(result.graph.coordinates())))  # type: ignore[arg-type]
 
 
+def load_source(mech: Mechanism | str | Path, symbolic: str | None = None) -> Mechanism | Path:
+    """What :func:`build` forms: a stored model's path as it is, or the mechanism (read from its
+    file), with ``symbolic`` (``"inertial"`` or ``"all"``, :func:`compiler.mechanism.make_symbolic`)
+    its numbers of that kind made symbols."""
+    if is_model_file(mech):
+        if symbolic:
+            raise InputError("--symbolic applies to a mechanism file; a stored model keeps the "
+                             "parameters it was formed with", file=str(mech))
+        return Path(mech)  # type: ignore[arg-type]
+    mechanism = mech if isinstance(mech, Mechanism) else load_mechanism(mech)
+    return make_symbolic(mechanism, symbolic) if symbolic else mechanism
+
+
 def build(mech: Mechanism | str | Path, pipeline: Pipeline | str | None = None, *,
           form: str | None = None, verify: bool = False, instruments: Sequence[object] = (),
-          budget: Budget | None = None) -> BuildResult:
+          budget: Budget | None = None, symbolic: str | None = None,
+          only: Sequence[str] | None = None) -> BuildResult:
     """Form the model of ``mech`` by ``form`` (default: closed; see :mod:`compiler.forms`) and run
     ``pipeline`` on it, recording every stage. ``mech`` may also be a stored model (a ``.db``
     file): then the pipeline continues from it, and ``form``, if given, must be the stored one.
     ``budget`` overrides the limits it sets of the pipeline's budget (see
-    :mod:`calcgraph.compiler.budget`); the budget covers forming and the passes."""
+    :mod:`calcgraph.compiler.budget`); the budget covers forming and the passes. ``symbolic``
+    makes the mechanism's numbers of that kind symbols (see :func:`load_source`). With ``only``
+    (variable codes), those quantities are the model's outputs, and the rest is dropped before
+    the pipeline runs: the analytical expression of a desired quantity (section 2.2.3)."""
+    mech = load_source(mech, symbolic)
     if form is not None:
         get_form(form)  # an unknown form is refused before anything runs
     if pipeline is None and is_model_file(mech):
@@ -145,6 +181,8 @@ def build(mech: Mechanism | str | Path, pipeline: Pipeline | str | None = None, 
             t0 = time.perf_counter()
             graph = form_model(mechanism, form or DEFAULT_FORM)
             report = StageReport("formed", time.perf_counter() - t0)
+        if only is not None:
+            restrict(graph, only)
         manager.instruments.insert(0, report)
         manager.run(graph, meter)
     return BuildResult(mechanism, graph, pipeline, report)

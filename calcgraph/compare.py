@@ -99,6 +99,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
     workers = max(1, min(args.jobs or os.cpu_count() or 1, len(specs)))
     source = {"path": str(Path(args.mechanism).resolve())}
     extra = {} if form is None else {"form": form}
+    if getattr(args, "symbolic", None):
+        extra["symbolic"] = args.symbolic
     # each row's passes stop at a budget below its caps (keeping the cheapest model seen), so that
     # the caps catch only what the budget's polls miss
     extra["budget"] = {"seconds": limits.seconds * 0.8, "memory": int(limits.memory * 0.6)}

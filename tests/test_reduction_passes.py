@@ -71,7 +71,8 @@ def test_expand_keeps_every_output(g):
 
 @pytest.mark.parametrize("simplifying", ["trig", "cse", "trig{sums=false}", "trig{squares=cos}", "products",
                                          "monomials", "products,monomials", "factor{effort=fast}",
-                                         "trig,cse,factor"])
+                                         "trig,cse,factor", "monomials{algorithm=paper}",
+                                         "products{algorithm=paper},monomials{algorithm=paper}"])
 @settings(max_examples=40, deadline=None)
 @given(g=random_graphs(max_formulas=10))
 def test_simplifying_passes_keep_outputs_and_never_raise_the_count(simplifying, g):
@@ -184,3 +185,15 @@ def test_factor_works_in_bounded_groups():
     assert not g.analytic
     assert any("groups of at most 20 terms" in n for n in rep.notes)
     assert exact_outputs(g) == before
+
+
+def test_expand_max_growth_expands_nothing_when_the_expansion_grows_too_much():
+    """D = (S_1 + C_2 + 1)^4 as formulas costs 2 mult + 4 add; its 15-term expansion far more."""
+    g = parse_graph(BUDGET_GRAPH + "    outputs D\n")
+    before = exact_outputs(g)
+    rep = run_reported(g, "expand{max-growth=2}")
+    assert not g.analytic
+    assert any("nothing expanded" in n for n in rep.notes)
+    assert exact_outputs(g) == before
+    run(g, "expand{max-growth=100}")
+    assert "D" in g.analytic
