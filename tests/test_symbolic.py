@@ -332,3 +332,25 @@ def test_mechanism_from_dict_symbols_in_python():
     mech = mechanism_from_dict({"name": "x", "joint": [{"name": "a", "axis": [0, 0, 1], "from_parent": [0, 0, 0],
                                                         "to_joint": [0, 0, "l"], "mass": "m", "inertia": [1, 1, 1]}]})
     assert mech.symbols() == ("m", "l")
+
+
+@pytest.mark.parametrize("form", ["tau", "inertia", "gravity", "coriolis"])
+def test_every_form_takes_symbols(paper_path, form):
+    """The recursive forms with every non-zero inertial parameter, length and gravity a symbol:
+    verified through zero-one, hoist and cse at random states and parameter values, then equal,
+    given θ, to the numeric model of the same form formed with θ."""
+    mech = random_mechanism(9, 4, tree=True, prismatic=0.3)
+    sym = make_symbolic(mech, "all")
+    result = build(sym, "zero-one,hoist,cse", form=form, verify=True)
+    values = _random_values(sym.symbols(), 9)
+    numeric = build(with_values(sym, values), "zero-one", form=form)
+    rng = np.random.default_rng(9)
+    states = {k: rng.uniform(-2, 2, size=(5, mech.n)) for k in ("q", "qd", "qdd")}
+    ours = Evaluator(result.graph, {k: float(v) for k, v in values.items()})
+    theirs = Evaluator(numeric.graph)
+    inputs = {k: v for k, v in states.items() if k != "q"}
+    a = ours.outputs_at(states["q"], **{k: inputs[k] for k in ("qd", "qdd") if k in inputs})
+    b = theirs.outputs_at(states["q"], **{k: inputs[k] for k in ("qd", "qdd") if k in inputs})
+    assert set(a) == set(b)
+    for code in a:
+        np.testing.assert_allclose(a[code], b[code], rtol=1e-10, atol=1e-10, err_msg=code)
