@@ -212,6 +212,8 @@ def c_operations(source: str, function: str) -> dict[str, int]:
                 counts["sin"] += 1
             elif tok in ("cos", "cg_cos"):
                 counts["cos"] += 1
+            elif tok == "casadi_sq":  # CasADi's OP_SQ
+                counts["mult"] += 1
             elif tok in ("*", "+", "-", "/") and prev is not None and prev not in _TYPES and (
                     prev[0].isalnum() or prev[0] in "_.)]"):
                 counts["mult" if tok == "*" else "add" if tok in "+-" else "other"] += 1
@@ -230,6 +232,7 @@ def emit_casadi(mech: Mechanism, prefix: str, out: Path, quantities) -> dict:
     cg.generate(str(out) + os.sep)
     return {"functions": {q: f.name() for q, f in fs.items()},
             "counts": {q: count_instructions(f) for q, f in fs.items()},
+            "instructions": {q: f.n_instructions() for q, f in fs.items()},
             "seconds": time.perf_counter() - t0, "source": out / f"{prefix}.c"}
 
 
@@ -435,6 +438,7 @@ def measure_robot(prep: dict, args, harness: Path) -> dict:
             e["ops"] = counts[e["via"]]
         elif e["impl"] == "casadi":
             e["ops"] = cas["counts"][e["quantity"]]
+            e["sx_instructions"] = cas["instructions"][e["quantity"]]
     return {"robot": prep["key"], "mechanism": mech.name, "file": _shown_path(prep["path"]), "dof": mech.n,
             "pipeline": prep["pipeline"],
             "emits": [{"form": e["form"], "functions": sorted(e["protos"]),
