@@ -23,8 +23,9 @@ from calcgraph.compiler.evaluate import model_arrays
 
 from calcgraph.compiler.mechanism import SYMBOLIC_CHOICES
 
-from . import __version__, compare, convert, emit, query
+from . import __version__, compare, convert, draw, emit, query
 from .api import build, dof
+from .study import cli as study_cli
 from .budget_options import add_budget_options, budget_of
 from .io import atomic_write
 
@@ -300,6 +301,8 @@ def make_parser() -> argparse.ArgumentParser:
     emit.add_parser(sub)
     compare.add_parser(sub)
     query.add_parser(sub)
+    study_cli.add_parser(sub)
+    draw.add_parser(sub)
     for name in ("build", "eval", "print", "emit", "compare", "convert", "query"):
         sub.choices[name].add_argument(
             "--strict", action="store_true",
