@@ -11,6 +11,7 @@
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -23,6 +24,11 @@ MAX_STAGE_PANELS = 12
 _KIND_MARK = {"memory": "M", "timeout": "T", "raised": "R", "died": "D", "verify": "V", "lost": "L"}
 
 
+def natural(text: str) -> list:
+    """A sort key that puts paper~2 before paper~10."""
+    return [int(t) if t.isdigit() else t for t in re.split(r"(\d+)", text)]
+
+
 def _pyplot():
     try:
         import matplotlib
@@ -33,6 +39,15 @@ def _pyplot():
 
     plt.rcParams.update({"svg.hashsalt": "calcgraph", "font.size": 9})
     return plt
+
+
+def _plain_log(axis: Any) -> None:
+    """Ticks of a log axis as plain numbers (1.5, 20, 3000), minor ticks unlabelled."""
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+    axis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+    axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+    axis.set_minor_formatter(NullFormatter())
 
 
 def _save(fig: Any, out: Path, stem: str) -> list[Path]:
@@ -71,6 +86,7 @@ def stage_chart(plt: Any, db: ResultsDB, rows: list[dict[str, Any]]) -> Any:
         ax.bar([i - 0.2 for i in x], [s["n_mult"] for s in st], 0.4, label="mult", color="#3b6ea8")
         ax.bar([i + 0.2 for i in x], [s["n_add"] for s in st], 0.4, label="add", color="#e08a2c")
         ax.set_yscale("log")
+        _plain_log(ax.yaxis)
         ax.set_xticks(list(x), [s["name"] if len(s["name"]) <= 22 else s["name"][:20] + "…" for s in st],
                       rotation=60, ha="right", fontsize=7)
         ax.set_title(f"{r['mechanism']} ({r['form']}): {r['pipeline']}", fontsize=8)
@@ -101,6 +117,8 @@ def cost_time_chart(plt: Any, db: ResultsDB) -> Any:
                    label=f"best: {b['cost']}")
         ax.set_xscale("log")
         ax.set_yscale("log")
+        _plain_log(ax.xaxis)
+        _plain_log(ax.yaxis)
         ax.set_title(f"{mech} ({form})", fontsize=8)
         ax.set_xlabel("generation time, s")
         ax.set_ylabel("final cost (mult + add + sin + cos)")
@@ -118,7 +136,7 @@ def heatmap(plt: Any, rows: list[dict[str, Any]], form: str) -> Any:
 
     rows = [r for r in rows if r["form"] == form]
     mechs = list(dict.fromkeys(r["mechanism"] for r in rows))
-    pipes = list(dict.fromkeys(r["pipeline"] for r in rows))
+    pipes = sorted(dict.fromkeys(r["pipeline"] for r in rows), key=natural)
     cell = {(r["pipeline"], r["mechanism"]): r for r in rows}
     low = {m: min((r["cost"] for r in rows if r["mechanism"] == m and r["status"] == "ok"), default=None)
            for m in mechs}
