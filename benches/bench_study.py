@@ -3,8 +3,8 @@
 1. Scaling: a study of 200 small rows (random chains of 2-3 joints under four short pipelines) on a
    Dask LocalCluster of 1 worker, then of 2 workers. The target: the 2-worker run within 1.2x of
    the ideal 2x over one worker, i.e. a speed-up of at least 2 / 1.2 = 1.67.
-2. Surviving faults: a study with one row that runs out of memory (the paper robot's complete
-   products under a 300 MB cap), one that exceeds its time (the locomotion mechanism's paper
+2. Surviving faults: a study with one row that runs out of memory (the complete expansion of a
+   random 6-joint skew-axis chain, without a term limit, under a 300 MB cap), one that exceeds its time (the locomotion mechanism's paper
    pipeline under a 3 s cap), one that raises (a starting set that breaks the paper's condition)
    and 12 ordinary rows. Target: every other row finishes and the three are error rows.
 
@@ -37,9 +37,10 @@ def scaling_study(rows: int) -> str:
     return "\n".join(lines) + "\n"
 
 
-def faults_study() -> tuple[str, str]:
-    """Two study files of one study (one results database): the paper robot's rows, and the
-    locomotion mechanism's, where the over-time row is."""
+def faults_study() -> tuple[str, str, str]:
+    """Three study files of one study (one results database): the paper robot's rows (one
+    raises), the locomotion mechanism's (one runs over its time) and a random chain's (it runs out
+    of memory)."""
     paper = ROOT / "examples" / "paper_6dof.toml"
     loco = ROOT / "examples" / "locomotion_8dof.toml"
     lines = ['name = "faults"', "[limits]", 'memory = "1GB"', "seconds = 120",
@@ -47,15 +48,16 @@ def faults_study() -> tuple[str, str]:
     for spec in ["zero-one", "zero-one,cse", "zero-one,trig", "paper", "best", "zero-one,expand,trig,cse",
                  "large", "zero-one,factor"]:
         lines += ["[[pipeline]]", f"spec = '{spec}'"]
-    lines += ["[[pipeline]]", "spec = 'zero-one,expand,products'", 'label = "out of memory"',
-              'limits = {memory = "300MB"}',
-              "[[pipeline]]", "spec = 'zero-one,select{start=\"H*\"}'", 'label = "raises"']
+    lines += ["[[pipeline]]", "spec = 'zero-one,select{start=\"H*\"}'", 'label = "raises"']
     return "\n".join(lines) + "\n", "\n".join([
         'name = "faults"', "[limits]", 'memory = "1GB"', "seconds = 120",
         "[[mechanism]]", f'path = "{loco}"', 'name = "locomotion"',
         "[[pipeline]]", "spec = 'zero-one'", "[[pipeline]]", "spec = 'zero-one,cse'",
         "[[pipeline]]", "spec = 'zero-one,trig'",
-        "[[pipeline]]", "spec = 'paper'", 'label = "over time"', "limits = {seconds = 3}"]) + "\n"
+        "[[pipeline]]", "spec = 'paper'", 'label = "over time"', "limits = {seconds = 3}"]) + "\n", "\n".join([
+        'name = "faults"', "[limits]", 'memory = "300MB"', "seconds = 120",
+        "[[mechanism]]", 'random = {kind = "chain", n = 6, seed = 3}',
+        "[[pipeline]]", "spec = 'zero-one,expand{max-terms=100000000}'", 'label = "out of memory"']) + "\n"
 
 
 def executor(kind: str, workers: int):
@@ -107,14 +109,14 @@ def run_faults(kind: str) -> None:
     from calcgraph.study.run import run_study
     from calcgraph.study.spec import load_study
 
-    first, second = faults_study()
+    files = faults_study()
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "out"
         ex = executor(kind, 2)
         try:
             t0 = time.perf_counter()
             total = {"run": 0, "failed": 0}
-            for i, text in enumerate((first, second)):
+            for i, text in enumerate(files):
                 path = Path(tmp) / f"faults{i}.toml"
                 path.write_text(text)
                 c = run_study(load_study(path), out, ex, progress=quiet())

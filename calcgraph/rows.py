@@ -290,6 +290,10 @@ def _kill(proc: subprocess.Popen) -> None:
         pass
 
 
+_OUT_OF_MEMORY = re.compile(r"MemoryError|cannot (re)?allocate memory|unable to allocate|out of memory|"
+                            r"bad_alloc", re.IGNORECASE)
+
+
 def _died(code: int | None, stderr: str, peak: int, limits: Limits) -> dict[str, Any]:
     """The error row of a child that ended without writing its row."""
     if code is not None and code < 0:
@@ -299,11 +303,15 @@ def _died(code: int | None, stderr: str, peak: int, limits: Limits) -> dict[str,
             how = f"signal {-code}"
     else:
         how = f"exit status {code}"
-    last = [ln for ln in stderr.strip().splitlines() if ln.strip()][-1:] or [""]
-    near = peak > 0.9 * limits.memory or "MemoryError" in last[0] or "Cannot allocate memory" in last[0]
+    lines = [ln.strip() for ln in stderr.strip().splitlines() if ln.strip()]
+    last = lines[-1:] or [""]
+    said = next((ln for ln in reversed(lines[-5:]) if _OUT_OF_MEMORY.search(ln)), None)
+    if said:  # a C library (GMP, flint, numpy) that could not allocate under RLIMIT_AS aborts
+        last = [said]
+    near = peak > 0.9 * limits.memory or said is not None
     kind = "memory" if near else "died"
     tail = f"; last words: {last[0][:300]}" if last[0] else ""
-    cap = f" at {format_size(peak)}, near its cap of {format_size(limits.memory)}" if near else ""
+    cap = f" at {format_size(peak)}, out of memory under its cap of {format_size(limits.memory)}" if near else ""
     return _error(kind, f"the row's process died ({how}){cap}{tail}")
 
 

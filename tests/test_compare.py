@@ -64,3 +64,16 @@ def test_compare_refuses_bad_caps(paper_path, capsys):
     assert "--memory" in capsys.readouterr().err
     assert main(["compare", str(paper_path), "--pipelines", "zero-one", "--timeout", "-1"]) == 2
     assert "--timeout" in capsys.readouterr().err
+
+
+def test_a_row_process_that_dies_is_an_error_row_that_says_why():
+    """A C library (GMP, flint) that cannot allocate under RLIMIT_AS aborts the process instead of
+    raising: the row is a memory error, with the library's last words. Any other death is 'died'."""
+    from calcgraph.rows import Limits, _died
+
+    caps = Limits(memory=300 * 10**6)
+    gmp = _died(-6, "some output\nGNU MP: Cannot reallocate memory (old_size=16 new_size=40)\n", 2 * 10**8, caps)
+    assert gmp["error_kind"] == "memory" and "signal SIGABRT" in gmp["error"] and "GNU MP" in gmp["error"]
+    other = _died(-11, "Fatal Python error: Segmentation fault\n", 10**8, caps)
+    assert other["error_kind"] == "died" and "signal SIGSEGV" in other["error"]
+    assert _died(3, "", 10**8, caps)["error"].startswith("the row's process died (exit status 3)")
