@@ -233,14 +233,15 @@ def test_symbols_stay_parameters_of_every_form(form):
         np.testing.assert_allclose(got[code], want[code], rtol=1e-10, atol=1e-10)
 
 
-@pytest.mark.parametrize("form", RECURSIVE)
-def test_the_recursive_pipeline_is_the_default_and_keeps_every_output(form):
+@pytest.mark.parametrize("form, name", [(f, "paper") for f in RECURSIVE]
+                         + [(f, r) for f in ("tau", "inertia", "gravity") for r in ("ur5", "solo12")])
+def test_the_recursive_pipeline_is_the_default_and_keeps_every_output(form, name):
     """build --form F without --pipeline runs ``recursive``, every pass checked by Verify; the
     reduced model still matches Pinocchio."""
-    mech, ref = _paper()
+    mech, ref = ROBOTS[name]()
     result = build(mech, form=form, verify=True)
     assert str(result.pipeline).startswith("zero-one,cse,select")
-    assert result.report.final.total < result.report.stages[1].count.total or form == "tau"
+    assert result.report.final.total <= result.report.stages[2].count.total
     Q, V, A = _states(mech.n, samples=3)
     out = model_arrays(result.graph, Q, qd=V, qdd=A)
     for t in range(3):
@@ -251,3 +252,24 @@ def test_the_recursive_pipeline_is_the_default_and_keeps_every_output(form):
 
 def test_the_closed_form_keeps_zero_one_as_its_default():
     assert str(build(random_mechanism(3, 2)).pipeline) == "zero-one"
+
+
+def test_an_axisymmetric_leaf_needs_no_sine_of_its_angle():
+    """The paper robot's link 6 has its CoM on its axis y and J_xx = J_zz: every recursive form
+    writes it in its frame at q_6 = 0, so sin q_6 and cos q_6 drop out (as they do from the
+    closed form); a symbol in its inertia keeps the frame turning (nothing is known about it)."""
+    import attrs
+
+    from calcgraph.compiler.mechanism import Symbol
+
+    mech, _ = _paper()
+    for form in RECURSIVE:
+        graph = form_model(mech, form)
+        ZeroOne().run(graph)
+        assert "SQ_6" not in graph and "CQ_6" not in graph, form
+        assert "SQ_5" in graph, form
+    joints = list(mech.joints)
+    joints[5] = attrs.evolve(joints[5], mass=Symbol("m_tool"))
+    graph = form_model(attrs.evolve(mech, joints=tuple(joints)), "tau")
+    ZeroOne().run(graph)
+    assert "SQ_6" in graph

@@ -23,6 +23,10 @@ Codes (i a joint, 1-based; k, l components 1..3):
   ``h_i_k`` = m_i·c_i with c_i = −r_i the CoM, and ``IO_i_k_l`` = J_i + m_i(|c_i|²·1 − c_i c_iᵀ)
   (k ≤ l).
 
+An axisymmetric leaf (:meth:`LinkFrames.axisymmetric_leaf`: a last link whose centre of mass is on
+its axis and whose inertia is symmetric about it) keeps its frame at q_i = 0, R_i = A0_i: turning
+about its axis changes nothing of its dynamics, so its sine and cosine drop out of every form.
+
 Numbers enter only through :class:`~compiler.forms.parameters.Parameters`, so with a symbol for a
 mass or a length these stay formulas of symbols.
 """
@@ -33,8 +37,8 @@ from fractions import Fraction
 from typing import Iterable, Sequence
 
 from ..graph import CalculatingGraph, Func
-from ..mechanism import (BASE, Mechanism, from_parent_code, gravity_code, inertia_code, mass_code,
-                         to_joint_code)
+from ..mechanism import (BASE, Mechanism, from_parent_code, gravity_code, inertia_code, is_symbolic,
+                         mass_code, to_joint_code)
 from .closed import _CROSS, Term, _addend
 from .parameters import Parameters
 
@@ -93,6 +97,8 @@ class LinkFrames:
         self.rev = [jt.revolute for jt in mech.joints]
         self.parent = [jt.parent for jt in mech.joints]
         self.children = [mech.children(i) for i in range(mech.n)]
+        self.turning = [jt.revolute and not self.axisymmetric_leaf(i) for i, jt in enumerate(mech.joints)]
+        """Whether link i's frame turns with q_i (see :meth:`axisymmetric_leaf`)."""
         self._inputs(velocity, acceleration)
         self._numbers()
         self._geometry()
@@ -116,11 +122,36 @@ class LinkFrames:
         return self.g
 
     # -- inputs and numbers ------------------------------------------------------------------------
+    def axisymmetric_leaf(self, i0: int) -> bool:
+        """Whether link i is a leaf whose body, with its numbers known, is unchanged by turning
+        about its own revolute axis: its centre of mass on the axis (r_i ∥ e_i) and its inertia
+        J_i = λ·1 + μ·e eᵀ (a flange, a tool, a symmetric wrist). Then every quantity of link i can
+        be written in its frame at q_i = 0 (R_i = A0_i): its sine and cosine are never needed, nor
+        the rotations into its frame and back. A link that a closed chain acts on keeps its frame."""
+        jt = self.m.joints[i0]
+        if not jt.revolute or self.children[i0] or is_symbolic((jt.mass, jt.to_joint, jt.inertia)):
+            return False
+        if any(i0 in (loop.end, loop.other) for loop in self.m.loops):
+            return False
+        e, r, J = jt.axis, jt.to_joint, jt.inertia
+        if sum((x * x for x in e), Fraction(0)) != 1:
+            return False
+        if any(r[a] * e[b] != r[b] * e[a] for a in range(3) for b in range(3)):
+            return False
+        Je = [sum((J[k][l] * e[l] for l in range(3)), Fraction(0)) for k in range(3)]
+        along = sum((Je[k] * e[k] for k in range(3)), Fraction(0))  # e·J·e (|e| = 1)
+        if any(Je[k] != along * e[k] for k in range(3)):
+            return False  # e is not a principal axis
+        # J = λ (1 − e eᵀ) + along e eᵀ: λ from any unit vector across e, e.g. the trace
+        lam = (sum((J[k][k] for k in range(3)), Fraction(0)) - along) / 2
+        return all(J[k][l] == lam * ((k == l) - e[k] * e[l]) + along * e[k] * e[l]
+                   for k in range(3) for l in range(3))
+
     def _inputs(self, velocity: bool, acceleration: bool) -> None:
         g = self.g
         for i in range(1, self.n + 1):
             g.add_coordinate(f"q_{i}", i - 1)
-            if self.rev[i - 1]:
+            if self.turning[i - 1]:
                 g.add_trig(Func.SIN, f"q_{i}", f"SQ_{i}")
                 g.add_trig(Func.COS, f"q_{i}", f"CQ_{i}")
         for i in range(1, self.n + 1):
@@ -148,7 +179,7 @@ class LinkFrames:
         for i0 in range(self.n):
             i = i0 + 1
             e, A0 = self.el[i0], self.A0[i0]
-            if self.rev[i0]:
+            if self.turning[i0]:
                 s, c = f"SQ_{i}", f"CQ_{i}"
                 rot = [[""] * 3 for _ in range(3)]
                 for k in range(3):
