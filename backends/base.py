@@ -30,6 +30,13 @@ class Step:
     index: int | None = None
     output: bool = False
 
+    @property
+    def reads(self) -> tuple[str, ...]:
+        """The codes this step is computed from: its angle, or the factors of its addends."""
+        if self.arg is not None:
+            return (self.arg,)
+        return tuple(dict.fromkeys(f for a in self.addends for f, _ in a.factors))
+
 
 def analytic_addends(poly: object) -> tuple[Addend, ...]:
     """An analytical expression as addends (exponents may exceed 2 here)."""

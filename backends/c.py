@@ -35,14 +35,14 @@ from __future__ import annotations
 
 import functools
 import math
-import re
 from typing import ClassVar
 
 from calcgraph.compiler.counting import count
+from calcgraph.compiler.errors import GraphError
 from calcgraph.compiler.graph import CalculatingGraph
 
 from .base import needed
-from ._code import CodePrinter, display_name
+from ._code import CodePrinter, Dependencies, Statement, lines_of, origin
 from ._sincos import sincos_constants
 
 TABLE = 256
@@ -86,6 +86,9 @@ def _trig_helper(table: int = TABLE) -> str:
     return f"""\
 #if !defined(CALCGRAPH_LIBM_TRIG) && defined(FLT_EVAL_METHOD) && FLT_EVAL_METHOD != 0
 #define CALCGRAPH_LIBM_TRIG /* the rounding trick below needs double arithmetic in double */
+#endif
+#if defined(__FAST_MATH__) && !defined(CALCGRAPH_LIBM_TRIG)
+#error "cg_sincos reduces each angle with a rounding trick that -ffast-math (and -Ofast) optimise away, which makes every sine and cosine wrong: compile without them, or add -DCALCGRAPH_LIBM_TRIG to take sin and cos from libm"
 #endif
 
 #ifdef CALCGRAPH_LIBM_TRIG
@@ -226,6 +229,19 @@ _PREAMBLE = """\
 #endif
 """
 
+_PART = """\
+/* a part of a long function, compiled on its own (gcc's time grows faster than the size of a
+   function); gcc's SLP vectoriser is slow on the parts' many loads and stores and, measured,
+   gains nothing in them */
+#if defined(__GNUC__) && !defined(__clang__)
+#define CG_PART __attribute__((noinline, optimize("no-tree-slp-vectorize")))
+#elif defined(__GNUC__)
+#define CG_PART __attribute__((noinline))
+#else
+#define CG_PART
+#endif
+"""
+
 C99_KEYWORDS = frozenset("""
     auto break case char const continue default do double else enum extern float for goto if inline
     int long register restrict return short signed sizeof static struct switch typedef union unsigned
@@ -237,12 +253,18 @@ MATH_H = frozenset("""
     islessequal islessgreater isunordered FLT_EVAL_METHOD""".split())
 
 
+def _size(statements: list[Statement]) -> int:
+    """The characters of the statements' lines."""
+    return sum(len(x) + 1 for st in statements for x in st.lines)
+
+
 class CPrinter(CodePrinter):
     """C99: ``const double`` temporaries, row-major output arrays, restrict pointers."""
 
     reserved: ClassVar[frozenset[str]] = C99_KEYWORDS | MATH_H | frozenset(
         "q qd qdd H C hG tau B cg_sincos cg_sincos_libm cg_sincos2 cg_sincos2_libm cg_sin cg_cos cg_table "
-        "cg_store2 CG_INLINE CG_COLD CALCGRAPH_LIBM_TRIG CALCGRAPH_NO_SIMD".split())
+        "cg_store2 cg_w CG_INLINE CG_COLD CG_PART CALCGRAPH_LIBM_TRIG CALCGRAPH_NO_SIMD".split())
+    reserved_prefixes: ClassVar[tuple[str, ...]] = ("cg_", "CG_", "CALCGRAPH_")
     indent: ClassVar[str] = "    "
 
     def function_names(self) -> set[str]:
@@ -274,167 +296,200 @@ class CPrinter(CodePrinter):
         return f"{array}[{index}] = {value};"
 
     # ---------------------------------------------------------------- functions
+    ARGS: ClassVar[dict[str, tuple[str, ...]]] = {
+        "model": ("q", "H", "C", "hG"), "inertia": ("q", "H"), "tau": ("q", "qd", "qdd", "tau"),
+        "closure": ("q", "B")}
+    """The arrays each function takes: the inputs q, qd, qdd (read) and the arrays it fills."""
+    INPUTS: ClassVar[frozenset[str]] = frozenset({"q", "qd", "qdd"})
+
+    def parameters(self, function: str, restrict: bool = False) -> list[str]:
+        r = "restrict " if restrict else ""
+        return [f"const double *{r}{a}" if a in self.INPUTS else f"double *{r}{a}" for a in self.ARGS[function]]
+
     def signature(self, function: str) -> str:
-        args = {"model": "const double *q, double *H, double *C, double *hG",
-                "inertia": "const double *q, double *H",
-                "tau": "const double *q, const double *qd, const double *qdd, double *tau",
-                "closure": "const double *q, double *B"}[function]
-        return f"void {self.name}_{function}({args})"
+        return f"void {self.name}_{function}({', '.join(self.parameters(function))})"
 
     def definition(self, function: str) -> str:
-        return self.signature(function).replace("*", "*restrict ")
+        return f"void {self.name}_{function}({', '.join(self.parameters(function, True))})"
 
-    def function(self, function: str, body: list[str]) -> str:
-        """A function definition; an argument the body never reads is marked unused."""
-        uses = "\n".join(body)
-        unused = [a for a in ("q", "qd", "qdd") if f" *{a}," in self.signature(function) + ","
-                  and f"{a}[" not in uses]
-        lines = [f"(void){a};" for a in unused] + body
-        return "\n".join([self.definition(function), "{", *(self.indent + x for x in lines), "}", ""])
+    PART_SIZE: ClassVar[int] = 64_000
+    """Characters of C per part: a function more than twice this long is split into parts of
+    about this size (:meth:`parts`), so that gcc compiles it in time linear in its size. gcc's
+    register allocation and SLP vectoriser grow faster than the size of a function: one function of
+    the whole model of a 10-joint chain took gcc -O2 minutes and gigabytes. Shorter functions are
+    left whole: gcc's own optimisations across a whole function make it faster to run (the
+    default-pipeline paper robot's NAME_model, 70 KB, took 26 % longer in two parts); measured by
+    benches/bench_compile.py."""
+
+    def __init__(self, graph: CalculatingGraph, name: str | None = None, part_size: int | None = None):
+        super().__init__(graph, name)
+        self.part_size = self.PART_SIZE if part_size is None else part_size
+
+    def function(self, function: str, body: list[Statement]) -> str:
+        """The definition of ``function`` with the statements ``body``, split into parts of about
+        :attr:`part_size` characters if it is more than twice as long (:meth:`parts`)."""
+        body = [st for st in body if st.lines]
+        if self.long(body):
+            return self.parts(function, body)
+        return self._define(self.definition(function), self.ARGS[function], body)
+
+    def long(self, body: list[Statement]) -> bool:
+        """Whether ``body`` is long enough to be split into parts."""
+        return _size(body) > 2 * self.part_size
+
+    def _define(self, head: str, args: tuple[str, ...], body: list[Statement]) -> str:
+        """``head { body }``; an argument no statement reads or fills is marked unused."""
+        used = {a for st in body for a in (*st.arrays, *st.writes)}
+        lines = [f"(void){a};" for a in args if a not in used] + lines_of(body)
+        return "\n".join([head, "{", *(self.indent + x for x in lines), "}", ""])
+
+    def parts(self, function: str, body: list[Statement]) -> str:
+        """``function`` as consecutive parts of at most :attr:`part_size` characters (or one
+        statement, if that is longer), each a static function that gcc must not inline back (``CG_PART``), called in turn. A temporary
+        that a later part reads goes through the caller's array ``cg_w``: stored after the
+        statement that computes it, loaded just before its first use in each part that reads it (a
+        load and a store, no operation)."""
+        chunks: list[list[Statement]] = [[]]
+        size = 0
+        for st in body:
+            if chunks[-1] and size + _size([st]) > self.part_size:
+                chunks.append([])
+                size = 0
+            chunks[-1].append(st)
+            size += _size([st])
+        part_of = {c: k for k, chunk in enumerate(chunks) for st in chunk for c in st.defines}
+        slot: dict[str, int] = {}
+        for k, chunk in enumerate(chunks):
+            for st in chunk:
+                for c in st.reads:
+                    if c not in part_of or part_of[c] > k:
+                        raise GraphError(f"the emitted code reads '{c}' before it computes it")
+                    if part_of[c] < k:
+                        slot.setdefault(c, len(slot))
+        args = self.ARGS[function]
+        params = ", ".join(self.parameters(function, True) + ["double *restrict cg_w"])
+        out = []
+        for k, chunk in enumerate(chunks):
+            stmts, loaded = [], set()
+            for st in chunk:
+                load = [c for c in st.reads if c in slot and part_of[c] < k and c not in loaded]
+                if load:
+                    loaded.update(load)
+                    stmts.append(Statement(tuple(f"const double {self.symbol(c)} = cg_w[{slot[c]}];" for c in load)))
+                stmts.append(st)
+                saved = [c for c in st.defines if c in slot]
+                if saved:
+                    stmts.append(Statement(tuple(f"cg_w[{slot[c]}] = {self.symbol(c)};" for c in saved)))
+            out.append(self._define(f"CG_PART static void cg_{function}_{k + 1}({params})", args, stmts))
+        call = ", ".join([*args, "cg_w"])
+        out.append("\n".join([self.definition(function), "{", f"{self.indent}double cg_w[{max(1, len(slot))}];",
+                              *(f"{self.indent}cg_{function}_{k + 1}({call});" for k in range(len(chunks))),
+                              "}", ""]))
+        return "\n".join(out)
 
     def filler(self, function: str) -> str:
         """``model``, ``inertia`` or ``closure``: the entries of each array two at a time
         (:meth:`stores`), each pair right after the temporaries it needs (:meth:`schedule`)."""
         arrays = self.ARRAYS[function]
-        body = self.body(self.outputs_of(arrays))
+        body = self.statements(self.outputs_of(arrays))
         return self.function(function, self.schedule(body, [s for a in arrays for s in self.stores(a)]))
 
-    def stores(self, array: str) -> list[str]:
+    def stores(self, array: str) -> list[Statement]:
         """The stores of ``array``: ``cg_store2(&C[2*j], a, b)`` for each pair of entries 2j, 2j+1
         (0 for an entry no output holds), and a plain store for an odd last entry."""
-        values = [self.entry(c) for _, c in self.entries(array)]
-        out = [f"cg_store2(&{array}[{i}], {values[i]}, {values[i + 1]});" for i in range(0, len(values) - 1, 2)]
+        codes = [c for _, c in self.entries(array)]
+        values = [self.entry(c) for c in codes]
+
+        def store(i: int, line: str) -> Statement:
+            return Statement((line,), reads=tuple(dict.fromkeys(c for c in codes[i:i + 2] if c is not None)),
+                             writes=(array,))
+
+        out = [store(i, f"cg_store2(&{array}[{i}], {values[i]}, {values[i + 1]});")
+               for i in range(0, len(values) - 1, 2)]
         if len(values) % 2:
-            out.append(self.store(array, len(values) - 1, values[-1]))
+            out.append(store(len(values) - 1, self.store(array, len(values) - 1, values[-1])))
         return out
 
-    _DEFINES = re.compile(r"const double (\w+) = |double (\w+), (\w+);")
-    _WORD = re.compile(r"[A-Za-z_]\w*")
+    def sincos2(self, a: tuple[str, str, str], b: tuple[str, str, str]) -> Statement:
+        """One ``cg_sincos2`` for the (angle, sine, cosine) ``a`` and ``b``."""
+        (xa, sa, ca), (xb, sb, cb) = ([self.symbol(c) for c in t] for t in (a, b))
+        return Statement((f"double {sa}, {ca}, {sb}, {cb};", f"cg_sincos2({xa}, {xb}, &{sa}, &{ca}, &{sb}, &{cb});"),
+                         (a[1], a[2], b[1], b[2]), (a[0], b[0]), trig=True, sincos=(a, b))
+
     PAIR: ClassVar[bool] = True
     """Whether the sines and cosines of two angles come from one ``cg_sincos2`` (two SSE2 lanes)."""
     HOIST: ClassVar[bool] = True
     """Whether the sines and cosines (and the angles they need) go first, before any store: every
     other temporary waits for them, and the stores of constants are done meanwhile."""
 
-    def _blocks(self, body: list[str]) -> tuple[list[list[str]], dict[str, int]]:
-        """The statements of ``body`` as blocks (a temporary, or the two lines of a sincos) and the
-        block that defines each temporary."""
-        blocks: list[list[str]] = []
-        defined: dict[str, int] = {}
-        for line in body:
-            if line.startswith("cg_sincos("):  # second line of "double S, K; cg_sincos(x, &S, &K);"
-                blocks[-1].append(line)
-                continue
-            m = self._DEFINES.match(line)
-            assert m is not None, line
-            for ident in filter(None, m.groups()):
-                defined[ident] = len(blocks)
-            blocks.append([line])
-        return blocks, defined
-
-    def _reads(self, defined: dict[str, int], lines: list[str]) -> list[int]:
-        rhs = " ".join(x.split("=", 1)[1] if x.startswith("const double ") else x for x in lines)
-        return sorted({defined[w] for w in self._WORD.findall(rhs) if w in defined})
-
-    def _pair(self, blocks: list[list[str]], defined: dict[str, int], order: list[int]) -> None:
-        """Merge the sincos blocks two by two, in ``order``, into ``cg_sincos2`` calls (in place:
-        the first block of a pair becomes the call, the second is emptied). Only angles whose
-        temporaries need no sine or cosine are paired (all of them, in practice: an angle is q_i or
-        a sum of angles), so that the merged call can go wherever the first one did."""
-        def trig(b: int) -> bool:
-            return any("cg_sin" in x or "cg_cos" in x for x in blocks[b])
-
-        def free(b: int) -> bool:  # the angle of block b and everything it reads computes no trig
-            stack, seen = [d for d in self._reads(defined, blocks[b]) if d != b], {b}
-            while stack:
-                d = stack.pop()
-                if d in seen:
-                    continue
-                if trig(d):
-                    return False
-                seen.add(d)
-                stack.extend(self._reads(defined, blocks[d]))
-            return True
-
-        call = re.compile(r"cg_sincos\((\w+), &(\w+), &(\w+)\);")
-        pairable = [b for b in order if len(blocks[b]) == 2 and call.fullmatch(blocks[b][1]) and free(b)]
+    def _pair(self, deps: Dependencies, order: list[int]) -> list[Statement]:
+        """The statements with the sincos statements among ``order`` merged two by two, in that
+        order, into ``cg_sincos2`` calls: the first of a pair becomes the call, the second is left
+        empty. Only angles whose temporaries need no sine or cosine are paired (all of them, in
+        practice: an angle is q_i or a sum of angles), so that the merged call can go wherever the
+        first one did."""
+        stmts = list(deps.statements)
+        pairable = [i for i in order if len(stmts[i].sincos) == 1
+                    and not any(stmts[d].trig for d in deps.closure(deps.reads[i]))]
         for a, b in zip(pairable[::2], pairable[1::2]):
-            xa, sa, ca = call.fullmatch(blocks[a][1]).groups()  # type: ignore[union-attr]
-            xb, sb, cb = call.fullmatch(blocks[b][1]).groups()  # type: ignore[union-attr]
-            blocks[a] = [f"double {sa}, {ca}, {sb}, {cb};", f"cg_sincos2({xa}, {xb}, &{sa}, &{ca}, &{sb}, &{cb});"]
-            blocks[b] = []
-            for ident in (sb, cb):
-                defined[ident] = a
+            stmts[a] = self.sincos2(stmts[a].sincos[0], stmts[b].sincos[0])
+            stmts[b] = Statement(())
+        return stmts
 
-    def schedule(self, body: list[str], stores: list[str]) -> list[str]:
+    def schedule(self, body: list[Statement], stores: list[Statement]) -> list[Statement]:
         """The statements of ``body`` and ``stores`` in the order the stores come, each statement
         just before the first one that reads it (depth first): the same statements, so the same
         operations, but few live temporaries, so that gcc keeps them in registers instead of
         spilling them (the level order of ``body`` keeps every temporary of a level alive until
         the end). The sines and cosines go first (:attr:`HOIST`), then the stores of constants,
-        while they are computed. The sincos calls are paired into ``cg_sincos2`` in the order
-        they come (:attr:`PAIR`), and the statements ordered again."""
-        blocks, defined = self._blocks(body)
-        order = self._order(blocks, defined, stores)
+        while they are computed. The sincos statements are paired into ``cg_sincos2`` in the
+        order they come (:attr:`PAIR`), and the statements ordered again."""
+        deps = Dependencies(body)
+        order = self._order(deps, stores)
         if self.PAIR:
-            self._pair(blocks, defined, [b for b in order if isinstance(b, int) and len(blocks[b]) == 2
-                                         and blocks[b][1].startswith("cg_sincos(")])
-            order = self._order(blocks, defined, stores)
-        return [x for b in order for x in ([b] if isinstance(b, str) else blocks[b])]
+            deps = Dependencies(self._pair(deps, [i for i in order if i >= 0]))
+            order = self._order(deps, stores)
+        return [stores[-1 - i] if i < 0 else deps.statements[i] for i in order]
 
-    def _order(self, blocks: list[list[str]], defined: dict[str, int], stores: list[str]) -> list[int | str]:
-        """The depth-first order of :meth:`schedule`: block indices and the stores themselves."""
-        memo: dict[int, bool] = {}
-
-        def varies(b: int) -> bool:  # whether block b reads q, qd or qdd, maybe through other blocks
-            if b not in memo:
-                memo[b] = (any(f"{a}[" in x for a in ("q", "qd", "qdd") for x in blocks[b])
-                           or any(varies(d) for d in self._reads(defined, blocks[b])))
-            return memo[b]
-
-        for b in range(len(blocks)):  # in body order: no deep recursion
-            varies(b)
+    def _order(self, deps: Dependencies, stores: list[Statement]) -> list[int]:
+        """The depth-first order of :meth:`schedule`: indices of ``deps.statements``, and of the
+        stores as -1 - their index."""
+        store_reads = [deps.indices(st.reads) for st in stores]
+        varies = deps.varies()
         done: set[int] = set()
-        out: list[int | str] = []
-
-        def emit(b: int) -> None:
-            stack = [(b, False)]
-            while stack:
-                b, ready = stack.pop()
-                if ready:
-                    out.append(b)
-                elif b not in done:
-                    done.add(b)
-                    stack.append((b, True))
-                    stack.extend((d, False) for d in reversed(self._reads(defined, blocks[b])) if d not in done)
-
-        first = [st for st in stores if not any(varies(d) for d in self._reads(defined, [st]))]
-        rest = [st for st in stores if any(varies(d) for d in self._reads(defined, [st]))]
+        out: list[int] = []
         if self.HOIST:
-            for b, lines in enumerate(blocks):
-                if any("cg_sin" in x or "cg_cos" in x for x in lines):
-                    emit(b)
-        for st in first + rest:  # constants first
-            for d in self._reads(defined, [st]):
-                emit(d)
-            out.append(st)
-        for b in range(len(blocks)):  # (none: every temporary of body is read by a store)
-            emit(b)
+            for i, st in enumerate(deps.statements):
+                if st.trig:
+                    deps.post_order(i, done, out)
+        first = [j for j, r in enumerate(store_reads) if not any(varies[d] for d in r)]
+        rest = [j for j, r in enumerate(store_reads) if any(varies[d] for d in r)]
+        for j in first + rest:  # constants first
+            for d in store_reads[j]:
+                deps.post_order(d, done, out)
+            out.append(-1 - j)
+        for i in range(len(deps.statements)):  # (none: every temporary of body is read by a store)
+            deps.post_order(i, done, out)
         return out
 
     def tau(self) -> str:
-        """``NAME_tau``: P = H q̈ + q̇ᵀ C q̇ + h^G from the output temporaries (eq. (1))."""
+        """``NAME_tau``: P = H q̈ + q̇ᵀ C q̇ + h^G from the output temporaries (eq. (1)). In level
+        order, but for the sincos, paired and first; a function long enough to be split into parts
+        is ordered depth first from P instead (:meth:`schedule`), so that few temporaries cross
+        from one part to the next."""
         body, forces = self.forces()
-        if self.PAIR:  # the level order, but the sincos two by two
-            blocks, defined = self._blocks(body)
-            self._pair(blocks, defined, [b for b, x in enumerate(blocks) if x[-1].startswith("cg_sincos(")])
-            body = [x for b in self._order(blocks, defined, []) for x in blocks[b]]  # type: ignore[index]
-        body += [self.store("tau", i, p) for i, p in enumerate(forces)]
-        return self.function("tau", body)
+        stores = [Statement((self.store("tau", i, p),), reads=tuple(dict.fromkeys(
+            f for a in self.force_terms(i) for f, _ in a.factors)), writes=("tau",)) for i, p in enumerate(forces)]
+        if self.long(body + stores):
+            return self.function("tau", self.schedule(body, stores))
+        if self.PAIR:
+            deps = Dependencies(body)
+            deps = Dependencies(self._pair(deps, [i for i, st in enumerate(body) if len(st.sincos) == 1]))
+            body = [deps.statements[i] for i in self._order(deps, [])]
+        return self.function("tau", body + stores)
 
     def header(self) -> str:
-        lines = [f"/* {self.name}.h: the closed-form dynamic model of {display_name(self.graph)}, "
-                 "generated by calcgraph.",
+        lines = [f"/* {self.name}.h: the closed-form dynamic model, {origin(self.graph)}.",
                  " * P = H q'' + q'^T C q' + h^G" + (" + B Sigma" if self.layout.B else "")
                  + "; arrays are row-major, 0-based: H[i*n+k], C[(i*n+k)*n+l] = C^(i+1)_(k+1)(l+1)"
                  + (", hG[i], B[i*6+j]. */" if self.layout.B else ", hG[i]. */"),
@@ -448,7 +503,7 @@ class CPrinter(CodePrinter):
     def source(self) -> str:
         funcs = [self.tau() if f == "tau" else self.filler(f) for f in self.functions()]
         code = "\n".join(funcs)
-        helpers = [_PREAMBLE]
+        helpers = [_PREAMBLE] + ([_PART] if "CG_PART static" in code else [])
         if "cg_store2" in code:
             helpers.append(_STORE2)
         if "cg_sin" in code or "cg_cos" in code:
@@ -460,8 +515,7 @@ class CPrinter(CodePrinter):
             if "cg_cos(" in code:
                 helpers.append(_SINGLE.format(f="cos", v="c"))
         cost = count(self.graph, needed(self.graph, self.outputs_of(self.ARRAYS["model"])))
-        head = [f"/* {self.name}.c: generated by calcgraph from the calculating graph of "
-                f"{display_name(self.graph)}.",
+        head = [f"/* {self.name}.c: the closed-form dynamic model, {origin(self.graph)}.",
                 f" * {self.name}_model costs {cost} (as compiler.counting counts); "
                 "-DCALCGRAPH_LIBM_TRIG takes sin and cos from libm. */",
                 f'#include "{self.name}.h"', "", "#include <float.h>", "#include <math.h>",

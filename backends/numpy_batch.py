@@ -22,6 +22,7 @@ from calcgraph.compiler.graph import CalculatingGraph
 
 from ._sincos import LIMIT, sincos_constants
 from .c import TABLE
+from ._code import lines_of
 from .python import PythonPrinter
 
 CHUNK = 8192
@@ -52,6 +53,10 @@ class NumpyPrinter(PythonPrinter):
     def __init__(self, graph: CalculatingGraph, name: str | None = None, chunk: int = CHUNK):
         super().__init__(graph, name)
         self.chunk = chunk
+
+    def checks(self, function: str) -> list[str]:
+        """None here: ``_columns`` checks the shape of each argument."""
+        return []
 
     def coordinate(self, array: str, index: int) -> str:
         """q is read in place, a strided column of the block (it feeds few operations: cheaper
@@ -120,7 +125,8 @@ class NumpyPrinter(PythonPrinter):
         return self.function(function, lines)
 
     def tau(self) -> str:
-        body, forces = self.forces()
+        statements, forces = self.forces()
+        body = lines_of(statements)
         body += [f"_tau[{i}, _s:_e] = {p}" for i, p in enumerate(forces)]
         lines = self.loop([("q", "Q"), ("qd", "Qd"), ("qdd", "Qdd")], ["tau"], body)
         lines.append("return _tau.T")

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from calcgraph.backends._code import module_name
+from calcgraph.backends._code import Dependencies, Statement, lines_of, module_name
 from calcgraph.backends.base import needed
 from calcgraph.backends.c import _PREAMBLE, TABLE, CPrinter, _trig2_helper, _trig_helper, emit_c
 from calcgraph.backends.numpy_batch import NumpyPrinter, emit_numpy
@@ -131,10 +131,16 @@ _C_TOKEN = re.compile(r"\s*(\d+\.\d*(?:[eE][+-]?\d+)?|\d+(?:[eE][+-]?\d+)?|[A-Za
 
 
 def c_function(source: str, name: str) -> list[str]:
-    """The statements of the C function ``name``."""
+    """The statements of the C function ``name``; for a function split into parts, those of its
+    parts in turn, without the loads and stores of the temporaries that cross parts."""
     start = source.index(f"void {name}(")
     body = source[source.index("{", start) + 1:source.index("\n}", start)]
-    return [s.strip() for s in body.split(";") if s.strip()]
+    statements = [s.strip() for s in body.split(";") if s.strip()]
+    parts = [re.fullmatch(r"(cg_\w+_\d+)\(.*\)", s) for s in statements[1:]]
+    if not statements[0].startswith("double cg_w[") or not all(parts):
+        return statements
+    return [s for m in parts for s in c_function(source, m.group(1))  # type: ignore[union-attr]
+            if not re.fullmatch(r"(const double \w+ = )?cg_w\[\d+\]( = \w+)?", s)]
 
 
 def c_operators(statements: list[str]) -> OpCount:
@@ -228,8 +234,8 @@ void toy_arm_model(const double *restrict q, double *restrict H, double *restric
 def test_c_odd_array_ends_with_a_plain_store():
     """An array of odd size (H of one joint): its last entry is a plain store."""
     g = parse_graph("q_1 = coordinate(1)\nK = cos(q_1)\nH_1_1 = 2*K\nhG_1 = K\noutputs H_1_1, hG_1\n")
-    assert CPrinter(g).stores("H") == ["H[0] = H_1_1;"]
-    assert CPrinter(g).stores("C") == ["C[0] = 0.0;"]
+    assert lines_of(CPrinter(g).stores("H")) == ["H[0] = H_1_1;"]
+    assert lines_of(CPrinter(g).stores("C")) == ["C[0] = 0.0;"]
 
 
 def test_c_tau_printout():
@@ -263,6 +269,8 @@ def test_python_printout():
     assert PythonPrinter(toy()).filler("model") == '''\
 def model(q):
     """H (n, n), C (n, n, n) with C[i, k, l] = C^i_kl, and h^G (n,) at the configuration q."""
+    if len(q) != DOF:
+        raise ValueError(f"q has {len(q)} values; the model has {DOF} coordinates")
     H_2_2 = 0.0
     m = 2.5
     q_1 = float(q[0])
@@ -776,3 +784,114 @@ def test_constants_keep_full_precision():
     g.name = "p"
     text = emit_c(g)["p.c"]
     assert repr(float(Fraction(1, 3))) in text and repr(float(Fraction(2, 7))) in text
+
+
+# ------------------------------------------------------------------------------------ scheduling on the IR
+def test_scheduler_orders_statements_by_what_they_define_and_read():
+    """The C scheduler works from what each statement defines and reads, never from its text:
+    statements whose lines are not C at all are ordered depth first from the stores, a constant
+    store first, each statement just before the first that reads it."""
+    p = CPrinter(toy())
+    body = [Statement(("<a>",), ("a",), arrays=("q",)), Statement(("<b>",), ("b",), ("a",)),
+            Statement(("<k>",), ("k",)), Statement(("<c>",), ("c",), ("a", "b"))]
+    stores = [Statement(("<store c>",), reads=("c",)), Statement(("<store k>",), reads=("k",))]
+    assert lines_of(p.schedule(body, stores)) == ["<k>", "<store k>", "<a>", "<b>", "<c>", "<store c>"]
+
+
+def test_scheduler_refuses_what_it_cannot_order():
+    """A statement that reads a code no statement computes, or two statements computing one code,
+    is a calcgraph error (not an assert)."""
+    with pytest.raises(GraphError, match="reads 'b', which no statement computes"):
+        Dependencies([Statement(("x",), ("a",), ("b",))])
+    with pytest.raises(GraphError, match="'a' is computed by two statements"):
+        Dependencies([Statement(("x",), ("a",)), Statement(("y",), ("a",))])
+    with pytest.raises(GraphError, match="reads 'zz'"):
+        CPrinter(toy()).schedule([Statement(("x",), ("a",))], [Statement(("s",), reads=("zz",))])
+
+
+@pytest.fixture(scope="module")
+def split(tmp_path_factory):
+    """A random tree after zero-one, printed whole and in parts of 3000 characters, both compiled."""
+    graph = build(random_mechanism(5, 4, tree=True, prismatic=0.3), "zero-one").graph
+    where = tmp_path_factory.mktemp("split")
+    whole, parts = CPrinter(graph, "split"), CPrinter(graph, "split", part_size=3000)
+    files = {"whole": {"split.h": whole.header(), "split.c": whole.source()},
+             "parts": {"split.h": parts.header(), "split.c": parts.source()}}
+    return {"graph": graph, "files": files,
+            "c": {k: CModel(compile_c(f, where / k), "split", 4) for k, f in files.items()}}
+
+
+def test_long_functions_are_split_into_parts_of_bounded_size(split):
+    """Each function of the long model is split into parts of at most 3000 characters (or one
+    statement) that gcc must not inline back; the whole model is one function each."""
+    source = split["files"]["parts"]["split.c"]
+    assert "CG_PART static" not in split["files"]["whole"]["split.c"]
+    for function in ("model", "inertia", "tau"):
+        parts = re.findall(rf"^CG_PART static void (cg_{function}_\d+)\(", source, re.M)
+        assert len(parts) >= 3, function
+        calls = re.findall(rf"^    (cg_{function}_\d+)\(q, ", source, re.M)
+        assert calls == parts
+        for part in parts:
+            start = source.index(f"void {part}(")
+            body = source[source.index("{", start) + 1:source.index("\n}", start)].splitlines()
+            longest = max(len(x) for x in body)
+            kept = [x for x in body if "cg_w[" not in x and not x.strip().startswith("(void)")]
+            assert sum(len(x) - 3 for x in kept) <= 3000 + longest, part
+    assert '__attribute__((noinline, optimize("no-tree-slp-vectorize")))' in source
+
+
+def test_parts_compute_what_the_whole_does(split):
+    """The parts perform the same operations as the whole functions, the graph's count, and give
+    the same numbers to the bit; both agree with the evaluator."""
+    g = split["graph"]
+    source = split["files"]["parts"]["split.c"]
+    assert c_operators(c_function(source, "split_model")) == count(g)
+    assert c_operators(c_function(source, "split_inertia")) == count(g, needed(g, g.match(["H_*"])))
+    Q, Qd, Qdd = _samples(4, 10, 11)
+    ref = model_arrays(g, Q)
+    whole, parts = split["c"]["whole"], split["c"]["parts"]
+    for t, (q, qd, qdd) in enumerate(zip(Q, Qd, Qdd)):
+        for a, b, k in zip(parts.model(q), whole.model(q), ("H", "C", "hG")):
+            assert np.array_equal(a, b), k
+            compare(a, ref[k][t], 1e-10, k)
+        assert np.array_equal(parts.inertia(q), whole.inertia(q))
+        expected = ref["H"][t] @ qdd + np.einsum("ikl,k,l->i", ref["C"][t], qd, qd) + ref["hG"][t]
+        compare(parts.tau(q, qd, qdd), expected, 1e-9, "tau")
+
+
+def test_fast_math_is_refused_with_the_reason(tmp_path):
+    """-ffast-math and -Ofast would optimise cg_sincos's range reduction away (wrong sines and
+    cosines, silently): the C refuses to compile under them, saying why and what to do instead;
+    with -DCALCGRAPH_LIBM_TRIG (sin and cos from libm) it compiles under -ffast-math and agrees
+    with the evaluator."""
+    g = parse_graph(ANGLES)
+    g.name = "fast"
+    files = emit_c(g)
+    for name, text in files.items():
+        (tmp_path / name).write_text(text)
+    for flags in (["-O2", "-ffast-math"], ["-Ofast"]):
+        r = subprocess.run([*GCC, *flags, "-c", str(tmp_path / "fast.c"), "-o", str(tmp_path / "fast.o")],
+                           capture_output=True, text=True)
+        assert r.returncode != 0 and "#error" in r.stderr, flags
+        assert "-ffast-math" in r.stderr and "-DCALCGRAPH_LIBM_TRIG" in r.stderr
+    cm = CModel(compile_c(files, tmp_path / "libm", "-DCALCGRAPH_LIBM_TRIG", "-ffast-math"), "fast", 3)
+    Q = np.random.default_rng(5).uniform(-np.pi, np.pi, (20, 3))
+    ref = model_arrays(g, Q)
+    for t, q in enumerate(Q):
+        for k, v in zip(("H", "C", "hG"), cm.model(q)):
+            compare(v, ref[k][t], 1e-9, f"fast-math {k}")
+
+
+def test_python_target_refuses_arguments_of_the_wrong_length(tmp_path):
+    """model(q) of the plain-Python target takes exactly n values; so do tau's q, qd and qdd."""
+    g = parse_graph(ANGLES)
+    g.name = "length"
+    py = import_target(emit_python(g), tmp_path)
+    for q in ([0.1] * 2, [0.1] * 4, []):
+        with pytest.raises(ValueError, match=f"q has {len(q)} values; the model has 3 coordinates"):
+            py.model(q)
+        with pytest.raises(ValueError, match=f"q has {len(q)} values"):
+            py.inertia(q)
+    with pytest.raises(ValueError, match="qdd has 2 values"):
+        py.tau([0.1] * 3, [0.2] * 3, [0.3] * 2)
+    assert py.tau([0.1] * 3, [0.2] * 3, [0.3] * 3).shape == (3,)

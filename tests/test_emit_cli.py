@@ -109,3 +109,66 @@ def test_console_script(paper_path, tmp_path):
     r = subprocess.run([sys.executable, "-m", "calcgraph", "emit", str(paper_path), "--target", "c",
                         "-o", str(tmp_path / "missing")], capture_output=True, text=True)
     assert r.returncode == 2 and "Traceback" not in r.stderr and "does not exist" in r.stderr
+
+
+ONE_JOINT = """name = {name!r}
+[[joint]]
+name = "j1"
+type = "revolute"
+parent = "base"
+axis = [0, 0, 1]
+from_parent = [0, 0, 0]
+to_joint = [0.1, 0, 0]
+mass = 1.5
+inertia = [0.01, 0.02, 0.025]
+"""
+
+
+@pytest.mark.parametrize("first, second", [("a b", "a-b"), ("a-b", "a_b"), ("a_b", "a b")])
+def test_names_that_share_a_name_do_not_overwrite_each_other(tmp_path, capsys, first, second):
+    """``a b``, ``a-b`` and ``a_b`` all give the files a_b.*: the second mechanism's emit into the
+    same directory is refused (exit 2, naming the file and both mechanisms) and leaves the first's
+    files as they were; the same mechanism again replaces its own files."""
+    out = tmp_path / "out"
+    out.mkdir()
+    for name in (first, second):
+        (tmp_path / f"{name}.toml").write_text(ONE_JOINT.format(name=name))
+    targets = ["--target", "c", "--target", "python", "--target", "text"]
+    assert main(["emit", str(tmp_path / f"{first}.toml"), *targets, "-o", str(out)]) == 0
+    before = {p.name: p.read_text() for p in out.iterdir()}
+    assert sorted(before) == ["a_b.c", "a_b.h", "a_b.py", "a_b.txt"]
+    capsys.readouterr()
+    assert main(["emit", str(tmp_path / f"{second}.toml"), *targets, "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "a_b." in err and f"mechanism '{first}'" in err and f"'{second}'" in err and "not replaced" in err
+    assert {p.name: p.read_text() for p in out.iterdir()} == before
+    assert main(["emit", str(tmp_path / f"{first}.toml"), *targets, "-o", str(out)]) == 0
+    assert {p.name: p.read_text() for p in out.iterdir()} == before
+
+
+def test_a_file_calcgraph_did_not_write_is_not_replaced(tmp_path, capsys):
+    """A file of the user's that has the name an emitted file would take is left alone (exit 2)."""
+    (tmp_path / "m.toml").write_text(ONE_JOINT.format(name="arm"))
+    (tmp_path / "arm.py").write_text("# my own arm.py\n")
+    assert main(["emit", str(tmp_path / "m.toml"), "--target", "c", "--target", "python",
+                 "-o", str(tmp_path)]) == 2
+    assert "arm.py" in capsys.readouterr().err
+    assert (tmp_path / "arm.py").read_text() == "# my own arm.py\n"
+    assert not (tmp_path / "arm.c").exists()
+
+
+def test_every_emitted_file_names_its_mechanism_exactly(tmp_path):
+    """The first line of each file names the mechanism, with the characters a comment or a
+    docstring cannot hold written as %XX, so that distinct names are told apart."""
+    from calcgraph.backends._code import read_origin
+    from calcgraph.compiler.textio import parse_graph
+    from calcgraph.emit import emit_files
+
+    seen = set()
+    for name in ("a b", "a-b", "a_b", "a*/b", 'a"b', "a%2Fb", "a/b", "ä\nb"):
+        g = parse_graph("q_1 = coordinate(1)\nK = cos(q_1)\nH_1_1 = 2*K\nhG_1 = K\noutputs H_1_1, hG_1\n")
+        g.name = name
+        origins = {read_origin(text) for text in emit_files(g, ["c", "python", "numpy", "text"]).values()}
+        assert len(origins) == 1 and None not in origins, name
+        seen |= origins
+    assert len(seen) == 8
