@@ -22,6 +22,7 @@ from calcgraph.compiler.errors import InputError
 from calcgraph.compiler.graph import CalculatingGraph
 
 from .api import build
+from .budget_options import add_budget_options, budget_of
 from .io import atomic_write_many
 
 
@@ -85,7 +86,7 @@ def cmd_emit(args: argparse.Namespace) -> int:
         raise InputError("the output directory does not exist", file=str(out))
     if not out.is_dir():
         raise InputError("is not a directory", file=str(out))
-    result = build(args.mechanism, args.pipeline)
+    result = build(args.mechanism, args.pipeline, budget=budget_of(args))
     for path in write_targets(result.graph, args.target, out):
         print(path)
     return 0
@@ -101,5 +102,6 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
                    help="c (NAME.h, NAME.c), python (NAME.py), numpy (NAME_batch.py) or text "
                    "(NAME.txt); repeat for several")
     p.add_argument("-o", "--output", required=True, metavar="DIR", help="an existing directory")
+    add_budget_options(p)
     p.set_defaults(func=cmd_emit)
     return p
