@@ -23,7 +23,7 @@ import attrs
 
 from calcgraph.compiler.errors import GraphError
 from calcgraph.compiler.evaluate import parse_output
-from calcgraph.compiler.graph import Addend, CalculatingGraph
+from calcgraph.compiler.graph import Addend, CalculatingGraph, reachable
 
 from .base import Printer, Step, program
 
@@ -213,14 +213,7 @@ class Dependencies:
 
     def closure(self, indices: Iterable[int]) -> set[int]:
         """``indices`` and every statement they read, directly or not."""
-        seen: set[int] = set()
-        stack = list(indices)
-        while stack:
-            i = stack.pop()
-            if i not in seen:
-                seen.add(i)
-                stack.extend(self.reads[i])
-        return seen
+        return reachable(indices, self.reads.__getitem__)
 
 
 class CodePrinter(Printer):

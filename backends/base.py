@@ -48,15 +48,9 @@ def analytic_addends(poly: object) -> tuple[Addend, ...]:
 
 
 def needed(graph: CalculatingGraph, outputs: Iterable[str]) -> set[str]:
-    """Every variable that the variables ``outputs`` need in the model as it stands."""
-    seen: set[str] = set()
-    stack = list(outputs)
-    while stack:
-        code = stack.pop()
-        if code not in seen:
-            seen.add(code)
-            stack.extend(graph.dependencies(code) - seen)
-    return seen
+    """Every variable that the variables ``outputs`` need in the model as it stands
+    (:meth:`CalculatingGraph.needs`)."""
+    return graph.needs(outputs)
 
 
 def program(graph: CalculatingGraph, outputs: Iterable[str] | None = None) -> list[Step]:

@@ -23,7 +23,7 @@ from __future__ import annotations
 import enum
 import fnmatch
 from fractions import Fraction
-from typing import Iterable, Iterator, Mapping, Sequence
+from typing import Callable, Hashable, Iterable, Iterator, Mapping, Sequence, TypeVar
 
 import attrs
 import networkx as nx
@@ -32,6 +32,21 @@ from .errors import GraphError
 
 ARG = "arg"
 """The edge key of the connection from an angle to its sine or cosine."""
+
+T = TypeVar("T", bound=Hashable)
+
+
+def reachable(start: Iterable[T], successors: Callable[[T], Iterable[T]]) -> set[T]:
+    """``start`` and everything reached from it through ``successors``, directly or not: the one
+    depth-first walk behind :meth:`CalculatingGraph.needs` (and the backends' statement order)."""
+    seen: set[T] = set()
+    stack = list(start)
+    while stack:
+        x = stack.pop()
+        if x not in seen:
+            seen.add(x)
+            stack.extend(y for y in successors(x) if y not in seen)
+    return seen
 
 
 class VarType(enum.IntEnum):
@@ -300,17 +315,16 @@ class CalculatingGraph:
         self._levels_ok = False
 
     # ------------------------------------------------------------------ traversal
+    def needs(self, codes: Iterable[str], through: Callable[[str], bool] | None = None) -> set[str]:
+        """``codes`` and every variable they are computed from in the model as it stands, directly
+        or not; with ``through``, only the variables it accepts are followed (and included)."""
+        if through is None:
+            return reachable(codes, self.dependencies)
+        return reachable(codes, lambda c: (d for d in self.dependencies(c) if through(d)))
+
     def live(self) -> set[str]:
         """Every variable the outputs need in the model as it stands."""
-        seen: set[str] = set()
-        stack = [c for c in self.outputs]
-        while stack:
-            c = stack.pop()
-            if c in seen:
-                continue
-            seen.add(c)
-            stack.extend(self.dependencies(c) - seen)
-        return seen
+        return self.needs(self.outputs)
 
     def prune(self) -> list[str]:
         """Drop every variable that no output needs (keeping all inputs). A variable defined by

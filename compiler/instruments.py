@@ -39,14 +39,7 @@ def subgraph_count(graph: CalculatingGraph) -> OpCount | None:
     """The cost of the selected starting set and everything it needs, or None."""
     if graph.selection is None:
         return None
-    need: set[str] = set()
-    stack = list(graph.selection.starting_set)
-    while stack:
-        c = stack.pop()
-        if c not in need:
-            need.add(c)
-            stack.extend(graph.dependencies(c) - need)
-    return count(graph, need)
+    return count(graph, graph.needs(graph.selection.starting_set))
 
 
 class StageReport:

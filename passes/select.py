@@ -20,17 +20,7 @@ from calcgraph.compiler.pipeline import Pass, PassResult
 
 def subgraph_of(graph: CalculatingGraph, starting_set: list[str]) -> set[str]:
     """The starting set plus every computed (type-3) quantity needed to compute it."""
-    members: set[str] = set()
-    stack = list(starting_set)
-    while stack:
-        code = stack.pop()
-        if code in members:
-            continue
-        members.add(code)
-        for dep in graph.dependencies(code):
-            if graph[dep].type == VarType.FORMULA and dep not in members:
-                stack.append(dep)
-    return members
+    return graph.needs(starting_set, through=lambda c: graph[c].type == VarType.FORMULA)
 
 
 def violations(graph: CalculatingGraph, starting_set: list[str], members: set[str]

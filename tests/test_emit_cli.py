@@ -111,17 +111,11 @@ def test_console_script(paper_path, tmp_path):
     assert r.returncode == 2 and "Traceback" not in r.stderr and "does not exist" in r.stderr
 
 
-ONE_JOINT = """name = {name!r}
-[[joint]]
-name = "j1"
-type = "revolute"
-parent = "base"
-axis = [0, 0, 1]
-from_parent = [0, 0, 0]
-to_joint = [0.1, 0, 0]
-mass = 1.5
-inertia = [0.01, 0.02, 0.025]
-"""
+def mechanism_named(name: str) -> str:
+    """test_mechanism's two-joint mechanism file under another name."""
+    from test_mechanism import GOOD
+
+    return GOOD.replace('name = "two"', f"name = {name!r}")
 
 
 @pytest.mark.parametrize("first, second", [("a b", "a-b"), ("a-b", "a_b"), ("a_b", "a b")])
@@ -132,7 +126,7 @@ def test_names_that_share_a_name_do_not_overwrite_each_other(tmp_path, capsys, f
     out = tmp_path / "out"
     out.mkdir()
     for name in (first, second):
-        (tmp_path / f"{name}.toml").write_text(ONE_JOINT.format(name=name))
+        (tmp_path / f"{name}.toml").write_text(mechanism_named(name))
     targets = ["--target", "c", "--target", "python", "--target", "text"]
     assert main(["emit", str(tmp_path / f"{first}.toml"), *targets, "-o", str(out)]) == 0
     before = {p.name: p.read_text() for p in out.iterdir()}
@@ -148,7 +142,7 @@ def test_names_that_share_a_name_do_not_overwrite_each_other(tmp_path, capsys, f
 
 def test_a_file_calcgraph_did_not_write_is_not_replaced(tmp_path, capsys):
     """A file of the user's that has the name an emitted file would take is left alone (exit 2)."""
-    (tmp_path / "m.toml").write_text(ONE_JOINT.format(name="arm"))
+    (tmp_path / "m.toml").write_text(mechanism_named("arm"))
     (tmp_path / "arm.py").write_text("# my own arm.py\n")
     assert main(["emit", str(tmp_path / "m.toml"), "--target", "c", "--target", "python",
                  "-o", str(tmp_path)]) == 2

@@ -110,3 +110,18 @@ def test_store_round_trips_random_graphs_with_symbols(tmp_path_factory, g):
     back.verify()
     assert dump_graph(back) == dump_graph(g)
     assert_same_outputs(outputs_at(g), outputs_at(back))
+
+
+def test_needs_is_the_one_walk():
+    """CalculatingGraph.needs: the codes and all they are computed from; ``through`` follows only
+    the variables it accepts (as select's subgraph follows only computed quantities); live() is
+    what the outputs need."""
+    from calcgraph.compiler.graph import VarType
+    from calcgraph.compiler.textio import parse_graph
+
+    g = parse_graph("q_1 = coordinate(1)\nS = sin(q_1)\nm = parameter(2)\nA = m*S\nB = A*A + S\n"
+                    "C = 3*q_1\nH_1_1 = B + 1\nhG_1 = C\noutputs H_1_1, hG_1\n")
+    assert g.needs(["B"]) == {"B", "A", "S", "m", "q_1"}
+    assert g.needs(["H_1_1"], through=lambda c: g[c].type == VarType.FORMULA) == {"H_1_1", "B", "A"}
+    assert g.live() == g.needs(["H_1_1", "hG_1"]) == {"H_1_1", "hG_1", "B", "A", "S", "m", "q_1", "C"}
+    assert g.needs([]) == set()
