@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 import sqlite3
 import sys
 import warnings
@@ -235,9 +236,33 @@ def _warn(message, category, filename, lineno, file=None, line=None) -> None:
         sys.stderr.write(warnings.formatwarning(message, category, filename, lineno, line))
 
 
+VECTOR_OPTIONS = ("--q", "--qd", "--qdd", "--sigma")
+"""Options whose value is a list of numbers, which may start with a minus sign."""
+_NEGATIVE = re.compile(r"-(\d|\.\d|inf|nan)", re.I)
+
+
+def join_negative_values(argv: Sequence[str]) -> list[str]:
+    """``--q -0.1,0,...`` as ``--q=-0.1,0,...``: argparse takes a value that starts with ``-``
+    (and is not one plain negative number) for an option, and refuses ``--q`` without its value."""
+    out: list[str] = []
+    args = list(argv)
+    i = 0
+    while i < len(args):
+        if args[i] in VECTOR_OPTIONS and i + 1 < len(args) and _NEGATIVE.match(args[i + 1]):
+            out.append(f"{args[i]}={args[i + 1]}")
+            i += 2
+            continue
+        if args[i] == "--":
+            out += args[i:]
+            break
+        out.append(args[i])
+        i += 1
+    return out
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = make_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(join_negative_values(sys.argv[1:] if argv is None else argv))
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("error" if getattr(args, "strict", False) else "always", InputWarning)

@@ -184,13 +184,13 @@ def _coerce(value: Any, hint: Any, pname: str, key: str, where: str) -> Any:
         if isinstance(value, str):
             return value
         raise bad("a string")
-    args = typing.get_args(hint)
-    if args and set(args) >= {str}:  # Literal or Union including str
-        if typing.get_origin(hint) is typing.Literal:
-            if value in args:
-                return value
-            raise bad("one of " + ", ".join(map(str, args)))
-    return value
+    if typing.get_origin(hint) is typing.Literal:
+        choices = typing.get_args(hint)
+        if any(value == c and type(value) is type(c) for c in choices):
+            return value
+        raise bad("one of " + ", ".join(map(_print_value, choices)))
+    raise TypeError(f"option '{key}' of pass '{pname}' has the type {hint!r}, which a pipeline cannot "
+                    "give: options are bool, int, float, str or a Literal of them")
 
 
 # ------------------------------------------------------------------------------------------------
@@ -200,7 +200,8 @@ def _coerce(value: Any, hint: Any, pname: str, key: str, where: str) -> Any:
 @attrs.frozen
 class Group:
     """Passes run again and again: ``repeat{times=N}(...)`` N times, or ``fixpoint{max=N}(...)``
-    until no pass in the group changes anything (at most N rounds)."""
+    until a round no longer lowers the count (mult + add + sin + cos) of the model, or changes
+    nothing (at most N rounds)."""
 
     kind: str
     count: int
@@ -484,12 +485,19 @@ class PassManager:
                 self._skipped.append(str(it))
                 continue
             if isinstance(it, Group):
-                rounds = it.count
-                for _ in range(rounds):
+                before = _cost(graph)
+                for rounds in range(1, it.count + 1):
                     c = self._run_items(it.items, graph)
                     changed |= c
-                    if (it.kind == "fixpoint" and not c) or (self.meter is not None and self.meter.spent):
+                    if self.meter is not None and self.meter.spent:
                         break
+                    if it.kind == "fixpoint":
+                        now = _cost(graph)
+                        if not c or now >= before:
+                            self._note(f"{it}: {rounds} round{'s' * (rounds > 1)}, the count "
+                                       f"{'no longer changed' if not c else 'stopped falling'}")
+                            break
+                        before = now
             else:
                 changed |= self.run_pass(it, graph).any
         return changed

@@ -34,6 +34,15 @@ def formula_key(addends: tuple[Addend, ...]) -> tuple[Key, Fraction]:
     return tuple((m, c / lead) for m, c in terms), lead
 
 
+def _copy_of(addends: tuple[Addend, ...]) -> tuple[int, str] | None:
+    """(±1, X) if the formula is ±X, else None."""
+    if len(addends) == 1 and addends[0].coef in (1, -1) and len(addends[0].factors) == 1:
+        (x, e), = addends[0].factors
+        if e == 1:
+            return int(addends[0].coef), x
+    return None
+
+
 @attrs.frozen
 class Cse(Pass):
     """Compute identical expressions once (up to sign, and up to a constant factor with
@@ -80,11 +89,16 @@ class Cse(Pass):
         return changed
 
     def _formulas(self, graph: CalculatingGraph) -> int:
-        """Value numbering: a formula identical to an earlier one (up to sign) becomes a copy."""
-        rep: dict[str, tuple[int, str]] = {}
+        """Value numbering: a formula identical to an earlier one (up to sign) becomes a copy of
+        it, and every use of a copy uses what it copies instead, so that no copy of a copy is left
+        and a second run changes nothing. Outputs and the starting set keep their names (as copies
+        where they are); the uses of a quantity of the starting set stay, as the rest of the graph
+        refers to it by code."""
+        rep: dict[str, tuple[int, str]] = {}  # a copy -> (sign, the quantity it copies: no copy)
         kept: dict[Key, tuple[str, Fraction]] = {}
         changed = 0
-        keep = set(graph.outputs) | set(graph.selection.starting_set if graph.selection else ())
+        start = set(graph.selection.starting_set) if graph.selection else set()
+        keep = set(graph.outputs) | start
         for code in graph.in_level_order(graph.live()):
             var = graph[code]
             if var.type != VarType.FORMULA or code in graph.analytic:
@@ -97,19 +111,19 @@ class Cse(Pass):
                     changed += 1
             if not addends or (len(addends) == 1 and not addends[0].factors):
                 continue
-            key, lead = formula_key(addends)
-            if key in kept:
-                other, other_lead = kept[key]
-                ratio = lead / other_lead
-                if ratio in (1, -1):
-                    if code in keep:  # outputs and the starting set keep their names
-                        if addends != (Addend(ratio, [(other, 1)]),):
-                            graph.set_formula(code, [Addend(ratio, [(other, 1)])])
-                            changed += 1
-                    else:
-                        rep[code] = (int(ratio), other)
+            copy = _copy_of(addends)
+            if copy is None:
+                key, lead = formula_key(addends)
+                other, other_lead = kept.get(key, (None, lead))
+                if other is None or lead / other_lead not in (1, -1):
+                    kept.setdefault(key, (code, lead))
                     continue
-            kept.setdefault(key, (code, lead))
+                copy = (int(lead / other_lead), other)
+                if code in keep:
+                    graph.set_formula(code, [Addend(copy[0], [(other, 1)])])
+                    changed += 1
+            if code not in start:
+                rep[code] = copy
         return changed
 
     @staticmethod

@@ -53,7 +53,9 @@ def check_condition(graph: CalculatingGraph, starting_set: list[str], members: s
 
 @attrs.frozen
 class Select(Pass):
-    """Choose the subgraph of the starting set ``start`` (comma-separated shell patterns)."""
+    """Choose the subgraph of the starting set ``start`` (comma-separated shell patterns). A
+    starting set that matches no quantity the model needs chooses the empty subgraph: a no-op,
+    with a note."""
 
     name = "select"
     start: str = "*"
@@ -68,8 +70,11 @@ class Select(Pass):
             raise PassError("select: the starting set is empty")
         live = graph.live()
         starting = [c for c in graph.match(patterns) if c in live]
-        if not starting:
-            raise PassError(f"select: no quantity of the model matches '{self.start}'")
+        if not starting:  # (zero-one may have folded them all: the Q and e of a planar arm)
+            graph.selection = Selection((), frozenset())
+            return PassResult(notes=(f"select: no quantity of the model matches '{self.start}': the "
+                                     "subgraph is empty, and the passes up to substitute leave the "
+                                     "model as it is",))
         members = subgraph_of(graph, starting)
         notes = []
         if self.close:  # add what the condition needs to the starting set

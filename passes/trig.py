@@ -6,7 +6,8 @@ Two identities, used wherever they lower the count:
   new basic quantity, as the Appendix does with ZQ_23 = q2 + q3. The pass searches greedily: it
   tries every such move over the angles in use, keeps the one that lowers the cost most, and
   repeats. Each new angle costs one addition (φ = b ± a from existing angle variables) and its
-  sine and cosine are counted (``trig-cost`` multiplications each, for the search).
+  sine and cosine are counted (``trig-cost`` multiplications each, for the search). An angle whose
+  negation is at hand is not made: sin(−x) = −sin x and cos(−x) = cos x are free.
 * **s² + c² = 1.** Every expression is reduced to the normal form modulo sᵢ² + cᵢ² − 1, choosing
   per angle whether s² or c² is eliminated (``squares``: auto picks the cheaper).
 
@@ -64,6 +65,10 @@ def combo_text(combo: Combo) -> str:
     return out
 
 
+def _negated(x: Combo) -> Combo:
+    return tuple((i, -k) for i, k in x)
+
+
 def _add(x: Combo, y: Combo, sign: int) -> Combo:
     acc = dict(x)
     for i, k in y:
@@ -80,7 +85,8 @@ class _Angle:
     var: str
     sin: str
     cos: str
-    recipe: tuple[str, int, str] | None = None  # (b, sign, a): var = b + sign*a, to be created
+    recipe: tuple[str, int, str, int] | None = None
+    """(b, sign, a, outer): var = outer·(b + sign·a), to be created."""
 
 
 class _State:
@@ -126,6 +132,21 @@ class Trig(Pass):
         if not graph.analytic:
             return PassResult()
         codes = sorted(graph.analytic)
+        start = self._start(graph, codes)
+        state = self._reduce(start, start.angles)
+        if self.sums:
+            state = self._search(graph, state)
+        if self._total(state) >= self._total(start) or all(start.polys[c] == state.polys[c] for c in codes):
+            return PassResult(notes=budget.stop_note())  # never raise the cost: keep them as they were
+        self._commit(graph, state)
+        return PassResult(changed=sum(1 for c in codes if start.polys[c] != state.polys[c]),
+                          created=sum(1 for a in state.angles if a.recipe),
+                          notes=("trig: the expressions' angles are "
+                                 + ", ".join(combo_text(a.combo) for a in state.angles),)
+                          + budget.stop_note())
+
+    def _start(self, graph: CalculatingGraph, codes: list[str]) -> _State:
+        """The analytical expressions ``codes`` and the basis of the angles they hold."""
         names: set[str] = set()
         for c in codes:
             names.update(graph.analytic[c].variables())  # type: ignore[attr-defined]
@@ -144,18 +165,7 @@ class Trig(Pass):
             own = set(p.variables())  # type: ignore[attr-defined]
             extra = {t for a in basis if {a.sin, a.cos} & own for t in (a.sin, a.cos)}
             polys[c] = p.convert(Ring.get(tuple(sorted(own | extra))))  # type: ignore[attr-defined]
-        start = _State(basis, polys, {}, {})
-        state = self._reduce(start, basis)
-        if self.sums:
-            state = self._search(graph, state)
-        if self._total(state) >= self._total(start) or all(start.polys[c] == state.polys[c] for c in codes):
-            return PassResult(notes=budget.stop_note())  # never raise the cost: keep them as they were
-        self._commit(graph, state)
-        return PassResult(changed=sum(1 for c in codes if start.polys[c] != state.polys[c]),
-                          created=sum(1 for a in state.angles if a.recipe),
-                          notes=("trig: the expressions' angles are "
-                                 + ", ".join(combo_text(a.combo) for a in state.angles),)
-                          + budget.stop_note())
+        return _State(basis, polys, {}, {})
 
     # -- cost -------------------------------------------------------------------------------------
     def _total(self, state: _State) -> int:
@@ -266,31 +276,44 @@ class Trig(Pass):
 
     def _move(self, graph: CalculatingGraph, state: _State, a: _Angle, b: _Angle, sign: int,
               choose: bool) -> _State | None:
-        """Replace angle b by φ = b + sign·a, so that b = φ − sign·a. Without ``choose`` the new
-        angle keeps b's choice of square (a quick estimate for comparing moves)."""
+        """Replace angle b by φ = b + sign·a, so that b = φ − sign·a. An angle −φ already at
+        hand serves for φ, with sin φ = −sin(−φ) and cos φ = cos(−φ) (no new angle, no addition);
+        a new angle is made with a positive first coordinate (q2 − q3, not −q2 + q3), its sine
+        negated where φ is the other way round. Without ``choose`` the new angle keeps b's choice
+        of square (a quick estimate for comparing moves)."""
         combo = _add(b.combo, a.combo, sign)
         if not combo:
             return None
         made = state.made
-        in_basis = next((x for x in state.angles if x.combo == combo), None)
+
+        def at_hand(c: Combo) -> tuple[_Angle | None, str | None]:
+            in_basis = next((x for x in state.angles if x.combo == c), None)
+            if in_basis is not None:
+                return in_basis, None
+            return None, self._find_angle(graph, c) or next((v for v, x in made.items() if x.combo == c), None)
+
+        flip = 1
+        in_basis, existing = at_hand(combo)
+        if in_basis is None and existing is None:
+            other = at_hand(_negated(combo))
+            if other != (None, None) or combo[0][1] < 0:
+                (in_basis, existing), combo, flip = other, _negated(combo), -1
         if in_basis is not None:  # b is redundant beside an angle already in the basis
             phi = in_basis
             angles = [x for x in state.angles if x is not b]
         else:
-            existing = self._find_angle(graph, combo) or next(
-                (v for v, x in made.items() if x.combo == combo), None)
             if existing is not None:
                 phi = made.get(existing) or _Angle(combo, existing, *self._trig_codes(graph, existing, combo))
             else:
                 code = f"ZQ_{combo_name(combo)}"
-                phi = _Angle(combo, code, *self._trig_codes(graph, code, combo), recipe=(b.var, sign, a.var))
+                phi = _Angle(combo, code, *self._trig_codes(graph, code, combo), recipe=(b.var, sign, a.var, flip))
                 made = {**made, code: phi}
             angles = [phi if x is b else x for x in state.angles]
         new = {}
         for code in state.holding({b.sin, b.cos}):
             p = state.polys[code]
             ring = Ring.get(tuple(sorted((set(p.ring.names) - {b.sin, b.cos}) | {phi.sin, phi.cos, a.sin, a.cos})))
-            sp, cp, sa, ca = ring.gen(phi.sin), ring.gen(phi.cos), ring.gen(a.sin), ring.gen(a.cos)
+            sp, cp, sa, ca = flip * ring.gen(phi.sin), ring.gen(phi.cos), ring.gen(a.sin), ring.gen(a.cos)
             new[code] = p.compose({b.sin: sp * ca - sign * (cp * sa), b.cos: cp * ca + sign * (sp * sa)}, ring)
         choice = {k: v for k, v in state.choice.items() if k != b.combo}
         if in_basis is None:
@@ -342,8 +365,8 @@ class Trig(Pass):
     def _ensure_angle(self, graph: CalculatingGraph, ang: _Angle, state: _State) -> None:
         if ang.var in graph or ang.recipe is None:
             return
-        b, sign, a = ang.recipe
+        b, sign, a, outer = ang.recipe
         for dep in (a, b):
             if dep not in graph:
                 self._ensure_angle(graph, state.made[dep], state)
-        graph.add_formula(ang.var, [Addend(1, [(b, 1)]), Addend(sign, [(a, 1)])])
+        graph.add_formula(ang.var, [Addend(outer, [(b, 1)]), Addend(outer * sign, [(a, 1)])])
