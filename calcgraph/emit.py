@@ -86,7 +86,8 @@ def cmd_emit(args: argparse.Namespace) -> int:
         raise InputError("the output directory does not exist", file=str(out))
     if not out.is_dir():
         raise InputError("is not a directory", file=str(out))
-    result = build(args.mechanism, args.pipeline, budget=budget_of(args))
+    result = build(args.mechanism, args.pipeline, budget=budget_of(args),
+                   symbolic=getattr(args, "symbolic", None))
     for path in write_targets(result.graph, args.target, out):
         print(path)
     return 0

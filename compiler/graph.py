@@ -322,9 +322,10 @@ class CalculatingGraph:
             return reachable(codes, self.dependencies)
         return reachable(codes, lambda c: (d for d in self.dependencies(c) if through(d)))
 
-    def live(self) -> set[str]:
-        """Every variable the outputs need in the model as it stands."""
-        return self.needs(self.outputs)
+    def live(self, codes: Iterable[str] | None = None) -> set[str]:
+        """Every variable the outputs (or the variables ``codes``) need in the model as it stands,
+        themselves included."""
+        return self.needs(self.outputs if codes is None else codes)
 
     def prune(self) -> list[str]:
         """Drop every variable that no output needs (keeping all inputs). A variable defined by

@@ -43,6 +43,7 @@ from __future__ import annotations
 import enum
 import math
 import re
+import reprlib
 import tomllib
 import warnings
 from decimal import Decimal
@@ -57,6 +58,9 @@ from .numbers import IDENTITY, ZERO, Mat3, Vec3, exact, format_exact, rotation_f
 
 if TYPE_CHECKING:
     from .graph import CalculatingGraph
+
+_REPR = reprlib.Repr()
+_REPR.maxlevel, _REPR.maxlist, _REPR.maxstring, _REPR.maxother = 3, 4, 60, 60
 
 BASE = -1
 """The parent index of a joint that sits on the base."""
@@ -292,11 +296,16 @@ class _Where:
         return ": ".join(parts)
 
 
+def _brief(value: Any) -> str:
+    """A value as a message quotes it: at most a few levels and about 60 characters."""
+    return _REPR.repr(value)
+
+
 def _number(where: _Where, key: str, value: Any) -> Fraction:
     try:
         return exact(value)
     except TypeError:
-        raise where.error(f"expected a number, got {value!r}", key) from None
+        raise where.error(f"expected a number, got {_brief(value)}", key) from None
     except ValueError as exc:
         raise where.error(str(exc), key) from None
 
@@ -305,7 +314,7 @@ def symbol(where: _Where, key: str | None, name: str, code: str) -> Symbol:
     """The symbol ``name`` written where the number of conventional code ``code`` goes: an
     identifier, and not of the shape of calcgraph's own codes unless it is ``code`` itself."""
     if not IDENTIFIER.match(name):
-        raise where.error(f"a string names a symbol, and {name!r} is not an identifier (letters, "
+        raise where.error(f"a string names a symbol, and {_brief(name)} is not an identifier (letters, "
                           "digits and _, not starting with a digit); write a number without "
                           "quotes", key)
     if GENERATED.match(name) and name != code:
@@ -328,7 +337,7 @@ def _vector(where: _Where, key: str, value: Any,
             codes: Sequence[str] | None = None) -> tuple[Scalar, Scalar, Scalar]:
     """Three numbers; with ``codes`` (their conventional codes) any of them may be a symbol."""
     if not isinstance(value, list):
-        raise where.error(f"expected a list of 3 numbers, got {value!r}", key)
+        raise where.error(f"expected a list of 3 numbers, got {_brief(value)}", key)
     if len(value) != 3:
         raise where.error(f"expected 3 numbers, got {len(value)}", key)
     if codes is None:
@@ -445,6 +454,10 @@ def load_mechanism(path: str | Path) -> Mechanism:
     file = str(path)
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"), parse_float=Decimal)
+        return mechanism_from_dict(data, file)
+    except RecursionError:  # tomllib parses nested arrays recursively
+        raise InputError("nested too deeply (arrays or tables within each other hundreds of "
+                         "levels deep)", file=file) from None
     except FileNotFoundError:
         raise InputError("no such file", file=file) from None
     except IsADirectoryError:
@@ -453,7 +466,6 @@ def load_mechanism(path: str | Path) -> Mechanism:
         raise InputError("not a text file", file=file) from None
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"not valid TOML: {exc}", file=file) from None
-    return mechanism_from_dict(data, file)
 
 
 def mechanism_from_dict(data: dict[str, Any], file: str = "<mechanism>") -> Mechanism:
@@ -495,12 +507,12 @@ def mechanism_from_dict(data: dict[str, Any], file: str = "<mechanism>") -> Mech
         try:
             jtype = JointType(kind)
         except ValueError:
-            raise where.error(f"unknown joint type {kind!r} (expected 'revolute' or 'prismatic')",
+            raise where.error(f"unknown joint type {_brief(kind)} (expected 'revolute' or 'prismatic')",
                               "type") from None
         if "parent" in t:
             pname = t["parent"]
             if not isinstance(pname, str):
-                raise where.error(f"expected a joint name or 'base', got {pname!r}", "parent")
+                raise where.error(f"expected a joint name or 'base', got {_brief(pname)}", "parent")
             if pname == "base":
                 parent = BASE
             elif pname in names:
@@ -536,7 +548,7 @@ def mechanism_from_dict(data: dict[str, Any], file: str = "<mechanism>") -> Mech
 
 def _link(where: _Where, key: str, value: Any, mech: Mechanism, allow_base: bool) -> int:
     if not isinstance(value, str):
-        raise where.error(f"expected a link (joint) name or 'base', got {value!r}", key)
+        raise where.error(f"expected a link (joint) name or 'base', got {_brief(value)}", key)
     if value == "base":
         if allow_base:
             return BASE
@@ -590,6 +602,57 @@ def loop_chain(mech: Mechanism, loop: LoopClosure) -> list[tuple[int, int]]:
     shared = set(to_end) & set(to_other)
     return ([(j, -1) for j in reversed(to_other) if j not in shared]
             + [(j, +1) for j in to_end if j not in shared])
+
+
+SYMBOLIC_CHOICES = ("inertial", "all")
+"""What ``--symbolic`` makes symbols: ``inertial`` (the default) every non-zero mass and inertia
+entry; ``all`` also every non-zero length (r_ii, r_{p,i}) and gravity."""
+
+
+def make_symbolic(mech: Mechanism, which: str = "inertial") -> Mechanism:
+    """The mechanism with every non-zero number of the kind ``which`` (:data:`SYMBOLIC_CHOICES`)
+    replaced by a symbol named by its conventional code (``m_3``, ``J_3_xx``, ``r_3_z``,
+    ``p_3_y``, ``g_z``): symbolic modelling, in which only the zero values are prescribed
+    (section 2.2.1). Numbers that are already symbols stay as they are."""
+    if which not in SYMBOLIC_CHOICES:
+        raise InputError(f"expected one of {', '.join(SYMBOLIC_CHOICES)}, got {_brief(which)}",
+                         file="--symbolic")
+    origin = f"{mech.source or mech.name}: --symbolic"
+
+    def sym(code: str, value: Scalar) -> Scalar:
+        return value if isinstance(value, Symbol) or value == 0 else Symbol(code, origin)
+
+    joints = []
+    for i, jt in enumerate(mech.joints, start=1):
+        changes: dict[str, Any] = {
+            "mass": sym(mass_code(i), jt.mass),
+            "inertia": [[sym(inertia_code(i, k, l), jt.inertia[k][l]) for l in range(3)] for k in range(3)]}
+        if which == "all":
+            changes["to_joint"] = [sym(to_joint_code(i, k), jt.to_joint[k]) for k in range(3)]
+            changes["from_parent"] = [sym(from_parent_code(i, k), jt.from_parent[k]) for k in range(3)]
+        joints.append(attrs.evolve(jt, **changes))
+    gravity = mech.gravity
+    if which == "all":
+        gravity = tuple(sym(gravity_code(k), g) for k, g in enumerate(mech.gravity))  # type: ignore
+    out = attrs.evolve(mech, joints=tuple(joints), gravity=gravity)
+    check_symbols(out)
+    return out
+
+
+def with_values(mech: Mechanism, values: Any) -> Mechanism:
+    """The numeric mechanism with each symbol replaced by its value in ``values`` (a mapping of
+    names to numbers, converted exactly). Every symbol needs a value."""
+    missing = [n for n in mech.symbols() if n not in values]
+    if missing:
+        raise InputError(f"no value for {', '.join(missing)}", file=mech.source or mech.name)
+
+    def num(x: Scalar) -> Scalar:
+        return exact(values[x.name]) if isinstance(x, Symbol) else x
+
+    joints = tuple(attrs.evolve(jt, mass=num(jt.mass), inertia=[[num(x) for x in r] for r in jt.inertia],
+                                to_joint=[num(x) for x in jt.to_joint],
+                                from_parent=[num(x) for x in jt.from_parent]) for jt in mech.joints)
+    return attrs.evolve(mech, joints=joints, gravity=[num(g) for g in mech.gravity])
 
 
 def check_symbols(mech: Mechanism) -> None:
