@@ -11,8 +11,10 @@ import argparse
 import json
 import math
 import re
+import signal
 import sqlite3
 import sys
+import threading
 import warnings
 from pathlib import Path
 from typing import Sequence
@@ -28,7 +30,7 @@ from . import __version__, compare, convert, draw, emit, query
 from .api import build, dof
 from .study import cli as study_cli
 from .budget_options import add_budget_options, budget_of
-from .io import atomic_write
+from .io import atomic_write, check_target
 
 
 FORM_HELP = ("the model form: closed (H, C, h^G; the default), tau, inertia, gravity or coriolis "
@@ -94,6 +96,7 @@ def _save(graph, path: str) -> None:
     target = Path(path)
     if not target.parent.is_dir():
         raise InputError("the directory does not exist", file=str(target.parent), key="--save")
+    check_target(target)
     try:
         store.save(graph, target)
     except (OSError, sqlite3.Error) as exc:
@@ -227,7 +230,7 @@ def cmd_print(args: argparse.Namespace) -> int:
     result = build(args.mechanism, args.pipeline, form=one_form(args.form), budget=budget_of(args),
                    symbolic=args.symbolic)
     text = print_text(result.graph)
-    if args.output:
+    if args.output and args.output != "-":
         atomic_write(Path(args.output), text)
     else:
         sys.stdout.write(text)
@@ -293,7 +296,7 @@ def make_parser() -> argparse.ArgumentParser:
     pr.add_argument("mechanism", help="mechanism file (.toml or .urdf), or a model database (.db)")
     pr.add_argument("--pipeline", help=pipeline_help)
     pr.add_argument("--form", help=FORM_HELP)
-    pr.add_argument("-o", "--output", help="write to this file instead of stdout")
+    pr.add_argument("-o", "--output", help="write to this file instead of stdout (- is stdout)")
     add_budget_options(pr)
     pr.set_defaults(func=cmd_print)
     ps = sub.add_parser("passes", help="list the passes and their options")
@@ -349,9 +352,28 @@ def join_negative_values(argv: Sequence[str]) -> list[str]:
     return out
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where the command is: it ends as Ctrl-C does (the files being written are
+    removed on the way), with exit status 143."""
+
+
+def _terminated(signum, frame) -> None:
+    raise Terminated
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = make_parser()
     args = parser.parse_args(join_negative_values(sys.argv[1:] if argv is None else argv))
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _terminated) if main_thread else None
+    try:
+        return _run(args)
+    finally:
+        if main_thread and previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _run(args: argparse.Namespace) -> int:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("error" if getattr(args, "strict", False) else "always", InputWarning)
@@ -360,6 +382,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except CalcgraphError as exc:
         print(f"calcgraph: error: {exc}", file=sys.stderr)
         return 2
+    except Terminated:
+        return 143
     except KeyboardInterrupt:
         return 130
     except BrokenPipeError:  # the reader went away (calcgraph print ... | head): stop quietly

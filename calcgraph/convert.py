@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import argparse
 import itertools
-import json
 import math
 from decimal import Context, Decimal
 from fractions import Fraction
@@ -37,6 +36,24 @@ DIGITS = 40
 QUARTER_TURNS = (0.0, math.pi / 2, math.pi, -math.pi / 2)
 
 
+_ESCAPES = {'"': '\\"', "\\": "\\\\", "\b": "\\b", "\t": "\\t", "\n": "\\n", "\f": "\\f", "\r": "\\r"}
+
+
+def toml_string(text: str) -> str:
+    """``text`` as a TOML basic string: quotes, backslashes and every control character (U+0000 to
+    U+001F, U+007F, which TOML allows neither in strings nor in comments) escaped, the rest as it
+    is. Safe in a comment too: it holds no line break."""
+    out = []
+    for ch in text:
+        if ch in _ESCAPES:
+            out.append(_ESCAPES[ch])
+        elif ord(ch) < 0x20 or ord(ch) == 0x7F:
+            out.append(f"\\u{ord(ch):04X}")
+        else:
+            out.append(ch)
+    return '"' + "".join(out) + '"'
+
+
 class _Numbers:
     """Formats exact numbers as TOML numbers and remembers which could not be exact."""
 
@@ -45,7 +62,7 @@ class _Numbers:
 
     def __call__(self, x: Fraction | Symbol) -> str:
         if isinstance(x, Symbol):  # a parameter without a value: its name, as a string
-            return json.dumps(x.name)
+            return toml_string(x.name)
         s = format_exact(x)
         if "/" not in s:
             return s
@@ -94,10 +111,10 @@ def mechanism_to_toml(mech: Mechanism, rpy: Sequence[Vec3 | None] | None = None,
         if joint_comments:
             body.append(f"# {joint_comments[i]}")
         body.append("[[joint]]")
-        body.append(f"name = {json.dumps(jt.name)}")
+        body.append(f"name = {toml_string(jt.name)}")
         body.append(f"type = \"{jt.type.value}\"")
         parent = "base" if jt.parent == BASE else mech.joints[jt.parent].name
-        body.append(f"parent = {json.dumps(parent)}")
+        body.append(f"parent = {toml_string(parent)}")
         body.append(f"axis = {num.vector(jt.axis)}")
         body.append(f"from_parent = {num.vector(jt.from_parent)}")
         body.append(f"to_joint = {num.vector(jt.to_joint)}")
@@ -125,7 +142,7 @@ def mechanism_to_toml(mech: Mechanism, rpy: Sequence[Vec3 | None] | None = None,
     if approximate_rotations:
         head.append("# The rotations of " + ", ".join(approximate_rotations) + " are written as "
                     "float rpy angles (within about 1e-15).")
-    head.append(f"name = {json.dumps(mech.name)}")
+    head.append(f"name = {toml_string(mech.name)}")
     head.append(f"gravity = {num.vector(mech.gravity)}")
     return "\n".join(head + body) + "\n"
 
@@ -137,28 +154,29 @@ def convert_text(path: str | Path, symbolic: str | None = None) -> str:
     if path.suffix.lower() != ".urdf":
         mech = load_mechanism(path)
         return mechanism_to_toml(make_symbolic(mech, symbolic) if symbolic else mech,
-                                 comments=[f"normalised by calcgraph convert from {path.name}"])
+                                 comments=[f"normalised by calcgraph convert from {toml_string(path.name)}"])
     from calcgraph.compiler.urdf import read_urdf
 
     model = read_urdf(path)
     mech = make_symbolic(model.mechanism, symbolic) if symbolic else model.mechanism
-    comments = [f"converted by calcgraph convert from {path.name}: the base is link '{model.root}';",
+    comments = [f"converted by calcgraph convert from {toml_string(path.name)}: the base is link "
+                f"{toml_string(model.root)};",
                 "each link frame is its URDF joint frame; links on fixed joints are merged into",
                 "the body that carries them. Continuous joints are revolute joints."]
     joint_comments = []
     for i, jt in enumerate(mech.joints):
         links = model.merged[i]
         kind = "continuous" if jt.name in model.continuous else jt.type.value
-        text = f"URDF {kind} joint '{jt.name}', link '{links[0]}'"
+        text = f"URDF {kind} joint {toml_string(jt.name)}, link {toml_string(links[0])}"
         if len(links) > 1:
-            text += " + fixed " + ", ".join(f"'{n}'" for n in links[1:])
+            text += " + fixed " + ", ".join(toml_string(n) for n in links[1:])
         joint_comments.append(text)
     return mechanism_to_toml(mech, model.rpy, comments, joint_comments)
 
 
 def cmd_convert(args: argparse.Namespace) -> int:
     text = convert_text(args.mechanism, getattr(args, "symbolic", None))
-    if args.output is None:
+    if args.output is None or args.output == "-":
         print(text, end="")
         return 0
     out = Path(args.output)
@@ -176,5 +194,5 @@ def add_parser(subparsers) -> None:  # type: ignore[no-untyped-def]
     c = subparsers.add_parser("convert", help="write the mechanism file (TOML) equivalent to a "
                               "URDF file")
     c.add_argument("mechanism", help="URDF file (or a mechanism file, to normalise it)")
-    c.add_argument("-o", "--output", help="write to this file instead of stdout")
+    c.add_argument("-o", "--output", help="write to this file instead of stdout (- is stdout)")
     c.set_defaults(func=cmd_convert)

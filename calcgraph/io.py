@@ -1,4 +1,10 @@
-"""Atomic file output: write to a temporary file beside the target, then rename."""
+"""Atomic file output: write to a temporary file beside the target, then rename.
+
+A writer replaces only a regular file: a target that is a symbolic link, a directory, a device, a
+FIFO or a socket is refused (:func:`check_target`), so that ``-o /dev/full`` or a link into
+another place never becomes a regular file in its stead. An interrupted write (an error, Ctrl-C,
+SIGTERM: see :func:`calcgraph.cli.main`) removes its temporaries; the target keeps its old
+content."""
 
 from __future__ import annotations
 
@@ -14,6 +20,19 @@ _UMASK = os.umask(0)
 os.umask(_UMASK)
 
 
+def check_target(path: Path) -> None:
+    """Refuse (an InputError naming it) to write over what is not a regular file."""
+    path = Path(path)
+    if path.is_symlink():
+        raise InputError("is a symbolic link: not replaced (name the file itself, or remove the "
+                         "link)", file=str(path))
+    if path.is_dir():
+        raise InputError("is a directory", file=str(path))
+    if path.exists() and not path.is_file():
+        raise InputError("is not a regular file (a device, a FIFO or a socket): not replaced; "
+                         "write to stdout instead (-o - or no -o)", file=str(path))
+
+
 def atomic_write(path: Path, text: str) -> None:
     atomic_write_many({path: text})
 
@@ -21,6 +40,8 @@ def atomic_write(path: Path, text: str) -> None:
 def atomic_write_many(files: Mapping[Path, str]) -> None:
     """Write every file, or none: each goes to a temporary name first; only when all are written
     are they renamed into place. A failure removes the temporaries and names the path."""
+    for path in files:
+        check_target(Path(path))
     temps: list[tuple[str, Path]] = []
     try:
         for path, text in files.items():
@@ -36,9 +57,6 @@ def atomic_write_many(files: Mapping[Path, str]) -> None:
             os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; a written file gets the usual mode
             with os.fdopen(fd, "w", encoding="utf-8") as f:
                 f.write(text)
-        for tmp, path in temps:
-            if path.is_dir():
-                raise InputError("is a directory", file=str(path))
         for tmp, path in temps:
             os.replace(tmp, path)
         temps = []
