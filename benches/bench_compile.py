@@ -2,7 +2,7 @@
 side by side in one run.
 
     python benches/bench_compile.py [--joints 6 8 10] [--pipeline zero-one] [--part-size 16000 0]
-                                    [--mechanism FILE ...] [--timeout 1200]
+                                    [--mechanism FILE ...] [--cpu 1200] [--run]
 
 For each mechanism (random serial chains of --joints joints, seed 1, as in tests/mechanisms.py, and
 any --mechanism files) after --pipeline (default: the default pipeline, zero-one, which leaves the
@@ -11,8 +11,8 @@ most, :attr:`calcgraph.backends.c.CPrinter.PART_SIZE`; 0 means one function each
 compiled with ``gcc -std=c99 -O2 -Wall -Wextra -Werror -pedantic -c``. Printed: the size of the C,
 the CPU seconds and peak memory (max RSS) of gcc, per MB of C too, and, with --run, the ns per
 call of NAME_model (CPU time, best of 7, q changing every call; the model in its own object file).
-The compilations run one after the other (each under --timeout seconds and a 4 GB address-space
-cap); a compile over either is shown as such.
+The compilations run one after the other, each under --cpu CPU seconds and a 4 GB address-space
+cap; a compile over either is shown as such.
 """
 
 from __future__ import annotations
@@ -20,10 +20,10 @@ from __future__ import annotations
 import argparse
 import os
 import resource
+import signal
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -73,27 +73,25 @@ int main(int argc, char **argv)
 """
 
 
-def compile_once(cmd: list[str], timeout: float) -> tuple[float, float, int, str]:
-    """(CPU seconds, max RSS in MB, exit status or -9 if killed for time, end of stderr) of one
-    compile, run under the memory cap; its own rusage, from os.wait4."""
-    def cap() -> None:
+def compile_once(cmd: list[str], cpu_seconds: float) -> tuple[float, float, int, str]:
+    """(CPU seconds, max RSS in MB, exit status, end of stderr) of one compile, gcc and the cc1 it
+    runs, under the memory cap and a CPU-time cap (RLIMIT_CPU, which cc1 inherits: a compile over
+    it is killed by SIGXCPU, status -24); the rusage is gcc's own from os.wait4, which holds the
+    children it waited for."""
+    def caps() -> None:
         resource.setrlimit(resource.RLIMIT_AS, (CAP, CAP))
+        resource.setrlimit(resource.RLIMIT_CPU, (int(cpu_seconds), int(cpu_seconds) + 5))
 
     with tempfile.TemporaryFile() as err:
-        proc = subprocess.Popen(cmd, stderr=err, preexec_fn=cap)
-        end = time.monotonic() + timeout
-        while True:
-            pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
-            if pid:
-                code = os.waitstatus_to_exitcode(status)
-                break
-            if time.monotonic() > end:
-                proc.kill()
-                _, status, usage = os.wait4(proc.pid, 0)
-                code = -9
-                break
-            time.sleep(0.05)
-        proc.returncode = code
+        proc = subprocess.Popen(cmd, stderr=err, preexec_fn=caps, start_new_session=True)
+        try:
+            _, status, usage = os.wait4(proc.pid, 0)
+        finally:
+            try:
+                os.killpg(proc.pid, signal.SIGKILL)  # a cc1 left behind
+            except ProcessLookupError:
+                pass
+        proc.returncode = code = os.waitstatus_to_exitcode(status)
         err.seek(0)
         return usage.ru_utime + usage.ru_stime, usage.ru_maxrss / 1024, code, err.read().decode()[-400:]
 
@@ -104,7 +102,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--mechanism", nargs="*", default=[])
     ap.add_argument("--pipeline", default="zero-one")
     ap.add_argument("--part-size", type=int, nargs="*", default=[CPrinter.PART_SIZE, 0])
-    ap.add_argument("--timeout", type=float, default=1200)
+    ap.add_argument("--cpu", type=float, default=1200, help="CPU seconds a compile may take")
     ap.add_argument("--run", action="store_true", help="also time NAME_model of each")
     args = ap.parse_args(argv)
 
@@ -124,9 +122,10 @@ def main(argv: list[str] | None = None) -> int:
                 (d / "model.c").write_text(p.source())
                 mb = (d / "model.c").stat().st_size / 1e6
                 cpu, rss, code, err = compile_once([*GCC, "-c", str(d / "model.c"), "-o", str(d / "model.o")],
-                                                   args.timeout)
+                                                   args.cpu)
                 if code != 0:
-                    result = "killed (timeout)" if code == -9 else f"failed: {err.strip().splitlines()[-1:]}"
+                    result = (f"over {args.cpu:.0f} CPU s" if code in (-signal.SIGXCPU, -signal.SIGKILL)
+                              else f"failed ({code}): {err.strip().splitlines()[-1:]}")
                     print(f"{label:<18} {str(count(graph)):>24} {size:>9} {mb:>7.2f} {result} "
                           f"after {cpu:.0f} s at {rss:.0f} MB")
                     continue

@@ -1,6 +1,6 @@
 """Pinocchio as the independent reference: a model built from the same Mechanism object.
 
-See ../shared/design/VERIFYING.md: joints are added depth-first (crba needs contiguous subtrees)
+Joints are added depth-first (crba needs contiguous subtrees)
 and the results are permuted back to the file's order; C comes from polarising RNEA with zero
 gravity and zero acceleration.
 """
