@@ -35,10 +35,12 @@ def test_select_refuses_a_starting_set_needed_outside():
     assert g.selection.starting_set == ("R", "T")
 
 
-def test_select_refuses_a_starting_set_that_matches_nothing():
+def test_select_of_a_starting_set_that_matches_nothing_is_the_empty_subgraph():
+    """Not an error (zero-one folds every Q and e of a planar arm): the empty subgraph, a note."""
     g = parse_graph("q_1 = coordinate(1)\nS_1 = sin(q_1)\nY = 2*S_1\noutputs Y\n")
-    with pytest.raises(PassError, match="no quantity"):
-        PassManager(parse_pipeline('select{start="Q*"}')).run(g)
+    result = parse_pipeline('select{start="Q*"}').items[0].run(g)
+    assert g.selection is not None and g.selection.starting_set == () and not g.selection.members
+    assert result.notes and "no quantity of the model matches 'Q*'" in result.notes[0]
 
 
 def _needs_an_expanded_quantity(g, code):
