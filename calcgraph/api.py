@@ -176,3 +176,130 @@ def build(mech: Mechanism | str | Path, pipeline: Pipeline | str | None = None, 
         manager.instruments.insert(0, report)
         manager.run(graph, meter)
     return BuildResult(mechanism, graph, pipeline, report)
+
+
+# ------------------------------------------------------------------------------------------------
+# the public API (re-exported by the package: calcgraph.load, calcgraph.build, ...)
+
+Model = BuildResult | CalculatingGraph
+"""What the functions below take as a model: what :func:`build` or :func:`open` returned, or a
+calculating graph itself."""
+
+
+def _graph(model: Model) -> CalculatingGraph:
+    if isinstance(model, BuildResult):
+        return model.graph
+    if isinstance(model, CalculatingGraph):
+        return model
+    raise TypeError(f"expected what calcgraph.build or calcgraph.open returned, not {type(model).__name__}")
+
+
+def load(path: str | Path, symbolic: str | None = None) -> Mechanism:
+    """The mechanism of a file: a mechanism file (TOML) or a URDF file, checked (an InputError
+    names the file, the element and the key of what is wrong); with ``symbolic`` (``"inertial"``
+    or ``"all"``) its numbers of that kind as symbols."""
+    mechanism = load_mechanism(path)
+    return make_symbolic(mechanism, symbolic) if symbolic else mechanism
+
+
+def open(path: str | Path) -> BuildResult:  # noqa: A001 - calcgraph.open, as the CLI takes a .db
+    """The model stored by :func:`save` (or ``calcgraph build --save``) in the database ``path``,
+    checked, as :func:`build` returns it (its report has the one stage "loaded")."""
+    if not is_model_file(path):
+        raise InputError("a stored model is a .db file", file=str(path))
+    return build(path)
+
+
+def evaluate(model: Model, q, params: dict[str, float] | None = None, **inputs) -> dict[str, "object"]:
+    """The model's outputs as numpy arrays at the configuration ``q`` (n values) or at each row
+    of ``q`` (N×n): ``{"H": (n, n), "C": (n, n, n), "hG": (n,)}`` for one configuration of the closed
+    form (with a leading N for N rows; C[i, k, l] = C^(i+1)_(k+1)(l+1)), other forms' outputs by
+    their names (:func:`calcgraph.compiler.evaluate.model_arrays`); ``qd``, ``qdd``, ``sigma`` as
+    keywords where the form needs them, ``params`` the values of a symbolic model's parameters."""
+    import numpy as np
+
+    from calcgraph.compiler.evaluate import model_arrays
+
+    graph = _graph(model)
+    n = int(graph.meta.get("dof", len(graph.coordinates())))  # type: ignore[call-overload]
+    Q = np.asarray(q, dtype=float)
+    if Q.ndim not in (1, 2) or Q.shape[-1] != n:
+        raise InputError(f"q has the shape {Q.shape}; the model has {n} coordinates: give n values or "
+                         f"an N×{n} array", file="q")
+    arrays = model_arrays(graph, np.atleast_2d(Q), params, **inputs)
+    return arrays if Q.ndim == 2 else {k: v[0] for k, v in arrays.items()}
+
+
+def emit(model: Model, targets: str | Sequence[str] = "c", directory: str | Path | None = None
+         ) -> dict[str, str] | list[Path]:
+    """The model as code: ``targets`` among c (NAME.h, NAME.c), python (NAME.py), numpy
+    (NAME_batch.py) and text. Without ``directory``, file name → text; with it, the files written
+    into that existing directory, all or none, as ``calcgraph emit`` writes them (a file there
+    of another mechanism, or not written by calcgraph, is not replaced), and their paths."""
+    from .emit import TARGETS, emit_files, write_targets
+
+    names = [targets] if isinstance(targets, str) else list(targets)
+    unknown = [t for t in names if t not in TARGETS]
+    if unknown:
+        raise InputError(f"unknown target '{unknown[0]}' (known: {', '.join(sorted(TARGETS))})", file="targets")
+    graph = _graph(model)
+    return emit_files(graph, names) if directory is None else write_targets(graph, names, directory)
+
+
+def save(model: Model, path: str | Path, key: str | None = None) -> Path:
+    """Store the model in the SQLite database ``path`` (the paper's EMOC schema,
+    :mod:`calcgraph.compiler.store`), written to a temporary file and renamed: an existing
+    regular file is replaced, anything else (a link, a device, a directory) is refused."""
+    from calcgraph.compiler import store
+
+    from .io import check_target
+
+    target = Path(path)
+    if not target.parent.is_dir():
+        raise InputError("the directory does not exist", file=str(target.parent), key=key)
+    check_target(target, key)
+    try:
+        store.save(_graph(model), target)
+    except (OSError, sqlite3.Error) as exc:
+        raise InputError(f"cannot write the database: {getattr(exc, 'strerror', None) or exc}",
+                         file=str(target), key=key) from None
+    return target
+
+
+def report(result: BuildResult, format: str = "text") -> str:
+    """What ``calcgraph build`` prints of ``result``: the stage table in the style of Table II
+    (each pass's mult, add, sin, cos and seconds, and the notes), or with ``format="json"`` the
+    same stages as JSON."""
+    import json
+
+    if format == "json":
+        doc = {"mechanism": result.name, "form": form_of(result.graph), "pipeline": str(result.pipeline),
+               "stages": [s.as_dict() for s in result.report.stages]}
+        return json.dumps(doc, indent=2)
+    if format != "text":
+        raise InputError(f"unknown report format '{format}' (text or json)", file="format")
+    stages = result.report.stages
+    width = max(len("stage"), *(len(s.name) for s in stages))
+    sub = any(s.subgraph is not None for s in stages)
+    split = any(s.per_parameter_set is not None for s in stages)
+    head = f"{'stage':<{width}}  {'mult':>7} {'add':>7} {'sin':>4} {'cos':>4} {'seconds':>8}"
+    if split:
+        head += f"   {'per θ mult':>10} {'add':>6}"
+    if sub:
+        head += f"   {'subgraph mult':>13} {'add':>6}"
+    lines = [f"{result.name}: pipeline {str(result.pipeline) or '(none)'}"]
+    if split:
+        lines.append("(symbolic: mult, add, sin, cos per configuration; 'per θ' once per parameter set)")
+    lines.append(head)
+    for s in stages:
+        c = s.count
+        line = f"{s.name:<{width}}  {c.mult:>7} {c.add:>7} {c.sin:>4} {c.cos:>4} {s.seconds:>8.3f}"
+        if split:
+            k = s.per_parameter_set
+            line += f"   {k.mult:>10} {k.add:>6}" if k is not None else f"   {'':>10} {'':>6}"
+        if s.subgraph is not None:
+            line += f"   {s.subgraph.mult:>13} {s.subgraph.add:>6}"
+        lines.append(line.rstrip())
+    lines.append(f"{'total':<{width}}  {'':>7} {'':>7} {'':>4} {'':>4} {result.report.seconds:>8.3f}")
+    lines += [f"note: {n}" for n in result.report.notes]
+    return "\n".join(lines)

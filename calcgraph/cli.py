@@ -26,11 +26,12 @@ from calcgraph.compiler.evaluate import model_arrays
 
 from calcgraph.compiler.mechanism import SYMBOLIC_CHOICES
 
-from . import __version__, compare, convert, draw, emit, query
-from .api import build, dof
+from . import __version__, compare, convert, draw, query
+from .emit import add_parser as add_emit_parser
+from .api import build, dof, report, save
 from .study import cli as study_cli
 from .budget_options import add_budget_options, budget_of
-from .io import atomic_write, check_target
+from .io import atomic_write
 
 
 FORM_HELP = ("the model form: closed (H, C, h^G; the default), tau, inertia, gravity or coriolis "
@@ -59,49 +60,9 @@ def _parse_q(text: str, n: int, option: str = "--q") -> np.ndarray:
     return np.array(values)
 
 
-def _stage_table(result) -> str:
-    """Table II style: one row per stage; subgraph counts where a subgraph is selected."""
-    stages = result.report.stages
-    width = max(len("stage"), *(len(s.name) for s in stages))
-    sub = any(s.subgraph is not None for s in stages)
-    split = any(s.per_parameter_set is not None for s in stages)
-    head = f"{'stage':<{width}}  {'mult':>7} {'add':>7} {'sin':>4} {'cos':>4} {'seconds':>8}"
-    if split:
-        head += f"   {'per θ mult':>10} {'add':>6}"
-    if sub:
-        head += f"   {'subgraph mult':>13} {'add':>6}"
-    lines = [f"{result.name}: pipeline {str(result.pipeline) or '(none)'}"]
-    if split:
-        lines.append("(symbolic: mult, add, sin, cos per configuration; 'per θ' once per parameter set)")
-    lines.append(head)
-    for s in stages:
-        c = s.count
-        line = f"{s.name:<{width}}  {c.mult:>7} {c.add:>7} {c.sin:>4} {c.cos:>4} {s.seconds:>8.3f}"
-        if split:
-            k = s.per_parameter_set
-            line += f"   {k.mult:>10} {k.add:>6}" if k is not None else f"   {'':>10} {'':>6}"
-        if s.subgraph is not None:
-            line += f"   {s.subgraph.mult:>13} {s.subgraph.add:>6}"
-        lines.append(line.rstrip())
-    lines.append(f"{'total':<{width}}  {'':>7} {'':>7} {'':>4} {'':>4} {result.report.seconds:>8.3f}")
-    lines += [f"note: {n}" for n in result.report.notes]
-    return "\n".join(lines)
-
-
 def _save(graph, path: str) -> None:
-    """The model's database (section 3): the graph in SQLite, written to a temporary file and
-    renamed."""
-    from calcgraph.compiler import store
-
-    target = Path(path)
-    if not target.parent.is_dir():
-        raise InputError("the directory does not exist", file=str(target.parent), key="--save")
-    check_target(target)
-    try:
-        store.save(graph, target)
-    except (OSError, sqlite3.Error) as exc:
-        raise InputError(f"cannot write the database: {getattr(exc, 'strerror', None) or exc}",
-                         file=str(target), key="--save") from None
+    """The model's database (section 3), written by :func:`calcgraph.api.save`."""
+    save(graph, path, key="--save")
 
 
 def _only(args: argparse.Namespace, graph) -> list[str] | None:
@@ -122,19 +83,12 @@ def one_form(text: str | None) -> str | None:
 
 
 def cmd_build(args: argparse.Namespace) -> int:
-    from calcgraph.compiler.forms import form_of
-
     only = None if args.only is None else [c.strip() for c in args.only.split(",") if c.strip()]
     result = build(args.mechanism, args.pipeline, form=one_form(args.form), verify=args.verify,
                    budget=budget_of(args), symbolic=args.symbolic, only=only)
     if args.save:
         _save(result.graph, args.save)
-    if args.report == "json":
-        doc = {"mechanism": result.name, "form": form_of(result.graph), "pipeline": str(result.pipeline),
-               "stages": [s.as_dict() for s in result.report.stages]}
-        print(json.dumps(doc, indent=2))
-    else:
-        print(_stage_table(result))
+    print(report(result, "json" if args.report == "json" else "text"))
     return 0
 
 
@@ -302,7 +256,7 @@ def make_parser() -> argparse.ArgumentParser:
     ps = sub.add_parser("passes", help="list the passes and their options")
     ps.set_defaults(func=cmd_passes)
     convert.add_parser(sub)
-    emit.add_parser(sub)
+    add_emit_parser(sub)
     compare.add_parser(sub)
     query.add_parser(sub)
     study_cli.add_parser(sub)

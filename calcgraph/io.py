@@ -20,17 +20,18 @@ _UMASK = os.umask(0)
 os.umask(_UMASK)
 
 
-def check_target(path: Path) -> None:
-    """Refuse (an InputError naming it) to write over what is not a regular file."""
+def check_target(path: Path, key: str | None = None) -> None:
+    """Refuse (an InputError naming it, and the option ``key`` if given) to write over what is
+    not a regular file."""
     path = Path(path)
     if path.is_symlink():
         raise InputError("is a symbolic link: not replaced (name the file itself, or remove the "
-                         "link)", file=str(path))
+                         "link)", file=str(path), key=key)
     if path.is_dir():
-        raise InputError("is a directory", file=str(path))
+        raise InputError("is a directory", file=str(path), key=key)
     if path.exists() and not path.is_file():
         raise InputError("is not a regular file (a device, a FIFO or a socket): not replaced; "
-                         "write to stdout instead (-o - or no -o)", file=str(path))
+                         "write to stdout instead (-o - or no -o)", file=str(path), key=key)
 
 
 def atomic_write(path: Path, text: str) -> None:
