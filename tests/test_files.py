@@ -84,27 +84,7 @@ def test_a_dash_is_stdout(paper_path, root, tmp_path, capsys, monkeypatch):
     assert list(tmp_path.iterdir()) == []
 
 
-CHILD = r"""
-import os, sys, time
-from calcgraph.compiler import store
-where = sys.argv[1]
-if where == "transaction":  # pause inside the database's write
-    real = store.json.dumps
-    def slow(*a, **k):
-        print("writing", flush=True)
-        time.sleep(60)
-        return real(*a, **k)
-    store.json.dumps = slow
-else:  # pause once a text file is written, before the rename
-    real_replace = os.replace
-    def slow_replace(*a, **k):
-        print("writing", flush=True)
-        time.sleep(60)
-        return real_replace(*a, **k)
-    os.replace = slow_replace
-from calcgraph.cli import main
-sys.exit(main(sys.argv[2:]))
-"""
+from test_store import CHILD  # noqa: E402 - pauses inside the database's write, or before a rename
 
 
 @pytest.mark.parametrize("sig, status", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
