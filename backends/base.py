@@ -32,6 +32,13 @@ class Step:
     output: bool = False
     array: str | None = None
 
+    @property
+    def reads(self) -> tuple[str, ...]:
+        """The codes this step is computed from: its angle, or the factors of its addends."""
+        if self.arg is not None:
+            return (self.arg,)
+        return tuple(dict.fromkeys(f for a in self.addends for f, _ in a.factors))
+
 
 def analytic_addends(poly: object) -> tuple[Addend, ...]:
     """An analytical expression as addends (exponents may exceed 2 here)."""
@@ -41,15 +48,9 @@ def analytic_addends(poly: object) -> tuple[Addend, ...]:
 
 
 def needed(graph: CalculatingGraph, outputs: Iterable[str]) -> set[str]:
-    """Every variable that the variables ``outputs`` need in the model as it stands."""
-    seen: set[str] = set()
-    stack = list(outputs)
-    while stack:
-        code = stack.pop()
-        if code not in seen:
-            seen.add(code)
-            stack.extend(graph.dependencies(code) - seen)
-    return seen
+    """Every variable that the variables ``outputs`` need in the model as it stands
+    (:meth:`CalculatingGraph.needs`)."""
+    return graph.needs(outputs)
 
 
 def program(graph: CalculatingGraph, outputs: Iterable[str] | None = None) -> list[Step]:
