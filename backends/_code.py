@@ -23,6 +23,7 @@ import attrs
 
 from calcgraph.compiler.errors import GraphError
 from calcgraph.compiler.evaluate import parse_output
+from calcgraph.compiler.forms import DEFAULT_FORM, form_of
 from calcgraph.compiler.graph import Addend, CalculatingGraph, reachable
 
 from .base import Printer, Step, program
@@ -67,47 +68,102 @@ def read_origin(text: str) -> str | None:
     return m.group(1) if m else None
 
 
+SHAPES: dict[str, tuple[str | int, ...]] = {
+    "H": ("n", "n"), "C": ("n", "n", "n"), "hG": ("n",), "B": ("n", 6), "tau": ("n",), "c": ("n",),
+    "Cmat": ("n", "n")}
+"""The arrays a program fills, by kind of output (``n`` the degrees of freedom): H, the Christoffel
+symbols C, h^G and B of the closed form; τ, c and the Coriolis matrix of the recursive forms."""
+
+SYMMETRIC: dict[str, tuple[int, ...]] = {"H": (1, 0), "C": (0, 2, 1)}
+"""The kinds whose outputs hold one of two symmetric halves, and the permutation to the other."""
+
+_SIDE = frozenset({"A", "At", "Bu", "Bt", "Cq"})
+"""Outputs of eq. (8) (compiler.forms.closing): ±copies of B's entries and Q', printed only as text."""
+
+
 @attrs.frozen
 class Layout:
-    """Where the outputs go, 0-based: ``H[(i, k)]``, ``C[(i, k, l)]``, ``hG[i]``, ``B[(i, j)]`` map
-    an entry to the output variable that holds it (one of the two symmetric halves is enough)."""
+    """Where the outputs go, 0-based: ``maps[kind][index]`` is the output variable that holds an
+    entry of the array ``kind`` (:data:`SHAPES`; one of two symmetric halves is enough)."""
 
     n: int
-    H: Mapping[tuple[int, ...], str]
-    C: Mapping[tuple[int, ...], str]
-    hG: Mapping[tuple[int, ...], str]
-    B: Mapping[tuple[int, ...], str]
+    maps: Mapping[str, Mapping[tuple[int, ...], str]]
+    implied: frozenset[str] = frozenset()
+    """Kinds the graph gives even where it has no output of them (all entries 0): H, C and h^G of
+    a graph of the closed form."""
 
     @classmethod
     def of(cls, graph: CalculatingGraph) -> "Layout":
         n = int(graph.meta.get("dof", len(graph.coordinates())))  # type: ignore[arg-type]
-        maps: dict[str, dict[tuple[int, ...], str]] = {"H": {}, "C": {}, "hG": {}, "B": {}}
-        shape = {"H": (n, n), "C": (n, n, n), "hG": (n,), "B": (n, 6)}
+        maps: dict[str, dict[tuple[int, ...], str]] = {}
         for code in graph.outputs:
             parsed = parse_output(code)
-            if parsed is not None and parsed[0] not in shape:
-                continue  # A, At, Bu, Bt, Cq of eq. (8) (compiler.forms.closing): ±copies of B's entries and Q'
-            if parsed is None or len(parsed[1]) != len(shape[parsed[0]]):
-                raise GraphError(f"output '{code}' is not an entry H_i_k, C_i_k_l, hG_i or B_i_j; "
-                                 "only the text target prints other outputs")
+            if parsed is not None and parsed[0] in _SIDE:
+                continue
+            shape = cls.shape_of(parsed[0], n) if parsed is not None else ()
+            if parsed is None or len(parsed[1]) != len(shape):
+                raise GraphError(f"output '{code}' is not an entry H_i_k, C_i_k_l, hG_i, B_i_j, tau_i, c_i or "
+                                 "Cmat_i_k; only the text target prints other outputs")
             kind, idx = parsed
-            if not all(0 <= x < m for x, m in zip(idx, shape[kind])):
-                raise GraphError(f"output '{code}' is outside the {'x'.join(map(str, shape[kind]))} "
+            if not all(0 <= x < m for x, m in zip(idx, shape)):
+                raise GraphError(f"output '{code}' is outside the {'x'.join(map(str, shape))} "
                                  f"{kind} of a {n}-joint mechanism")
-            maps[kind][idx] = code
-        return cls(n, maps["H"], maps["C"], maps["hG"], maps["B"])
+            maps.setdefault(kind, {})[idx] = code
+        closed = form_of(graph) == DEFAULT_FORM
+        return cls(n, maps, frozenset({"H", "C", "hG"}) if closed else frozenset())
+
+    @staticmethod
+    def shape_of(kind: str, n: int) -> tuple[int, ...]:
+        return tuple(n if d == "n" else d for d in SHAPES[kind])  # type: ignore[misc]
+
+    def has(self, *kinds: str) -> bool:
+        """Whether the graph has outputs of every kind in ``kinds``."""
+        return all(k in self.maps or k in self.implied for k in kinds)
+
+    def get(self, kind: str, *idx: int) -> str | None:
+        """The output that holds entry ``idx`` of ``kind``, or None (a zero entry)."""
+        entries = self.maps.get(kind, {})
+        code = entries.get(idx)
+        if code is None and kind in SYMMETRIC:
+            code = entries.get(tuple(idx[k] for k in SYMMETRIC[kind]))
+        return code
+
+    @property
+    def B(self) -> Mapping[tuple[int, ...], str]:
+        return self.maps.get("B", {})
 
     def h(self, i: int, k: int) -> str | None:
-        return self.H.get((i, k)) or self.H.get((k, i))
+        return self.get("H", i, k)
 
     def c(self, i: int, k: int, l: int) -> str | None:
-        return self.C.get((i, k, l)) or self.C.get((i, l, k))
+        return self.get("C", i, k, l)
 
     def g(self, i: int) -> str | None:
-        return self.hG.get((i,))
+        return self.get("hG", i)
 
     def b(self, i: int, j: int) -> str | None:
-        return self.B.get((i, j))
+        return self.get("B", i, j)
+
+
+@attrs.frozen
+class Function:
+    """A function of the emitted code: the input arrays it reads and the arrays it fills."""
+
+    name: str
+    inputs: tuple[str, ...]
+    arrays: tuple[str, ...]
+    summary: str
+
+
+FUNCTIONS: dict[str, Function] = {f.name: f for f in (
+    Function("model", ("q",), ("H", "C", "hG"), "H, the Christoffel symbols C and h^G"),
+    Function("tau", ("q", "qd", "qdd"), ("tau",), "inverse dynamics tau = H qdd + qd^T C qd + h^G"),
+    Function("inertia", ("q",), ("H",), "the inertia matrix H"),
+    Function("gravity", ("q",), ("hG",), "the gravity forces h^G"),
+    Function("coriolis", ("q", "qd"), ("Cmat",), "the Coriolis matrix Cmat(q, qd), Cmat qd = c"),
+    Function("closure", ("q",), ("B",), "B of the closed chain (P = ... + B Sigma)"),
+)}
+"""Every function a program target may emit, in the order it emits them."""
 
 
 def constant_value(graph: CalculatingGraph, code: str) -> Fraction | None:
@@ -335,25 +391,62 @@ class CodePrinter(Printer):
         """The lines of :meth:`statements`."""
         return lines_of(self.statements(outputs))
 
-    # ---------------------------------------------------------------- the output arrays
-    ARRAYS: ClassVar[dict[str, tuple[str, ...]]] = {
-        "model": ("H", "C", "hG"), "inertia": ("H",), "closure": ("B",)}
-    """The arrays each function fills (``tau`` is eq. (1) over the temporaries)."""
+    # ---------------------------------------------------------------- the functions
+    ARRAYS: ClassVar[dict[str, tuple[str, ...]]] = {f.name: f.arrays for f in FUNCTIONS.values()}
+    """The arrays each function fills."""
 
-    def functions(self) -> list[str]:
-        """The functions to emit: B Σ only for a closed chain."""
-        return ["model", "inertia", "tau"] + (["closure"] if self.layout.B else [])
+    def how(self, function: str) -> str | None:
+        """How this graph gives ``function``: "fill" (its outputs are the arrays), "eq1" (τ from
+        H, C and h^G, eq. (1)), "christoffel" (Cmat_ik = Σ_l C^i_kl q̇_l from the closed form's
+        C), or None if it cannot."""
+        L = self.layout
+        if L.has(*FUNCTIONS[function].arrays):
+            return "fill"
+        if function == "tau" and L.has("H", "C", "hG"):
+            return "eq1"
+        if function == "coriolis" and L.has("C"):
+            return "christoffel"
+        return None
+
+    def gives(self) -> list[str]:
+        """Every function this graph can give."""
+        return [f for f in FUNCTIONS if self.how(f) is not None]
+
+    def natural(self) -> list[str]:
+        """The functions emitted when none are asked for: those whose arrays are the graph's outputs,
+        and τ from eq. (1) for the closed form (its model, inertia, tau and, for a closed chain,
+        closure, as before the other forms came)."""
+        closed = self.layout.has("H", "C", "hG")
+        return [f for f in self.gives() if self.how(f) == "fill" and not (closed and f == "gravity")
+                or self.how(f) == "eq1"]
+
+    functions = natural
+
+    def cost(self, function: str) -> "OpCount":
+        """What ``function`` costs: the variables it needs, and for eq. (1) or the Christoffel
+        contraction the operations over them (the locals and the products of the sums)."""
+        from calcgraph.compiler.counting import OpCount, count
+
+        from .base import needed
+
+        how = self.how(function)
+        if how == "fill":
+            return count(self.graph, needed(self.graph, self.outputs_of(FUNCTIONS[function].arrays)))
+        rows = self.assembly(function)
+        terms = [a for t in rows for a in t]
+        used = [f for a in terms for f, _ in a.factors if not f.startswith(_LOCAL)]
+        base = count(self.graph, needed(self.graph, used))
+        mult = sum(a.mults for a in terms) + sum(a.mults for _, a in self.local_products(terms))
+        add = sum(max(len(t) - 1, 0) for t in rows)
+        return base + OpCount(mult, add)
 
     def shape(self, array: str) -> tuple[int, ...]:
-        n = self.n
-        return {"H": (n, n), "C": (n, n, n), "hG": (n,), "B": (n, 6)}[array]
+        return Layout.shape_of(array, self.n)
 
     def entries(self, array: str) -> list[tuple[int, str | None]]:
         """(row-major flat index, output code or None for 0) of every entry of ``array``."""
-        L = self.layout
-        get = {"H": L.h, "C": L.c, "hG": L.g, "B": L.b}[array]
         idx = itertools.product(*(range(m) for m in self.shape(array)))
-        return [(flat, get(*ix)) for flat, ix in enumerate(idx)]
+        return [(flat, self.layout.get(array, *ix)) for flat, ix in enumerate(idx)]
 
     def outputs_of(self, arrays: Iterable[str]) -> list[str]:
         """The output codes that fill ``arrays``, each once, in order."""
@@ -385,11 +478,37 @@ class CodePrinter(Printer):
                   for k in range(n) for l in range(k + 1)]
         return [t for t in terms if t is not None]
 
+    def coriolis_terms(self, i: int, k: int) -> list[Addend]:
+        """The addends of Cmat_ik = Σ_l C^i_kl q̇_l over the closed form's output temporaries (the
+        Christoffel Coriolis matrix, as the form ``coriolis`` gives it); ``~qd_l`` is q̇_l."""
+        terms = [self._term(self.layout.c(i, k, l), [(f"{_LOCAL}qd_{l + 1}", 1)]) for l in range(self.n)]
+        return [t for t in terms if t is not None]
+
+    def assembly(self, function: str) -> list[list[Addend]]:
+        """The rows of a function assembled over the output temporaries: τ_i of eq. (1), or the
+        entries Cmat_ik (row-major) of the Christoffel contraction."""
+        if self.how(function) == "eq1":
+            return [self.force_terms(i) for i in range(self.n)]
+        return [self.coriolis_terms(i, k) for i in range(self.n) for k in range(self.n)]
+
+    @staticmethod
+    def local_products(terms: Iterable[Addend]) -> list[tuple[str, Addend]]:
+        """The q̇_k·q̇_l locals ``~w_k_l`` that ``terms`` use, as (code, monomial of ``~qd``)."""
+        used = sorted({f for a in terms for f, _ in a.factors if f.startswith(f"{_LOCAL}w_")})
+        out = []
+        for w in used:
+            k, l = (int(x) for x in w.split("_")[1:])
+            out.append((w, Addend(1, [(f"{_LOCAL}qd_{k}", 2)]) if k == l
+                        else Addend(2, [(f"{_LOCAL}qd_{k}", 1), (f"{_LOCAL}qd_{l}", 1)])))
+        return out
+
     def force_locals(self, terms: Iterable[Addend]) -> list[tuple[str, str, tuple[str, ...], tuple[str, ...]]]:
         """(local code, expression, the codes it reads, the argument arrays it reads) of the q̇, q̈
         and q̇_k·q̇_l locals that ``terms`` use, in order."""
+        terms = list(terms)
         used = {f for a in terms for f, _ in a.factors if f.startswith(_LOCAL)}
         qd = {f"{_LOCAL}qd_{k}" for w in used if w.startswith(f"{_LOCAL}w_") for k in w.split("_")[1:]}
+        qd |= {f for f in used if f.startswith(f"{_LOCAL}qd_")}
         out: list[tuple[str, str, tuple[str, ...], tuple[str, ...]]] = []
         for k in range(1, self.n + 1):
             if f"{_LOCAL}qd_{k}" in qd:
@@ -397,19 +516,15 @@ class CodePrinter(Printer):
         for k in range(1, self.n + 1):
             if f"{_LOCAL}qdd_{k}" in used:
                 out.append((f"{_LOCAL}qdd_{k}", self.coordinate("qdd", k - 1), (), ("qdd",)))
-        for k in range(1, self.n + 1):
-            for l in range(1, k + 1):
-                w = f"{_LOCAL}w_{k}_{l}"
-                if w in used:
-                    a = (Addend(1, [(f"{_LOCAL}qd_{k}", 2)]) if k == l
-                         else Addend(2, [(f"{_LOCAL}qd_{k}", 1), (f"{_LOCAL}qd_{l}", 1)]))
-                    out.append((w, self.monomial(a), tuple(f for f, _ in a.factors), ()))
+        for w, a in self.local_products(terms):
+            out.append((w, self.monomial(a), tuple(f for f, _ in a.factors), ()))
         return out
 
-    def forces(self) -> tuple[list[Statement], list[str]]:
-        """The statements of P (eq. (1)): the temporaries the non-constant entries need, the
-        locals, and the n expressions of P."""
-        terms = [self.force_terms(i) for i in range(self.n)]
+    def forces(self, function: str = "tau") -> tuple[list[Statement], list[str]]:
+        """The statements of an assembled function (P of eq. (1), or the Christoffel Coriolis
+        matrix, :meth:`assembly`): the temporaries the non-constant entries need, the locals, and
+        the expression of each row."""
+        terms = self.assembly(function)
         flat = [a for t in terms for a in t]
         used = [f for a in flat for f, _ in a.factors if not f.startswith(_LOCAL)]
         local = [Statement((self.assign(self.symbol(c), e),), (c,), reads, arrays)

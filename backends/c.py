@@ -37,12 +37,11 @@ import functools
 import math
 from typing import ClassVar
 
-from calcgraph.compiler.counting import count
 from calcgraph.compiler.errors import GraphError
+from calcgraph.compiler.forms import form_of
 from calcgraph.compiler.graph import CalculatingGraph
 
-from .base import needed
-from ._code import CodePrinter, Dependencies, Statement, lines_of, origin
+from ._code import FUNCTIONS, CodePrinter, Dependencies, Statement, lines_of, origin
 from ._sincos import sincos_constants
 
 TABLE = 256
@@ -220,6 +219,13 @@ _INCLUDE_SIMD = """\
 """
 
 _PREAMBLE = """\
+#if !defined(__cplusplus)
+#define CG_RESTRICT restrict
+#elif defined(__GNUC__) || defined(_MSC_VER)
+#define CG_RESTRICT __restrict /* C++ has no restrict; g++, clang++ and MSVC take __restrict */
+#else
+#define CG_RESTRICT
+#endif
 #if defined(__GNUC__)
 #define CG_INLINE __attribute__((always_inline)) /* gcc -O2 would call it: every xmm register spilled */
 #define CG_COLD __attribute__((cold, noinline))  /* and keep the rare libm path from spilling the rest */
@@ -262,13 +268,13 @@ class CPrinter(CodePrinter):
     """C99: ``const double`` temporaries, row-major output arrays, restrict pointers."""
 
     reserved: ClassVar[frozenset[str]] = C99_KEYWORDS | MATH_H | frozenset(
-        "q qd qdd H C hG tau B cg_sincos cg_sincos_libm cg_sincos2 cg_sincos2_libm cg_sin cg_cos cg_table "
-        "cg_store2 cg_w CG_INLINE CG_COLD CG_PART CALCGRAPH_LIBM_TRIG CALCGRAPH_NO_SIMD".split())
+        "q qd qdd sigma H C hG g tau Cmat B cg_sincos cg_sincos_libm cg_sincos2 cg_sincos2_libm cg_sin cg_cos "
+        "cg_table cg_store2 cg_w CG_INLINE CG_COLD CG_PART CG_RESTRICT CALCGRAPH_LIBM_TRIG CALCGRAPH_NO_SIMD".split())
     reserved_prefixes: ClassVar[tuple[str, ...]] = ("cg_", "CG_", "CALCGRAPH_")
     indent: ClassVar[str] = "    "
 
     def function_names(self) -> set[str]:
-        return {f"{self.name}_{f}" for f in ("model", "inertia", "tau", "closure")} | {self.guard, self.dof_macro}
+        return {f"{self.name}_{f}" for f in FUNCTIONS} | {self.guard, self.dof_macro}
 
     @property
     def guard(self) -> str:
@@ -298,12 +304,17 @@ class CPrinter(CodePrinter):
     # ---------------------------------------------------------------- functions
     ARGS: ClassVar[dict[str, tuple[str, ...]]] = {
         "model": ("q", "H", "C", "hG"), "inertia": ("q", "H"), "tau": ("q", "qd", "qdd", "tau"),
-        "closure": ("q", "B")}
+        "gravity": ("q", "g"), "coriolis": ("q", "qd", "Cmat"), "closure": ("q", "B")}
     """The arrays each function takes: the inputs q, qd, qdd (read) and the arrays it fills."""
     INPUTS: ClassVar[frozenset[str]] = frozenset({"q", "qd", "qdd"})
+    PARAMS: ClassVar[dict[tuple[str, str], str]] = {("gravity", "hG"): "g"}
+    """The argument that an array goes to where it is not named after the array (NAME_gravity(q, g))."""
+
+    def param(self, function: str, array: str) -> str:
+        return self.PARAMS.get((function, array), array)
 
     def parameters(self, function: str, restrict: bool = False) -> list[str]:
-        r = "restrict " if restrict else ""
+        r = "CG_RESTRICT " if restrict else ""
         return [f"const double *{r}{a}" if a in self.INPUTS else f"double *{r}{a}" for a in self.ARGS[function]]
 
     def signature(self, function: str) -> str:
@@ -388,26 +399,35 @@ class CPrinter(CodePrinter):
         return "\n".join(out)
 
     def filler(self, function: str) -> str:
-        """``model``, ``inertia`` or ``closure``: the entries of each array two at a time
-        (:meth:`stores`), each pair right after the temporaries it needs (:meth:`schedule`)."""
+        """A function whose arrays are outputs of the graph (``model``, ``inertia``, ``gravity``,
+        ``closure``, and ``tau`` or ``coriolis`` of the recursive forms): the entries of each array
+        two at a time (:meth:`stores`), each pair right after the temporaries it needs
+        (:meth:`schedule`)."""
         arrays = self.ARRAYS[function]
         body = self.statements(self.outputs_of(arrays))
-        return self.function(function, self.schedule(body, [s for a in arrays for s in self.stores(a)]))
+        stores = [s for a in arrays for s in self.stores(a, self.param(function, a))]
+        return self.function(function, self.schedule(body, stores))
 
-    def stores(self, array: str) -> list[Statement]:
-        """The stores of ``array``: ``cg_store2(&C[2*j], a, b)`` for each pair of entries 2j, 2j+1
-        (0 for an entry no output holds), and a plain store for an odd last entry."""
+    def emit_function(self, function: str) -> str:
+        """The definition of ``function``, as this graph gives it (:meth:`CodePrinter.how`)."""
+        return self.filler(function) if self.how(function) == "fill" else self.tau(function)
+
+    def stores(self, array: str, target: str | None = None) -> list[Statement]:
+        """The stores of ``array`` into the argument ``target`` (default: the array's name):
+        ``cg_store2(&C[2*j], a, b)`` for each pair of entries 2j, 2j+1 (0 for an entry no output
+        holds), and a plain store for an odd last entry."""
+        target = target or array
         codes = [c for _, c in self.entries(array)]
         values = [self.entry(c) for c in codes]
 
         def store(i: int, line: str) -> Statement:
             return Statement((line,), reads=tuple(dict.fromkeys(c for c in codes[i:i + 2] if c is not None)),
-                             writes=(array,))
+                             writes=(target,))
 
-        out = [store(i, f"cg_store2(&{array}[{i}], {values[i]}, {values[i + 1]});")
+        out = [store(i, f"cg_store2(&{target}[{i}], {values[i]}, {values[i + 1]});")
                for i in range(0, len(values) - 1, 2)]
         if len(values) % 2:
-            out.append(store(len(values) - 1, self.store(array, len(values) - 1, values[-1])))
+            out.append(store(len(values) - 1, self.store(target, len(values) - 1, values[-1])))
         return out
 
     def sincos2(self, a: tuple[str, str, str], b: tuple[str, str, str]) -> Statement:
@@ -472,58 +492,95 @@ class CPrinter(CodePrinter):
             deps.post_order(i, done, out)
         return out
 
-    def tau(self) -> str:
-        """``NAME_tau``: P = H q̈ + q̇ᵀ C q̇ + h^G from the output temporaries (eq. (1)). In level
+    def tau(self, function: str = "tau") -> str:
+        """``NAME_tau``: P = H q̈ + q̇ᵀ C q̇ + h^G from the output temporaries (eq. (1)), or
+        ``NAME_coriolis``: Cmat_ik = Σ_l C^i_kl q̇_l (:meth:`CodePrinter.assembly`). In level
         order, but for the sincos, paired and first; a function long enough to be split into parts
-        is ordered depth first from P instead (:meth:`schedule`), so that few temporaries cross
-        from one part to the next."""
-        body, forces = self.forces()
-        stores = [Statement((self.store("tau", i, p),), reads=tuple(dict.fromkeys(
-            f for a in self.force_terms(i) for f, _ in a.factors)), writes=("tau",)) for i, p in enumerate(forces)]
+        is ordered depth first from its stores instead (:meth:`schedule`), so that few temporaries
+        cross from one part to the next."""
+        body, rows = self.forces(function)
+        target = FUNCTIONS[function].arrays[0]
+        stores = [Statement((self.store(target, i, p),), reads=tuple(dict.fromkeys(
+            f for a in terms for f, _ in a.factors)), writes=(target,))
+            for i, (p, terms) in enumerate(zip(rows, self.assembly(function)))]
         if self.long(body + stores):
-            return self.function("tau", self.schedule(body, stores))
+            return self.function(function, self.schedule(body, stores))
         if self.PAIR:
             deps = Dependencies(body)
             deps = Dependencies(self._pair(deps, [i for i, st in enumerate(body) if len(st.sincos) == 1]))
             body = [deps.statements[i] for i in self._order(deps, [])]
-        return self.function("tau", body + stores)
+        return self.function(function, body + stores)
 
     def header(self) -> str:
-        lines = [f"/* {self.name}.h: the closed-form dynamic model, {origin(self.graph)}.",
-                 " * P = H q'' + q'^T C q' + h^G" + (" + B Sigma" if self.layout.B else "")
-                 + "; arrays are row-major, 0-based: H[i*n+k], C[(i*n+k)*n+l] = C^(i+1)_(k+1)(l+1)"
-                 + (", hG[i], B[i*6+j]. */" if self.layout.B else ", hG[i]. */"),
-                 f"#ifndef {self.guard}", f"#define {self.guard}", "",
-                 f"#define {self.dof_macro} {self.n}", "",
-                 "#ifdef __cplusplus", 'extern "C" {', "#endif", ""]
-        lines += [self.signature(f) + ";" for f in self.functions()]
-        lines += ["", "#ifdef __cplusplus", "}", "#endif", "", f"#endif /* {self.guard} */", ""]
-        return "\n".join(lines)
+        return c_header(self.plan())
+
+    def plan(self) -> "list[tuple[CPrinter, str]]":
+        """This graph's default functions, each from this graph."""
+        return [(self, f) for f in self.functions()]
 
     def source(self) -> str:
-        funcs = [self.tau() if f == "tau" else self.filler(f) for f in self.functions()]
-        code = "\n".join(funcs)
-        helpers = [_PREAMBLE] + ([_PART] if "CG_PART static" in code else [])
-        if "cg_store2" in code:
-            helpers.append(_STORE2)
-        if "cg_sin" in code or "cg_cos" in code:
-            helpers.append(_trig_helper())
-            if "cg_sincos2(" in code:
-                helpers.append(_trig2_helper())
-            if "cg_sin(" in code:
-                helpers.append(_SINGLE.format(f="sin", v="s"))
-            if "cg_cos(" in code:
-                helpers.append(_SINGLE.format(f="cos", v="c"))
-        cost = count(self.graph, needed(self.graph, self.outputs_of(self.ARRAYS["model"])))
-        head = [f"/* {self.name}.c: the closed-form dynamic model, {origin(self.graph)}.",
-                f" * {self.name}_model costs {cost} (as compiler.counting counts); "
-                "-DCALCGRAPH_LIBM_TRIG takes sin and cos from libm. */",
-                f'#include "{self.name}.h"', "", "#include <float.h>", "#include <math.h>",
-                *([_INCLUDE_SIMD] if "cg_store2" in code or "cg_sincos2(" in code else [""])]
-        return "\n".join(head) + ("\n".join(helpers) + "\n" if helpers else "") + code
+        return c_source(self.plan())
+
+
+def _described(plan: "list[tuple[CPrinter, str]]") -> list[str]:
+    """One comment line per function: which form it comes from, how, and what it costs."""
+    out = []
+    for p, f in plan:
+        how = {"fill": "", "eq1": ", by eq. (1) over H, C, h^G", "christoffel": ", as sum_l C^i_kl qd_l"}[p.how(f)]
+        out.append(f" * {p.name}_{f}: from the form {form_of(p.graph)}{how}; costs {p.cost(f)}.")
+    return out
+
+
+def c_header(plan: "list[tuple[CPrinter, str]]") -> str:
+    """``NAME.h`` of the functions of ``plan``, (printer, function) each."""
+    first = plan[0][0]
+    closed = any(p.layout.B for p, _ in plan)
+    lines = [f"/* {first.name}.h: the dynamic model, {origin(first.graph)}.",
+             " * P = H q'' + q'^T C q' + h^G" + (" + B Sigma" if closed else "")
+             + "; arrays are row-major, 0-based: H[i*n+k], C[(i*n+k)*n+l] = C^(i+1)_(k+1)(l+1)"
+             + ", hG[i], tau[i], Cmat[i*n+k]" + (", B[i*6+j]." if closed else "."),
+             *_described(plan), " */",
+             f"#ifndef {first.guard}", f"#define {first.guard}", "",
+             f"#define {first.dof_macro} {first.n}", "",
+             "#ifdef __cplusplus", 'extern "C" {', "#endif", ""]
+    lines += [p.signature(f) + ";" for p, f in plan]
+    lines += ["", "#ifdef __cplusplus", "}", "#endif", "", f"#endif /* {first.guard} */", ""]
+    return "\n".join(lines)
+
+
+def c_source(plan: "list[tuple[CPrinter, str]]") -> str:
+    """``NAME.c`` of the functions of ``plan``, (printer, function) each: the helpers once, then
+    every function, each the walk of its own graph."""
+    first = plan[0][0]
+    code = "\n".join(p.emit_function(f) for p, f in plan)
+    helpers = [_PREAMBLE] + ([_PART] if "CG_PART static" in code else [])
+    if "cg_store2" in code:
+        helpers.append(_STORE2)
+    if "cg_sin" in code or "cg_cos" in code:
+        helpers.append(_trig_helper())
+        if "cg_sincos2(" in code:
+            helpers.append(_trig2_helper())
+        if "cg_sin(" in code:
+            helpers.append(_SINGLE.format(f="sin", v="s"))
+        if "cg_cos(" in code:
+            helpers.append(_SINGLE.format(f="cos", v="c"))
+    head = [f"/* {first.name}.c: the dynamic model, {origin(first.graph)}.",
+            *_described(plan),
+            " * Costs are as compiler.counting counts; -DCALCGRAPH_LIBM_TRIG takes sin and cos from libm. */",
+            f'#include "{first.name}.h"', "", "#include <float.h>", "#include <math.h>",
+            *([_INCLUDE_SIMD] if "cg_store2" in code or "cg_sincos2(" in code else [""])]
+    return "\n".join(head) + ("\n".join(helpers) + "\n" if helpers else "") + code
 
 
 def emit_c(graph: CalculatingGraph, name: str | None = None) -> dict[str, str]:
-    """The C target: {"NAME.h": ..., "NAME.c": ...}."""
-    p = CPrinter(graph, name)
-    return {f"{p.name}.h": p.header(), f"{p.name}.c": p.source()}
+    """The C target of one graph's default functions: {"NAME.h": ..., "NAME.c": ...}."""
+    return emit_c_plan([(graph, f) for f in CPrinter(graph, name).functions()], name)
+
+
+def emit_c_plan(plan: list[tuple[CalculatingGraph, str]], name: str | None = None) -> dict[str, str]:
+    """The C target of the functions of ``plan``, each (graph, function) from its own graph (the
+    forms of one mechanism): {"NAME.h": ..., "NAME.c": ...}."""
+    printers: dict[int, CPrinter] = {}
+    steps = [(printers.setdefault(id(g), CPrinter(g, name)), f) for g, f in plan]
+    p = steps[0][0]
+    return {f"{p.name}.h": c_header(steps), f"{p.name}.c": c_source(steps)}

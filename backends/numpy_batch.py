@@ -1,8 +1,8 @@
 """The NumPy target: a vectorised module ``NAME_batch.py`` that evaluates many configurations at once.
 
 ``model(Q)`` takes Q of shape (N, n) and returns H (N, n, n), C (N, n, n, n) and h^G (N, n);
-``inertia(Q)`` returns H, ``tau(Q, Qd, Qdd)`` returns P (N, n) (eq. (1)), and for a closed chain
-``closure(Q)`` returns B (N, n, 6). Each takes ``out=``, the arrays of an earlier call for as many
+``inertia(Q)`` returns H, ``gravity(Q)`` h^G, ``tau(Q, Qd, Qdd)`` P (N, n), ``coriolis(Q, Qd)`` the
+Coriolis matrices (N, n, n), and for a closed chain ``closure(Q)`` returns B (N, n, 6). Each takes ``out=``, the arrays of an earlier call for as many
 configurations, to fill them again instead of new memory (at N = 100,000, C alone is 173 MB for a
 6-joint mechanism, and first-touching new memory costs more than computing it). The body is the
 Python target's, one array operation per operation of the graph, run over blocks of ``CHUNK``
@@ -22,8 +22,8 @@ from calcgraph.compiler.graph import CalculatingGraph
 
 from ._sincos import LIMIT, sincos_constants
 from .c import TABLE
-from ._code import lines_of
-from .python import PythonPrinter
+from ._code import FUNCTIONS, lines_of
+from .python import PythonPrinter, printers_of
 
 CHUNK = 8192
 """Configurations per block (measured: benches/bench_codegen.py --chunk; 8192 was 3-5% faster than
@@ -37,13 +37,16 @@ class NumpyPrinter(PythonPrinter):
     cos_function: ClassVar[str] = "np.cos"
     imports: ClassVar[tuple[str, ...]] = ("import numpy as np",)
     args: ClassVar[dict[str, str]] = {"model": "Q, out=None", "inertia": "Q, out=None",
-                                      "closure": "Q, out=None", "tau": "Q, Qd, Qdd, out=None"}
+                                      "gravity": "Q, out=None", "closure": "Q, out=None",
+                                      "tau": "Q, Qd, Qdd, out=None", "coriolis": "Q, Qd, out=None"}
     docs: ClassVar[dict[str, str]] = {
         "model": "H (N, n, n), C (N, n, n, n) with C[j, i, k, l] = C^i_kl, and h^G (N, n) at the "
                  "configurations Q (N, n).",
         "inertia": "H (N, n, n) at the configurations Q (N, n).",
+        "gravity": "h^G (N, n) at the configurations Q (N, n).",
         "closure": "B (N, n, 6) of the closed chain at the configurations Q (N, n).",
         "tau": "P = H q'' + q'^T C q' + h^G (N, n) at the rows of Q, Qd = q' and Qdd = q''.",
+        "coriolis": "The Coriolis matrices (N, n, n) at the rows of Q and Qd = q'.",
     }
     docs = {k: v + "\n\n    out: what an earlier call returned for as many configurations, to be filled "
             "again in place.\n    " for k, v in docs.items()}
@@ -75,15 +78,17 @@ class NumpyPrinter(PythonPrinter):
         few and in cache (a statement, not an operation: the count is unchanged)."""
         return [f"del {', '.join(idents)}"] if idents else []
 
-    def loop(self, inputs: list[tuple[str, str]], results: list[str], body: list[str]) -> list[str]:
-        """The block loop: transposed inputs, the batch-last results (new, or those of ``out``),
-        the body per block."""
+    def loop(self, inputs: list[tuple[str, str]], results: list[str], body: list[str],
+             zero: dict[str, tuple[int, ...]] | None = None) -> list[str]:
+        """The block loop: transposed inputs, the batch-last results (new, or those of ``out``;
+        ``zero`` gives the rows never written, default :meth:`zero_rows`), the body per block."""
+        zero = zero or {}
         ind = self.indent
         assert inputs[0][0] == "q"
         lines = [f"_q = _columns({inputs[0][1]}, {inputs[0][1]!r}, False)"]
         lines += [f"_{a}T = _columns({arg}, {arg!r})" for a, arg in inputs[1:]]
         lines.append("_N = _q.shape[0]")
-        specs = ", ".join(f"({self.shape(r)}, {self.zero_rows(r)})" for r in results)
+        specs = ", ".join(f"({self.shape(r)}, {zero[r] if r in zero else self.zero_rows(r)})" for r in results)
         names = ", ".join("_" + r for r in results) + ("," if len(results) == 1 else "")
         lines.append(f"{names} = _results(out, _N, {specs})")
         lines.append("for _s in range(0, _N, CHUNK):")
@@ -93,9 +98,9 @@ class NumpyPrinter(PythonPrinter):
 
     def zero_rows(self, array: str) -> tuple[int, ...]:
         """The rows of ``array`` that :meth:`stores` never writes (its entries equal to 0)."""
-        if array == "tau":
-            return ()
         return tuple(i for i, c in self.entries(array) if self.entry_value(c) == 0)
+
+    INPUT_ARGS: ClassVar[dict[str, str]] = {"q": "Q", "qd": "Qd", "qdd": "Qdd"}
 
     def stores(self, array: str) -> list[str]:
         """``_H[1, _s:_e] = _H[6, _s:_e] = H_1_2``: the rows of each non-zero output."""
@@ -119,24 +124,25 @@ class NumpyPrinter(PythonPrinter):
         body = self.body(self.outputs_of(arrays))
         for a in arrays:
             body += self.stores(a)
-        lines = self.loop([("q", "Q")], list(arrays), body)
+        inputs = [(a, self.INPUT_ARGS[a]) for a in FUNCTIONS[function].inputs]
+        lines = self.loop(inputs, list(arrays), body)
         views = [self.view(a) for a in arrays]
         lines.append("return " + (views[0] if len(views) == 1 else ", ".join(views)))
         return self.function(function, lines)
 
-    def tau(self) -> str:
-        statements, forces = self.forces()
+    def tau(self, function: str = "tau") -> str:
+        """``tau`` by eq. (1), or ``coriolis`` by the Christoffel contraction, one row per entry."""
+        statements, rows = self.forces(function)
+        array = FUNCTIONS[function].arrays[0]
         body = lines_of(statements)
-        body += [f"_tau[{i}, _s:_e] = {p}" for i, p in enumerate(forces)]
-        lines = self.loop([("q", "Q"), ("qd", "Qd"), ("qdd", "Qdd")], ["tau"], body)
-        lines.append("return _tau.T")
-        return self.function("tau", lines)
+        body += [f"_{array}[{i}, _s:_e] = {p}" for i, p in enumerate(rows)]
+        inputs = [(a, self.INPUT_ARGS[a]) for a in FUNCTIONS[function].inputs]
+        lines = self.loop(inputs, [array], body, zero={array: ()})
+        lines.append(f"return {self.view(array)}")
+        return self.function(function, lines)
 
-    def shape(self, array: str) -> tuple[int, ...]:
-        return (self.n,) if array == "tau" else super().shape(array)
-
-    def module(self) -> str:
-        text = super().module()
+    def module(self, plan=None) -> str:
+        text = super().module(plan)
         helper = f'''CHUNK = {self.chunk}
 
 
@@ -220,6 +226,13 @@ def _sincos(x):
 
 
 def emit_numpy(graph: CalculatingGraph, name: str | None = None, chunk: int = CHUNK) -> dict[str, str]:
-    """The NumPy target: {"NAME_batch.py": ...}."""
-    p = NumpyPrinter(graph, name, chunk)
-    return {f"{p.name}_batch.py": p.module()}
+    """The NumPy target of one graph's default functions: {"NAME_batch.py": ...}."""
+    return emit_numpy_plan([(graph, f) for f in NumpyPrinter(graph, name).functions()], name, chunk)
+
+
+def emit_numpy_plan(plan: list[tuple[CalculatingGraph, str]], name: str | None = None,
+                    chunk: int = CHUNK) -> dict[str, str]:
+    """The NumPy target of ``plan``, (graph, function) each: {"NAME_batch.py": ...}."""
+    steps = printers_of(NumpyPrinter, plan, name, chunk=chunk)
+    p = steps[0][0]
+    return {f"{p.name}_batch.py": p.module(steps)}

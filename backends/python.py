@@ -1,9 +1,11 @@
 """The plain-Python target: a module ``NAME.py`` that computes with the standard :mod:`math`.
 
 ``model(q)`` returns ``(H, C, hG)`` as numpy arrays (C[i, k, l] = C^(i+1)_(k+1)(l+1)),
-``inertia(q)`` returns H, ``tau(q, qd, qdd)`` returns P = H q̈ + q̇ᵀ C q̇ + h^G (eq. (1)) computed
-from the graph's temporaries, and for a closed chain ``closure(q)`` returns B (n×6). Each function is
-the shared walk of :func:`backends.base.program`: one assignment per variable, in level order.
+``inertia(q)`` returns H, ``gravity(q)`` h^G, ``tau(q, qd, qdd)`` P = H q̈ + q̇ᵀ C q̇ + h^G (from the
+form tau, or by eq. (1) over the closed form's temporaries), ``coriolis(q, qd)`` the Coriolis matrix
+(n×n), and for a closed chain ``closure(q)`` returns B (n×6). Each function is the shared walk of
+:func:`backends.base.program` over the graph of the form it comes from: one assignment per variable,
+in level order.
 """
 
 from __future__ import annotations
@@ -12,11 +14,10 @@ import builtins
 import keyword
 from typing import ClassVar
 
-from calcgraph.compiler.counting import count
+from calcgraph.compiler.forms import form_of
 from calcgraph.compiler.graph import CalculatingGraph
 
-from .base import needed
-from ._code import CodePrinter, lines_of, origin
+from ._code import FUNCTIONS, CodePrinter, lines_of, origin
 
 PYTHON_RESERVED = frozenset(keyword.kwlist) | frozenset(keyword.softkwlist) | frozenset(dir(builtins))
 
@@ -30,16 +31,19 @@ class PythonPrinter(CodePrinter):
     sin_function: ClassVar[str] = "sin"
     cos_function: ClassVar[str] = "cos"
     imports: ClassVar[tuple[str, ...]] = ("from math import cos, sin", "", "import numpy as np")
-    args: ClassVar[dict[str, str]] = {"model": "q", "inertia": "q", "closure": "q", "tau": "q, qd, qdd"}
+    args: ClassVar[dict[str, str]] = {"model": "q", "inertia": "q", "gravity": "q", "closure": "q",
+                                      "tau": "q, qd, qdd", "coriolis": "q, qd"}
     docs: ClassVar[dict[str, str]] = {
         "model": "H (n, n), C (n, n, n) with C[i, k, l] = C^i_kl, and h^G (n,) at the configuration q.",
         "inertia": "H (n, n) at the configuration q.",
+        "gravity": "h^G (n,) at the configuration q.",
         "closure": "B (n, 6) of the closed chain at the configuration q.",
         "tau": "P = H q'' + q'^T C q' + h^G (n,) at q, q' = qd and q'' = qdd.",
+        "coriolis": "The Coriolis matrix (n, n) at q and q' = qd (its product with qd is q'^T C q').",
     }
 
     def function_names(self) -> set[str]:
-        return {"model", "inertia", "tau", "closure"}
+        return set(FUNCTIONS)
 
     # ---------------------------------------------------------------- syntax
     def assign(self, ident: str, expr: str) -> str:
@@ -88,25 +92,45 @@ class PythonPrinter(CodePrinter):
         body.append("return " + ", ".join(f"_{a}" for a in arrays))
         return self.function(function, body)
 
-    def tau(self) -> str:
-        statements, forces = self.forces()
-        body = lines_of(statements)
-        body += ["return np.array(["] + [self.indent + p + "," for p in forces[:-1]] + [self.indent + forces[-1] + "])"]
-        return self.function("tau", body)
+    def emit_function(self, function: str) -> str:
+        """The definition of ``function``, as this graph gives it (:meth:`CodePrinter.how`)."""
+        return self.filler(function) if self.how(function) == "fill" else self.tau(function)
 
-    def module(self) -> str:
-        cost = count(self.graph, needed(self.graph, self.outputs_of(self.ARRAYS["model"])))
-        head = [f'"""The closed-form dynamic model, {origin(self.graph)}.',
+    def tau(self, function: str = "tau") -> str:
+        """``tau`` by eq. (1), or ``coriolis`` by the Christoffel contraction (n×n)."""
+        statements, rows = self.forces(function)
+        body = lines_of(statements)
+        shape = ".reshape(DOF, DOF)" if function == "coriolis" else ""
+        body += (["return np.array(["] + [self.indent + p + "," for p in rows[:-1]]
+                 + [self.indent + rows[-1] + "])" + shape])
+        return self.function(function, body)
+
+    def module(self, plan: "list[tuple[PythonPrinter, str]] | None" = None) -> str:
+        """The module of ``plan``'s functions, (printer, function) each (default: this graph's)."""
+        plan = plan or [(self, f) for f in self.functions()]
+        head = [f'"""The dynamic model, {origin(self.graph)}.',
                 "",
-                "P = H q'' + q'^T C q' + h^G. " + ", ".join(f"{f}({self.args[f]})" for f in self.functions())
-                + ".",
-                f"model() costs {cost} (as compiler.counting counts).",
+                "P = H q'' + q'^T C q' + h^G. " + ", ".join(f"{f}({self.args[f]})" for _, f in plan) + ".",
+                *(f"{f}() comes from the form {form_of(p.graph)} and costs {p.cost(f)} (as "
+                  "compiler.counting counts)." for p, f in plan),
                 '"""', "", *self.imports, "", f"DOF = {self.n}", "", "", ""]
-        funcs = [self.tau() if f == "tau" else self.filler(f) for f in self.functions()]
+        funcs = [p.emit_function(f) for p, f in plan]
         return "\n".join(head) + "\n\n".join(funcs)
 
 
+def printers_of(cls, plan: list[tuple[CalculatingGraph, str]], name: str | None = None, **kw) -> list:
+    """(printer, function) for each (graph, function) of ``plan``, one printer per graph."""
+    printers: dict[int, CodePrinter] = {}
+    return [(printers.setdefault(id(g), cls(g, name, **kw)), f) for g, f in plan]
+
+
 def emit_python(graph: CalculatingGraph, name: str | None = None) -> dict[str, str]:
-    """The Python target: {"NAME.py": ...}."""
-    p = PythonPrinter(graph, name)
-    return {f"{p.name}.py": p.module()}
+    """The Python target of one graph's default functions: {"NAME.py": ...}."""
+    return emit_python_plan([(graph, f) for f in PythonPrinter(graph, name).functions()], name)
+
+
+def emit_python_plan(plan: list[tuple[CalculatingGraph, str]], name: str | None = None) -> dict[str, str]:
+    """The Python target of ``plan``, (graph, function) each: {"NAME.py": ...}."""
+    steps = printers_of(PythonPrinter, plan, name)
+    p = steps[0][0]
+    return {f"{p.name}.py": p.module(steps)}

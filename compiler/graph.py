@@ -295,6 +295,17 @@ class CalculatingGraph:
         var = self[code]
         self._g.nodes[code]["var"] = attrs.evolve(var, value=value)
 
+    def fix_input(self, code: str, value: Fraction) -> None:
+        """Make the input ``code`` the constant ``value`` (a model specialised to that input, e.g.
+        τ of a closed chain with Σ = 0; ``zero-one`` then folds it)."""
+        var = self[code]
+        if not var.is_input:
+            raise GraphError(f"'{code}' is not an input of the model")
+        if any(self[u].is_trig for u in self.users(code)):
+            raise GraphError(f"'{code}' is an angle; fix the sine and cosine instead")
+        self._g.nodes[code]["var"] = Variable(code, VarType.CONSTANT, Fraction(value), var.level)
+        self._levels_ok = False
+
     def remove(self, code: str) -> None:
         """Remove a variable that nothing uses any more."""
         users = self.users(code)

@@ -205,7 +205,7 @@ def test_c_model_printout():
     pair right after the temporaries it needs (the same statements as TOY_C_TEMPORARIES)."""
     text = CPrinter(toy()).filler("model")
     assert text == """\
-void toy_arm_model(const double *restrict q, double *restrict H, double *restrict C, double *restrict hG)
+void toy_arm_model(const double *CG_RESTRICT q, double *CG_RESTRICT H, double *CG_RESTRICT C, double *CG_RESTRICT hG)
 {
     const double q_1 = q[0];
     double S_1, K_1;
@@ -242,8 +242,8 @@ def test_c_tau_printout():
     """P from the temporaries: zero entries left out, 2·q̇_2·q̇_1 for the C^1_21 = C^1_12 pair;
     the zero output H_2_2 is not computed at all."""
     assert CPrinter(toy()).tau() == """\
-void toy_arm_tau(const double *restrict q, const double *restrict qd, const double *restrict qdd, \
-double *restrict tau)
+void toy_arm_tau(const double *CG_RESTRICT q, const double *CG_RESTRICT qd, const double *CG_RESTRICT qdd, \
+double *CG_RESTRICT tau)
 {
 """ + TOY_C_TEMPORARIES + """\
     const double qd_1 = qd[0];
