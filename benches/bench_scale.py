@@ -105,12 +105,15 @@ if spec["compile"]:
         src = [n for n in files if n.endswith(".c")][0]
         out["c_bytes"] = len(files[src])
         t1 = time.perf_counter()
-        p = subprocess.run(["gcc", "-O2", "-c", src, "-o", "m.o"], cwd=tmp, capture_output=True,
-                           text=True, timeout=spec["compile_timeout"])
+        try:
+            p = subprocess.run(["gcc", "-O2", "-c", src, "-o", "m.o"], cwd=tmp, capture_output=True,
+                               text=True, timeout=spec["compile_timeout"])
+            if p.returncode:
+                out["gcc_error"] = p.stderr.strip()[-300:]
+        except subprocess.TimeoutExpired:
+            out["gcc_error"] = f"timeout after {spec['compile_timeout']:g} s"
         out["gcc_seconds"] = time.perf_counter() - t1
         out["gcc_mb"] = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
-        if p.returncode:
-            out["gcc_error"] = p.stderr.strip()[-300:]
 if spec["casadi"]:
     import casadi as ca
     from bench_generic import casadi_count, derive
@@ -126,7 +129,7 @@ print(json.dumps(out))
 
 def run_one(name: str, pipeline: str, args: argparse.Namespace) -> dict:
     spec: dict = {"pipeline": pipeline, "verify": args.verify, "compile": args.compile,
-                  "compile_timeout": args.timeout, "casadi": args.casadi}
+                  "compile_timeout": args.compile_timeout, "casadi": args.casadi}
     if name in RANDOM:
         spec["random"] = RANDOM[name]
     else:
@@ -168,7 +171,7 @@ def markdown(rows: list[dict]) -> str:
                  f"{r['seconds']:.1f} s", f"{r['peak_mb']:.0f} MB"]
         if "gcc_seconds" in r:
             cells += [f"{r['c_bytes'] / 1e3:.0f} kB",
-                      f"{r['gcc_seconds']:.1f} s" + (" (failed)" if "gcc_error" in r else ""),
+                      f"{r['gcc_seconds']:.1f} s" + (f" ({r['gcc_error'][:40]})" if "gcc_error" in r else ""),
                       f"{r['gcc_mb']:.0f} MB"]
         else:
             cells += ["", "", ""]
@@ -217,6 +220,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--timeout", type=float, default=900, help="seconds per run (default 900)")
     p.add_argument("--verify", type=int, default=3, metavar="N", help="configurations checked against Pinocchio")
     p.add_argument("--compile", action="store_true", help="emit the C and time gcc -O2 -c on it")
+    p.add_argument("--compile-timeout", type=float, default=120, help="seconds gcc may take (default 120)")
     p.add_argument("--casadi", action="store_true", help="count CasADi's simplify + cse (slow on big robots)")
     p.add_argument("--json", type=Path, help="also write the rows as JSON")
     p.add_argument("--plot", type=Path, help="plot ops, time and memory against DOF into this PNG")
