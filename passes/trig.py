@@ -170,8 +170,12 @@ class Trig(Pass):
         """Reduce ``codes`` modulo s² + c² − 1 for ``angles``, eliminating the square ``choice``
         names."""
         pairs = [(a.sin, a.cos) if choice[a.combo] == "sin" else (a.cos, a.sin) for a in angles]
-        reduced = reduce_squares([state.polys[c] for c in codes], pairs)
-        return state.replace(dict(zip(codes, reduced)), choice=choice)
+        reduced = {}
+        for c in codes:  # each expression alone: where the budget is spent, the rest stay as they are
+            if budget.spent():
+                break
+            reduced[c] = reduce_squares([state.polys[c]], pairs)[0]
+        return state.replace(reduced, choice=choice)
 
     def _reduce(self, state: _State, angles: list[_Angle]) -> _State:
         """Reduce for ``angles``, choosing for each the square to eliminate (unless fixed)."""
@@ -230,6 +234,8 @@ class Trig(Pass):
         (sin(b ± a))."""
         score: dict[tuple[int, int, int], int] = {}
         for code, p in state.polys.items():
+            if budget.spent():  # fewer candidates: still valid moves
+                break
             names = p.ring.names
             pos = {n: i for i, n in enumerate(names)}
             here = [k for k, a in enumerate(angles) if a.sin in pos and a.cos in pos]
