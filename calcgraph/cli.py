@@ -23,15 +23,15 @@ from calcgraph.compiler.evaluate import model_arrays
 
 from calcgraph.compiler.mechanism import SYMBOLIC_CHOICES
 
-from . import __version__, compare, convert, draw, emit, query
+from . import __version__, compare, convert, draw, emit, identify, query
 from .api import build, dof
 from .study import cli as study_cli
 from .budget_options import add_budget_options, budget_of
 from .io import atomic_write
 
 
-FORM_HELP = ("the model form: closed (H, C, h^G; the default), tau, inertia, gravity or coriolis "
-             "(see calcgraph.compiler.forms)")
+FORM_HELP = ("the model form: closed (H, C, h^G; the default), tau, inertia, gravity, coriolis or "
+             "regressor (see calcgraph.compiler.forms)")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -125,6 +125,12 @@ def cmd_build(args: argparse.Namespace) -> int:
                    budget=budget_of(args), symbolic=args.symbolic, only=only)
     if args.save:
         _save(result.graph, args.save)
+    if form_of(result.graph) == "regressor":
+        from calcgraph.compiler.forms.regressor import zero_columns
+
+        zero = zero_columns(result.graph)
+        result.report.note(f"identically zero columns of Y ({len(zero)}): {', '.join(zero) or 'none'} "
+                           "(calcgraph base-params MECH: those that cancel too)")
     if args.report == "json":
         doc = {"mechanism": result.name, "form": form_of(result.graph), "pipeline": str(result.pipeline),
                "stages": [s.as_dict() for s in result.report.stages]}
@@ -303,7 +309,8 @@ def make_parser() -> argparse.ArgumentParser:
     query.add_parser(sub)
     study_cli.add_parser(sub)
     draw.add_parser(sub)
-    for name in ("build", "eval", "print", "emit", "compare", "convert", "query"):
+    identify.add_parser(sub)
+    for name in ("build", "eval", "print", "emit", "compare", "convert", "query", "base-params"):
         sub.choices[name].add_argument(
             "--strict", action="store_true",
             help="refuse doubtful input (an inertia that no rigid body has) with exit status 2 "

@@ -17,7 +17,7 @@ import numpy as np
 from .errors import InputError
 from .graph import CalculatingGraph, Func, VarType
 
-_OUTPUT = re.compile(r"^(H|Cmat|Cq|C|hG|tau|c|B|At|A|Bu|Bt)((?:_\d+)+)$")
+_OUTPUT = re.compile(r"^(H|Cmat|Cq|C|hG|tau|c|B|At|A|Bu|Bt|Y)((?:_\d+)+)$")
 
 NAMES = {Func.COORDINATE: "q", Func.VELOCITY: "qd", Func.ACCELERATION: "qdd", Func.REACTION: "sigma"}
 """The keyword of each kind of input (its :class:`~compiler.graph.Func` value)."""
@@ -150,7 +150,7 @@ class Evaluator:
 
 _SHAPES = {"H": ("n", "n"), "C": ("n", "n", "n"), "hG": ("n",), "tau": ("n",), "c": ("n",),
            "Cmat": ("n", "n"), "B": ("n", 6), "A": (3, 6), "At": (3, 6), "Bu": (3, "u"), "Bt": (3, "u"),
-           "Cq": (3, 3)}
+           "Cq": (3, 3), "Y": ("n", "p")}
 _SYMMETRIC = {"H": (1, 0), "C": (0, 2, 1)}
 """The kinds whose outputs hold one of two symmetric halves: the index permutation of the other."""
 
@@ -165,14 +165,18 @@ def model_arrays(graph: CalculatingGraph, q: np.ndarray, params: Mapping[str, fl
     * tau (N,n), c (N,n) = q̇ᵀ C q̇, Cmat (N,n,n), the Coriolis matrix (Cmat q̇ = c);
     * for closed chains B (N,n,6) of eq. (11) and the matrices of eq. (8) (see
       :mod:`compiler.forms.closing`): A and At (Ã) (N,3,6), Bu (B) and Bt (B̃) (N,3,n-6), Cq (C)
-      (N,3,3).
+      (N,3,3);
+    * Y (N,n,10n), the regressor (:mod:`compiler.forms.regressor`);
+
+    a kind the graph declares in ``meta["shapes"]`` takes its shape from there.
     """
     n = int(graph.meta.get("dof", len(graph.coordinates())))  # type: ignore[arg-type]
     ev = evaluator or Evaluator(graph, params)
     q2 = np.atleast_2d(np.asarray(q, dtype=float))
     vals = ev.outputs_at(q2, **inputs)
     N = q2.shape[0]
-    size = {"n": n, "u": n - 6}
+    size = {"n": n, "u": n - 6, "p": 10 * n}
+    declared = dict(graph.meta.get("shapes") or {})  # type: ignore[call-overload]
     out: dict[str, np.ndarray] = {}
     for code, v in vals.items():
         parsed = parse_output(code)
@@ -180,7 +184,8 @@ def model_arrays(graph: CalculatingGraph, q: np.ndarray, params: Mapping[str, fl
             continue
         kind, idx = parsed
         if kind not in out:
-            out[kind] = np.zeros((N, *(size.get(d, d) for d in _SHAPES[kind])))  # type: ignore[misc]
+            shape = declared.get(kind) or [size.get(d, d) for d in _SHAPES[kind]]
+            out[kind] = np.zeros((N, *shape))  # type: ignore[misc]
         out[kind][(slice(None), *idx)] = v
         if kind in _SYMMETRIC:
             other = tuple(idx[k] for k in _SYMMETRIC[kind])

@@ -86,6 +86,16 @@ class PinocchioReference:
         out[np.ix_(self.perm, self.perm)] = M_pin
         return out
 
+    def torque_regressor(self, q, qd, qdd) -> np.ndarray:
+        """Pinocchio's ``computeJointTorqueRegressor`` (n × 10n), rows and each link's block of
+        ten columns in the file's joint order."""
+        Y = pin.computeJointTorqueRegressor(self.model, self.data, self._to_pin(q), self._to_pin(qd),
+                                            self._to_pin(qdd))
+        cols = np.concatenate([np.arange(10 * j, 10 * j + 10) for j in self.perm])
+        out = np.zeros((self.n, 10 * self.n))
+        out[np.ix_(self.perm, cols)] = Y
+        return out
+
     def coriolis_matrix(self, q, qd) -> np.ndarray:
         """Pinocchio's ``computeCoriolisMatrix``: C(q, q̇) with C q̇ = c and Ḣ − 2C skew."""
         return self._to_file_mat(pin.computeCoriolisMatrix(self.model, self.data, self._to_pin(q), self._to_pin(qd)))

@@ -135,7 +135,7 @@ def test_tau_of_a_closed_chain_adds_b_sigma():
 
 
 def test_the_registry_names_each_form_and_its_outputs():
-    assert list(FORMS) == ["closed", "tau", "inertia", "gravity", "coriolis"]
+    assert list(FORMS) == ["closed", "tau", "inertia", "gravity", "coriolis", "regressor"]
     mech = random_mechanism(2, 3)
     for name, form in FORMS.items():
         graph = form.form(mech)

@@ -18,6 +18,8 @@ inertia    H(q) by composite rigid bodies in link frames (:mod:`.inertia`) ``H_i
 gravity    h^G(q) from the composite first moments (:mod:`.gravity`) ``hG_i`` (q)
 coriolis   c = q̇ᵀ C q̇ and the Coriolis matrix Cmat(q, q̇)            ``c_i``, ``Cmat_i_k``
            (:mod:`.coriolis`)                                        (q, qd)
+regressor  the joint torque regressor Y of τ = Y θ, θ the standard      ``Y_i_j`` (q, qd, qdd)
+           inertial parameters (:mod:`.regressor`)
 ========== ======================================================= ============================
 
 Forms that come later fit the same interface: forward dynamics is a form whose graph takes τ as an
@@ -100,4 +102,4 @@ def form_of(graph: CalculatingGraph) -> str:
     return str(graph.meta.get("form", DEFAULT_FORM))
 
 
-from . import closed, tau, inertia, gravity, coriolis  # noqa: E402,F401,I001  (they register themselves, in this order)
+from . import closed, tau, inertia, gravity, coriolis, regressor  # noqa: E402,F401,I001  (they register themselves, in this order)
