@@ -220,3 +220,40 @@ def assert_matches_pinocchio_urdf(path: Path, graph, mech, samples: int = 50, at
         for key in ("H", "C", "hG"):
             np.testing.assert_allclose(ours[key][t], theirs[key], rtol=0, atol=atol,
                                        err_msg=f"{path.name}: {key} at q={Q[t]}")
+
+
+def robots() -> dict:
+    """The robots every form is checked on, each a function giving (mechanism, its Pinocchio
+    reference): the paper robot, random chains and trees with prismatic joints and rotated frames,
+    and the UR5, Panda and Solo 12 URDFs (Pinocchio's own parser)."""
+    from calcgraph.compiler.mechanism import load_mechanism
+    from calcgraph.compiler.random_mechanisms import random_mechanism
+
+    here = Path(__file__).resolve().parent
+
+    def paper():
+        mech = load_mechanism(here.parent / "examples" / "paper_6dof.toml")
+        return mech, PinocchioReference(mech)
+
+    def urdf(name):
+        def make():
+            mech = load_mechanism(here / "fixtures" / name)
+            return mech, PinocchioUrdfReference(here / "fixtures" / name, mech)
+        return make
+
+    def random(seed, n, **kw):
+        def make():
+            mech = random_mechanism(seed, n, **kw)
+            return mech, PinocchioReference(mech)
+        return make
+
+    return {"paper": paper, "chain": random(11, 5, rotated=True),
+            "prismatic-chain": random(12, 5, prismatic=0.5, rotated=True),
+            "tree": random(13, 7, tree=True, prismatic=0.3, rotated=True),
+            "ur5": urdf("ur5.urdf"), "panda": urdf("panda_arm.urdf"), "solo12": urdf("solo12.urdf")}
+
+
+def random_states(n: int, samples: int = 6, seed: int = 3):
+    """``samples`` random (q, q̇, q̈) of an n-joint mechanism, as three (samples, n) arrays."""
+    rng = np.random.default_rng(seed)
+    return rng.uniform(-np.pi, np.pi, (samples, n)), rng.normal(0, 2, (samples, n)), rng.normal(0, 2, (samples, n))

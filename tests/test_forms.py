@@ -23,41 +23,13 @@ from calcgraph.compiler.pipeline import PassManager, parse_pipeline
 from calcgraph.compiler.textio import dump_graph, parse_graph
 from calcgraph.passes.zero_one import ZeroOne
 from mechanisms import random_mechanism
-from reference import PinocchioReference, PinocchioUrdfReference
+from reference import random_states, robots
 
 ROOT = Path(__file__).resolve().parent.parent
-FIXTURES = Path(__file__).resolve().parent / "fixtures"
 RECURSIVE = ("tau", "inertia", "gravity", "coriolis")
 
 
-def _paper():
-    mech = load_mechanism(ROOT / "examples" / "paper_6dof.toml")
-    return mech, PinocchioReference(mech)
-
-
-def _urdf(name):
-    def make():
-        mech = load_mechanism(FIXTURES / name)
-        return mech, PinocchioUrdfReference(FIXTURES / name, mech)
-    return make
-
-
-def _random(seed, n, **kw):
-    def make():
-        mech = random_mechanism(seed, n, **kw)
-        return mech, PinocchioReference(mech)
-    return make
-
-
-ROBOTS = {
-    "paper": _paper,
-    "chain": _random(11, 5, rotated=True),
-    "prismatic-chain": _random(12, 5, prismatic=0.5, rotated=True),
-    "tree": _random(13, 7, tree=True, prismatic=0.3, rotated=True),
-    "ur5": _urdf("ur5.urdf"),
-    "panda": _urdf("panda_arm.urdf"),
-    "solo12": _urdf("solo12.urdf"),
-}
+ROBOTS = robots()
 
 
 @pytest.fixture(scope="module", params=sorted(ROBOTS))
@@ -73,8 +45,7 @@ def robot(request):
 
 
 def _states(n, samples=6, seed=3):
-    rng = np.random.default_rng(seed)
-    return rng.uniform(-np.pi, np.pi, (samples, n)), rng.normal(0, 2, (samples, n)), rng.normal(0, 2, (samples, n))
+    return random_states(n, samples, seed)
 
 
 def test_every_form_matches_pinocchio(robot):
@@ -237,7 +208,7 @@ def test_symbols_stay_parameters_of_every_form(form):
 def test_the_recursive_pipeline_is_the_default_and_keeps_every_output(form):
     """build --form F without --pipeline runs ``recursive``, every pass checked by Verify; the
     reduced model still matches Pinocchio."""
-    mech, ref = _paper()
+    mech, ref = ROBOTS["paper"]()
     result = build(mech, form=form, verify=True)
     assert str(result.pipeline).startswith("zero-one,cse,select")
     assert result.report.final.total < result.report.stages[1].count.total or form == "tau"

@@ -24,40 +24,13 @@ from calcgraph.compiler.graph import VarType
 from calcgraph.compiler.mechanism import load_mechanism, mechanism_from_dict
 from calcgraph.passes.zero_one import ZeroOne
 from mechanisms import random_mechanism
-from reference import PinocchioReference, PinocchioUrdfReference
+from reference import PinocchioReference, random_states, robots
 
 ROOT = Path(__file__).resolve().parent.parent
 FIXTURES = Path(__file__).resolve().parent / "fixtures"
 
 
-def _paper():
-    mech = load_mechanism(ROOT / "examples" / "paper_6dof.toml")
-    return mech, PinocchioReference(mech)
-
-
-def _urdf(name):
-    def make():
-        mech = load_mechanism(FIXTURES / name)
-        return mech, PinocchioUrdfReference(FIXTURES / name, mech)
-    return make
-
-
-def _random(seed, n, **kw):
-    def make():
-        mech = random_mechanism(seed, n, **kw)
-        return mech, PinocchioReference(mech)
-    return make
-
-
-ROBOTS = {
-    "paper": _paper,
-    "ur5": _urdf("ur5.urdf"),
-    "panda": _urdf("panda_arm.urdf"),
-    "solo12": _urdf("solo12.urdf"),
-    "chain": _random(21, 5, rotated=True),
-    "prismatic-chain": _random(22, 5, prismatic=0.5, rotated=True),
-    "tree": _random(23, 7, tree=True, prismatic=0.3, rotated=True),
-}
+ROBOTS = robots()
 
 
 @pytest.fixture(scope="module", params=sorted(ROBOTS))
@@ -70,8 +43,7 @@ def robot(request):
 
 
 def _states(n, samples=5, seed=7):
-    rng = np.random.default_rng(seed)
-    return rng.uniform(-np.pi, np.pi, (samples, n)), rng.normal(0, 2, (samples, n)), rng.normal(0, 2, (samples, n))
+    return random_states(n, samples, seed)
 
 
 def test_the_regressor_is_pinocchios(robot):
@@ -116,11 +88,11 @@ def test_column_names_and_the_toml_convention():
 
 
 def test_passes_keep_the_regressor():
-    """A reducing pipeline keeps every entry of Y (the Verify instrument at random states) and
-    lowers its cost."""
+    """The default pipeline of the recursive forms keeps every entry of Y (the Verify instrument
+    at random states) and lowers its cost below zero-one's."""
     mech = random_mechanism(31, 4, prismatic=0.3)
-    result = build(mech, "zero-one,expand{max-terms=20},trig,cse,factor{effort=fast},substitute",
-                   form="regressor", verify=True)
+    result = build(mech, form="regressor", verify=True)
+    assert str(result.pipeline).startswith("zero-one,cse,select")
     stages = result.report.stages
     assert stages[-1].count.mult < stages[1].count.mult < stages[0].count.mult
     ref = PinocchioReference(mech)
