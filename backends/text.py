@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from calcgraph.compiler.graph import CalculatingGraph
-from calcgraph.compiler.counting import count
+from calcgraph.compiler.counting import count_parts
 
 from .base import Printer, program
 
@@ -14,8 +14,11 @@ class TextPrinter(Printer):
     square = "^2"
 
     def print_graph(self, graph: CalculatingGraph) -> str:
-        total = count(graph)
-        lines = [f"# {graph.name}: {total}", ""]
+        per_configuration, per_parameter_set = count_parts(graph)
+        head = f"# {graph.name}: {per_configuration}"
+        if per_parameter_set.total:  # symbolic modelling: the constants block apart
+            head += f" per configuration, and {per_parameter_set.mult} mult / {per_parameter_set.add} add once per parameter set"
+        lines = [head, ""]
         for st in program(graph):
             if st.kind == "input":
                 continue
