@@ -20,17 +20,7 @@ from calcgraph.compiler.pipeline import Pass, PassResult
 
 def subgraph_of(graph: CalculatingGraph, starting_set: list[str]) -> set[str]:
     """The starting set plus every computed (type-3) quantity needed to compute it."""
-    members: set[str] = set()
-    stack = list(starting_set)
-    while stack:
-        code = stack.pop()
-        if code in members:
-            continue
-        members.add(code)
-        for dep in graph.dependencies(code):
-            if graph[dep].type == VarType.FORMULA and dep not in members:
-                stack.append(dep)
-    return members
+    return graph.needs(starting_set, through=lambda c: graph[c].type == VarType.FORMULA)
 
 
 def violations(graph: CalculatingGraph, starting_set: list[str], members: set[str]
@@ -63,7 +53,9 @@ def check_condition(graph: CalculatingGraph, starting_set: list[str], members: s
 
 @attrs.frozen
 class Select(Pass):
-    """Choose the subgraph of the starting set ``start`` (comma-separated shell patterns)."""
+    """Choose the subgraph of the starting set ``start`` (comma-separated shell patterns). A
+    starting set that matches no quantity the model needs chooses the empty subgraph: a no-op,
+    with a note."""
 
     name = "select"
     start: str = "*"
@@ -78,8 +70,11 @@ class Select(Pass):
             raise PassError("select: the starting set is empty")
         live = graph.live()
         starting = [c for c in graph.match(patterns) if c in live]
-        if not starting:
-            raise PassError(f"select: no quantity of the model matches '{self.start}'")
+        if not starting:  # (zero-one may have folded them all: the Q and e of a planar arm)
+            graph.selection = Selection((), frozenset())
+            return PassResult(notes=(f"select: no quantity of the model matches '{self.start}': the "
+                                     "subgraph is empty, and the passes up to substitute leave the "
+                                     "model as it is",))
         members = subgraph_of(graph, starting)
         notes = []
         if self.close:  # add what the condition needs to the starting set
