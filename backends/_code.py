@@ -21,10 +21,12 @@ from typing import ClassVar, Iterable, Mapping, Sequence
 
 import attrs
 
+from calcgraph.compiler.counting import count
 from calcgraph.compiler.errors import GraphError
 from calcgraph.compiler.evaluate import parse_output
 from calcgraph.compiler.graph import Addend, CalculatingGraph, reachable
 
+from ._params import constants_block
 from .base import Printer, Step, program
 
 _LOCAL = "~"
@@ -235,6 +237,12 @@ class CodePrinter(Printer):
         self.name = module_name(graph, name)
         self.layout = Layout.of(graph)
         self.n = self.layout.n
+        self.block = constants_block(graph)
+        """θ and k of a symbolic model (None for a numeric one, whose code keeps its signatures):
+        every function but ``params`` reads the constants k (:mod:`backends._params`)."""
+        self.k_arrays = {} if self.block is None else {c: ("k", j) for j, c in enumerate(self.block.k)}
+        self.theta_arrays = ({} if self.block is None else
+                             {c: ("theta", i) for i, c in enumerate(self.block.theta) if c in graph})
         self.names: dict[str, str] = {}
         taken = set(self.reserved) | self.function_names()
         locals_ = ([f"{_LOCAL}qd_{k + 1}" for k in range(self.n)]
@@ -283,11 +291,14 @@ class CodePrinter(Printer):
     def number(self, x: Fraction) -> str:
         return repr(float(x))
 
-    def statements(self, outputs: Iterable[str]) -> list[Statement]:
+    def statements(self, outputs: Iterable[str],
+                   arrays: Mapping[str, tuple[str, int]] | None = None) -> list[Statement]:
         """One statement per variable that ``outputs`` need, in level order (section 2.2.3), each
-        with the codes it defines and reads (the sine and cosine of one angle are one statement)."""
+        with the codes it defines and reads (the sine and cosine of one angle are one statement).
+        The variables in ``arrays`` (default: the constants k of a symbolic model) are read from
+        those arrays."""
         keep = set(outputs)
-        steps = program(self.graph, keep)
+        steps = program(self.graph, keep, self.k_arrays if arrays is None else arrays)
         pairs = trig_pairs(steps)
         last: dict[str, int] = {}
         for t, st in enumerate(steps):
@@ -341,8 +352,28 @@ class CodePrinter(Printer):
     """The arrays each function fills (``tau`` is eq. (1) over the temporaries)."""
 
     def functions(self) -> list[str]:
-        """The functions to emit: B Σ only for a closed chain."""
-        return ["model", "inertia", "tau"] + (["closure"] if self.layout.B else [])
+        """The functions to emit: B Σ only for a closed chain, and first, for a symbolic model,
+        ``params`` (θ → k)."""
+        return ((["params"] if self.block is not None else []) + ["model", "inertia", "tau"]
+                + (["closure"] if self.layout.B else []))
+
+    def cost_text(self) -> str:
+        """What ``model`` costs, as :mod:`compiler.counting` counts; for a symbolic model, per
+        configuration and, apart, what ``params`` costs once per parameter set."""
+        outputs = self.outputs_of(self.ARRAYS["model"])
+        computed = [st.code for st in program(self.graph, outputs, self.k_arrays) if st.kind != "input"
+                    or st.array not in ("k", "theta")]
+        text = str(count(self.graph, computed))
+        if self.block is not None:
+            once = [st.code for st in program(self.graph, self.block.k, self.theta_arrays)]
+            c = count(self.graph, once)
+            text += f" per configuration (params: {c.mult} mult / {c.add} add once per parameter set)"
+        return text
+
+    def params_statements(self) -> list[Statement]:
+        """The statements of ``params``: the constants k from the parameters θ."""
+        assert self.block is not None
+        return self.statements(self.block.k, self.theta_arrays)
 
     def shape(self, array: str) -> tuple[int, ...]:
         n = self.n

@@ -9,11 +9,11 @@ graph counts (see :mod:`compiler.counting`): X² is printed as one multiplicatio
 from __future__ import annotations
 
 from fractions import Fraction
-from typing import ClassVar, Iterable, Sequence
+from typing import ClassVar, Iterable, Mapping, Sequence
 
 import attrs
 
-from calcgraph.compiler.graph import Addend, CalculatingGraph, Func, VarType
+from calcgraph.compiler.graph import Addend, CalculatingGraph, Func, VarType, reachable
 from calcgraph.compiler.numbers import format_exact
 
 
@@ -53,16 +53,22 @@ def needed(graph: CalculatingGraph, outputs: Iterable[str]) -> set[str]:
     return graph.needs(outputs)
 
 
-def program(graph: CalculatingGraph, outputs: Iterable[str] | None = None) -> list[Step]:
+def program(graph: CalculatingGraph, outputs: Iterable[str] | None = None,
+            arrays: Mapping[str, tuple[str, int]] | None = None) -> list[Step]:
     """The variables that ``outputs`` (default: all the graph's outputs) need, in level order, as
-    printer steps."""
+    printer steps. A variable in ``arrays`` is read from an argument array, ``(array, index)``,
+    instead of being computed (the constants k and the parameters θ of a symbolic model's code):
+    an input step, and nothing beneath it is needed for it."""
     outputs = set(graph.outputs if outputs is None else outputs)
-    live = needed(graph, outputs)
+    arrays = arrays or {}
+    live = reachable(outputs, lambda c: () if c in arrays else graph.dependencies(c))
     steps = []
     for code in graph.in_level_order(live):
         var = graph[code]
         out = code in outputs
-        if code in graph.analytic:
+        if code in arrays:
+            steps.append(Step(code, "input", index=arrays[code][1], array=arrays[code][0], output=out))
+        elif code in graph.analytic:
             steps.append(Step(code, "formula", analytic_addends(graph.analytic[code]), output=out))
         elif var.is_input:
             steps.append(Step(code, "input", index=var.index, array=var.func.value))

@@ -37,11 +37,9 @@ import functools
 import math
 from typing import ClassVar
 
-from calcgraph.compiler.counting import count
 from calcgraph.compiler.errors import GraphError
 from calcgraph.compiler.graph import CalculatingGraph
 
-from .base import needed
 from ._code import CodePrinter, Dependencies, Statement, lines_of, origin
 from ._sincos import sincos_constants
 
@@ -262,13 +260,14 @@ class CPrinter(CodePrinter):
     """C99: ``const double`` temporaries, row-major output arrays, restrict pointers."""
 
     reserved: ClassVar[frozenset[str]] = C99_KEYWORDS | MATH_H | frozenset(
-        "q qd qdd H C hG tau B cg_sincos cg_sincos_libm cg_sincos2 cg_sincos2_libm cg_sin cg_cos cg_table "
+        "q qd qdd k theta H C hG tau B cg_sincos cg_sincos_libm cg_sincos2 cg_sincos2_libm cg_sin cg_cos cg_table "
         "cg_store2 cg_w CG_INLINE CG_COLD CG_PART CALCGRAPH_LIBM_TRIG CALCGRAPH_NO_SIMD".split())
     reserved_prefixes: ClassVar[tuple[str, ...]] = ("cg_", "CG_", "CALCGRAPH_")
     indent: ClassVar[str] = "    "
 
     def function_names(self) -> set[str]:
-        return {f"{self.name}_{f}" for f in ("model", "inertia", "tau", "closure")} | {self.guard, self.dof_macro}
+        return ({f"{self.name}_{f}" for f in ("model", "inertia", "tau", "closure", "params", "theta_names")}
+                | {self.guard, self.dof_macro, f"{self.name.upper()}_NTHETA", f"{self.name.upper()}_NK"})
 
     @property
     def guard(self) -> str:
@@ -300,11 +299,23 @@ class CPrinter(CodePrinter):
         "model": ("q", "H", "C", "hG"), "inertia": ("q", "H"), "tau": ("q", "qd", "qdd", "tau"),
         "closure": ("q", "B")}
     """The arrays each function takes: the inputs q, qd, qdd (read) and the arrays it fills."""
-    INPUTS: ClassVar[frozenset[str]] = frozenset({"q", "qd", "qdd"})
+    INPUTS: ClassVar[frozenset[str]] = frozenset({"q", "qd", "qdd", "theta"})
+
+    def args(self, function: str) -> tuple[str, ...]:
+        """The arrays ``function`` takes; for a symbolic model every function but ``params``
+        (θ → k) also reads the constants k, after its other inputs."""
+        if function == "params":
+            return ("theta", "k")
+        args = self.ARGS[function]
+        if self.block is None:
+            return args
+        cut = sum(1 for a in args if a in self.INPUTS)
+        return args[:cut] + ("k",) + args[cut:]
 
     def parameters(self, function: str, restrict: bool = False) -> list[str]:
         r = "restrict " if restrict else ""
-        return [f"const double *{r}{a}" if a in self.INPUTS else f"double *{r}{a}" for a in self.ARGS[function]]
+        read = self.INPUTS | ({"k"} if function != "params" else set())
+        return [f"const double *{r}{a}" if a in read else f"double *{r}{a}" for a in self.args(function)]
 
     def signature(self, function: str) -> str:
         return f"void {self.name}_{function}({', '.join(self.parameters(function))})"
@@ -331,7 +342,7 @@ class CPrinter(CodePrinter):
         body = [st for st in body if st.lines]
         if self.long(body):
             return self.parts(function, body)
-        return self._define(self.definition(function), self.ARGS[function], body)
+        return self._define(self.definition(function), self.args(function), body)
 
     def long(self, body: list[Statement]) -> bool:
         """Whether ``body`` is long enough to be split into parts."""
@@ -366,7 +377,7 @@ class CPrinter(CodePrinter):
                         raise GraphError(f"the emitted code reads '{c}' before it computes it")
                     if part_of[c] < k:
                         slot.setdefault(c, len(slot))
-        args = self.ARGS[function]
+        args = self.args(function)
         params = ", ".join(self.parameters(function, True) + ["double *restrict cg_w"])
         out = []
         for k, chunk in enumerate(chunks):
@@ -393,6 +404,13 @@ class CPrinter(CodePrinter):
         arrays = self.ARRAYS[function]
         body = self.statements(self.outputs_of(arrays))
         return self.function(function, self.schedule(body, [s for a in arrays for s in self.stores(a)]))
+
+    def params(self) -> str:
+        """``NAME_params(theta, k)``: the constants block, once per parameter set."""
+        assert self.block is not None
+        stores = [Statement((self.store("k", j, self.symbol(c)),), reads=(c,), writes=("k",))
+                  for j, c in enumerate(self.block.k)]
+        return self.function("params", self.schedule(self.params_statements(), stores))
 
     def stores(self, array: str) -> list[Statement]:
         """The stores of ``array``: ``cg_store2(&C[2*j], a, b)`` for each pair of entries 2j, 2j+1
@@ -494,14 +512,43 @@ class CPrinter(CodePrinter):
                  + "; arrays are row-major, 0-based: H[i*n+k], C[(i*n+k)*n+l] = C^(i+1)_(k+1)(l+1)"
                  + (", hG[i], B[i*6+j]. */" if self.layout.B else ", hG[i]. */"),
                  f"#ifndef {self.guard}", f"#define {self.guard}", "",
-                 f"#define {self.dof_macro} {self.n}", "",
+                 f"#define {self.dof_macro} {self.n}", *self.theta_header(), "",
                  "#ifdef __cplusplus", 'extern "C" {', "#endif", ""]
         lines += [self.signature(f) + ";" for f in self.functions()]
+        if self.block is not None:
+            lines.append(f"extern const char *const {self.name}_theta_names[{self.name.upper()}_NTHETA];")
         lines += ["", "#ifdef __cplusplus", "}", "#endif", "", f"#endif /* {self.guard} */", ""]
         return "\n".join(lines)
 
+    def theta_header(self) -> list[str]:
+        """For a symbolic model: the sizes of θ and k, and θ's order."""
+        if self.block is None:
+            return []
+        up = self.name.upper()
+        theta = self.block.theta
+        lines = ["", f"/* Symbolic model: {self.name}_params(theta, k) computes the constants k once per",
+                 f" * parameter set; every other function reads them. theta[{up}_NTHETA] holds, in order:"]
+        row = " *"
+        for i, c in enumerate(theta):
+            item = f" [{i}] {c}" + ("," if i + 1 < len(theta) else ".")
+            if len(row) + len(item) > 96:
+                lines.append(row)
+                row = " *"
+            row += item
+        lines += [row, " */", f"#define {up}_NTHETA {len(theta)}", f"#define {up}_NK {len(self.block.k)}"]
+        return lines
+
+    def theta_names(self) -> str:
+        """The definition of ``NAME_theta_names``: θ's names, so that a program can read its order."""
+        assert self.block is not None
+        names = ", ".join(f'"{c}"' for c in self.block.theta)
+        return (f"const char *const {self.name}_theta_names[{self.name.upper()}_NTHETA] = {{{names}}};\n")
+
     def source(self) -> str:
-        funcs = [self.tau() if f == "tau" else self.filler(f) for f in self.functions()]
+        funcs = [self.tau() if f == "tau" else self.params() if f == "params" else self.filler(f)
+                 for f in self.functions()]
+        if self.block is not None:
+            funcs.insert(0, self.theta_names())
         code = "\n".join(funcs)
         helpers = [_PREAMBLE] + ([_PART] if "CG_PART static" in code else [])
         if "cg_store2" in code:
@@ -514,7 +561,7 @@ class CPrinter(CodePrinter):
                 helpers.append(_SINGLE.format(f="sin", v="s"))
             if "cg_cos(" in code:
                 helpers.append(_SINGLE.format(f="cos", v="c"))
-        cost = count(self.graph, needed(self.graph, self.outputs_of(self.ARRAYS["model"])))
+        cost = self.cost_text()
         head = [f"/* {self.name}.c: the closed-form dynamic model, {origin(self.graph)}.",
                 f" * {self.name}_model costs {cost} (as compiler.counting counts); "
                 "-DCALCGRAPH_LIBM_TRIG takes sin and cos from libm. */",

@@ -55,12 +55,17 @@ class NumpyPrinter(PythonPrinter):
         self.chunk = chunk
 
     def checks(self, function: str) -> list[str]:
-        """None here: ``_columns`` checks the shape of each argument."""
-        return []
+        """``_columns`` checks the shape of each array of configurations; here, the length of θ
+        or k of a symbolic model."""
+        args = self.arguments(function).split(", ")
+        return [line for a in ("theta", "k") if a in args for line in PythonPrinter.checks_of(self, a)]
 
     def coordinate(self, array: str, index: int) -> str:
         """q is read in place, a strided column of the block (it feeds few operations: cheaper
-        than a transposed copy); q' and q'' from their transposed copies (they feed many)."""
+        than a transposed copy); q' and q'' from their transposed copies (they feed many); θ and
+        the constants k, one number each for every configuration."""
+        if array in ("theta", "k"):
+            return f"float({array}[{index}])"
         return f"_q[_s:_e, {index}]" if array == "q" else f"_{array}T[{index}, _s:_e]"
 
     def trig(self, arg: str, sin: str | None, cos: str | None) -> list[str]:

@@ -12,10 +12,8 @@ import builtins
 import keyword
 from typing import ClassVar
 
-from calcgraph.compiler.counting import count
 from calcgraph.compiler.graph import CalculatingGraph
 
-from .base import needed
 from ._code import CodePrinter, lines_of, origin
 
 PYTHON_RESERVED = frozenset(keyword.kwlist) | frozenset(keyword.softkwlist) | frozenset(dir(builtins))
@@ -25,7 +23,8 @@ class PythonPrinter(CodePrinter):
     """Python: one assignment per temporary, ``sin``/``cos`` from :mod:`math`, the arrays built with
     numpy at the end."""
 
-    reserved: ClassVar[frozenset[str]] = PYTHON_RESERVED | frozenset("np sin cos DOF q qd qdd".split())
+    reserved: ClassVar[frozenset[str]] = PYTHON_RESERVED | frozenset(
+        "np sin cos DOF NTHETA NK THETA_NAMES q qd qdd k theta params".split())
     indent: ClassVar[str] = "    "
     sin_function: ClassVar[str] = "sin"
     cos_function: ClassVar[str] = "cos"
@@ -39,7 +38,31 @@ class PythonPrinter(CodePrinter):
     }
 
     def function_names(self) -> set[str]:
-        return {"model", "inertia", "tau", "closure"}
+        return {"model", "inertia", "tau", "closure", "params"}
+
+    def arguments(self, function: str) -> str:
+        """The function's arguments: for a symbolic model every function but ``params(theta)``
+        also takes the constants k (what ``params`` returned), after its other inputs."""
+        if function == "params":
+            return "theta"
+        args = self.args[function]
+        if self.block is None:
+            return args
+        parts = args.split(", ")
+        cut = next((i for i, a in enumerate(parts) if "=" in a), len(parts))
+        return ", ".join(parts[:cut] + ["k"] + parts[cut:])
+
+    def doc(self, function: str) -> str:
+        if function == "params":
+            return ("The constants k (NK,) computed from the parameters theta (NTHETA,), in the order "
+                    "of THETA_NAMES: once per parameter set.")
+        doc = self.docs[function]
+        if self.block is None:
+            return doc
+        return doc.rstrip() + f"\n\n{self.indent}k: the constants of a parameter set, params(theta).\n{self.indent}"
+
+    LENGTHS: ClassVar[dict[str, str]] = {"theta": "NTHETA", "k": "NK"}
+    """The length of each argument that is not a coordinate array (DOF)."""
 
     # ---------------------------------------------------------------- syntax
     def assign(self, ident: str, expr: str) -> str:
@@ -58,17 +81,20 @@ class PythonPrinter(CodePrinter):
 
     # ---------------------------------------------------------------- functions
     def function(self, function: str, body: list[str]) -> str:
-        lines = [f"def {function}({self.args[function]}):", f'{self.indent}"""{self.docs[function]}"""']
+        lines = [f"def {function}({self.arguments(function)}):", f'{self.indent}"""{self.doc(function)}"""']
         lines += [self.indent + x for x in self.checks(function) + body]
         return "\n".join(lines) + "\n"
 
     def checks(self, function: str) -> list[str]:
         """Statements that refuse arguments of the wrong length (a ValueError naming the argument)."""
-        out = []
-        for a in self.args[function].split(", "):
-            out += [f"if len({a}) != DOF:",
-                    f'{self.indent}raise ValueError(f"{a} has {{len({a})}} values; the model has {{DOF}} coordinates")']
-        return out
+        return [line for a in self.arguments(function).split(", ") for line in self.checks_of(a)]
+
+    def checks_of(self, a: str) -> list[str]:
+        """``if len(a) != SIZE: raise ValueError(...)`` for the argument ``a``."""
+        size = self.LENGTHS.get(a, "DOF")
+        what = {"DOF": "coordinates", "NTHETA": "parameters (theta)", "NK": "constants (k = params(theta))"}[size]
+        return [f"if len({a}) != {size}:",
+                f'{self.indent}raise ValueError(f"{a} has {{len({a})}} values; the model has {{{size}}} {what}")']
 
     def array(self, array: str) -> list[str]:
         """``_H = np.array([...]).reshape(n, n)``, one line per last-axis row."""
@@ -88,6 +114,23 @@ class PythonPrinter(CodePrinter):
         body.append("return " + ", ".join(f"_{a}" for a in arrays))
         return self.function(function, body)
 
+    def theta_lines(self) -> list[str]:
+        """For a symbolic model: the sizes of θ and k, and θ's order."""
+        if self.block is None:
+            return []
+        names = ", ".join(repr(c) for c in self.block.theta)
+        return [f"NTHETA = {len(self.block.theta)}", f"NK = {len(self.block.k)}",
+                "# the parameters theta of params(theta), in order",
+                f"THETA_NAMES = ({names},)"]
+
+    def params(self) -> str:
+        """``params(theta)``: the constants k, once per parameter set."""
+        assert self.block is not None
+        body = lines_of(self.params_statements())
+        ks = [self.symbol(c) for c in self.block.k]
+        body.append("return np.array([" + ", ".join(ks) + "], dtype=float)")
+        return PythonPrinter.function(self, "params", body)
+
     def tau(self) -> str:
         statements, forces = self.forces()
         body = lines_of(statements)
@@ -95,14 +138,15 @@ class PythonPrinter(CodePrinter):
         return self.function("tau", body)
 
     def module(self) -> str:
-        cost = count(self.graph, needed(self.graph, self.outputs_of(self.ARRAYS["model"])))
+        cost = self.cost_text()
         head = [f'"""The closed-form dynamic model, {origin(self.graph)}.',
                 "",
-                "P = H q'' + q'^T C q' + h^G. " + ", ".join(f"{f}({self.args[f]})" for f in self.functions())
+                "P = H q'' + q'^T C q' + h^G. " + ", ".join(f"{f}({self.arguments(f)})" for f in self.functions())
                 + ".",
                 f"model() costs {cost} (as compiler.counting counts).",
-                '"""', "", *self.imports, "", f"DOF = {self.n}", "", "", ""]
-        funcs = [self.tau() if f == "tau" else self.filler(f) for f in self.functions()]
+                '"""', "", *self.imports, "", f"DOF = {self.n}", *self.theta_lines(), "", "", ""]
+        funcs = [self.tau() if f == "tau" else self.params() if f == "params" else self.filler(f)
+                 for f in self.functions()]
         return "\n".join(head) + "\n\n".join(funcs)
 
 

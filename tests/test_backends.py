@@ -423,10 +423,13 @@ def test_odd_mechanism_name_and_unused_coordinates(tmp_path):
     assert py.model([0.5])[2][0] == 1.5 and nb.model([[0.5], [1.0]])[2][:, 0].tolist() == [1.5, 3.0]
 
 
-def test_symbolic_parameter_is_refused():
+def test_a_symbolic_parameter_is_read_from_the_constants():
+    """A parameter without a value: every function takes the constants k, which params(theta)
+    computes (tests/test_symbolic_code.py checks symbolic models in full)."""
     g = parse_graph("q_1 = coordinate(1)\nm = parameter(?)\nH_1_1 = m*q_1\noutputs H_1_1\n")
-    with pytest.raises(GraphError, match="parameter 'm' has no value"):
-        emit_c(g)
+    files = emit_c(g)
+    (header,) = [t for n, t in files.items() if n.endswith(".h")]
+    assert "_params(const double *theta, double *k);" in header and "_NK 1" in header
 
 
 def test_foreign_output_is_refused():
