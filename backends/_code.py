@@ -114,7 +114,7 @@ def constant_value(graph: CalculatingGraph, code: str) -> Fraction | None:
     """The value of a variable whose formula (or analytical expression) is a constant, else None."""
     if code in graph.analytic:
         poly = graph.analytic[code]
-        return poly.constant() if poly.is_constant() else None  # type: ignore[attr-defined]
+        return poly.constant() if poly.is_constant() else None
     var = graph[code]
     if var.is_basic:
         return None

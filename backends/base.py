@@ -15,6 +15,7 @@ import attrs
 
 from calcgraph.compiler.graph import Addend, CalculatingGraph, Func, VarType
 from calcgraph.compiler.numbers import format_exact
+from calcgraph.compiler.poly import Poly
 
 
 @attrs.frozen
@@ -40,11 +41,11 @@ class Step:
         return tuple(dict.fromkeys(f for a in self.addends for f, _ in a.factors))
 
 
-def analytic_addends(poly: object) -> tuple[Addend, ...]:
+def analytic_addends(poly: Poly) -> tuple[Addend, ...]:
     """An analytical expression as addends (exponents may exceed 2 here)."""
-    names = poly.ring.names  # type: ignore[attr-defined]
+    names = poly.ring.names
     return tuple(Addend(c, tuple((names[i], e) for i, e in enumerate(mono) if e))
-                 for mono, c in poly.terms())  # type: ignore[attr-defined]
+                 for mono, c in poly.terms())
 
 
 def needed(graph: CalculatingGraph, outputs: Iterable[str]) -> set[str]:

@@ -44,18 +44,26 @@ class OpCount:
         return f"{self.mult} mult / {self.add} add / {self.sin} sin / {self.cos} cos"
 
 
+def sum_mults(degrees: int, terms: int, scaled: int) -> int:
+    """The paper's multiplications of ``terms`` non-constant addends K·Π X_j^E_j whose degrees
+    d = Σ E_j add up to ``degrees``, ``scaled`` of them with K ≠ ±1: Σ (d − 1) + ``scaled``. The one
+    counting rule; :func:`term_mults` is it for one addend, :meth:`compiler.poly.Poly.cost` for
+    an analytical expression, and the optimiser (``calcgraph.passes.polyopt``) counts by
+    :func:`term_mults`."""
+    return degrees - terms + scaled
+
+
 def term_mults(coef: object, degree: int) -> int:
-    """The paper's multiplications of one addend K·Π X_j^E_j of degree d = Σ E_j: d − 1, plus one
-    for K ≠ ±1; none for a constant (d = 0). The one counting rule: the optimiser's programs and
-    systems (``calcgraph.passes.polyopt``) count by it."""
+    """The multiplications of one addend K·Π X_j^E_j of degree d = Σ E_j (:func:`sum_mults`): d − 1,
+    plus one for K ≠ ±1; none for a constant (d = 0)."""
     if degree == 0:
         return 0
-    return degree - 1 + (0 if coef == 1 or coef == -1 else 1)
+    return sum_mults(degree, 1, 0 if coef == 1 or coef == -1 else 1)
 
 
 def addend_mults(a: Addend) -> int:
     """Binary multiplications of K·Π X^E: degree − 1, plus one for K ≠ ±1 (none for a constant)."""
-    return a.mults
+    return term_mults(a.coef, a.degree)
 
 
 def formula_count(addends: Iterable[Addend]) -> tuple[int, int]:
@@ -64,14 +72,14 @@ def formula_count(addends: Iterable[Addend]) -> tuple[int, int]:
     n = 0
     for a in addends:
         n += 1
-        mult += a.mults
+        mult += addend_mults(a)
     return mult, max(n - 1, 0)
 
 
 def variable_count(graph: CalculatingGraph, code: str) -> OpCount:
     var = graph[code]
     if code in graph.analytic:
-        m, a = graph.analytic[code].cost()  # type: ignore[attr-defined]
+        m, a = graph.analytic[code].cost()
         return OpCount(m, a)
     if var.func is Func.SIN:
         return OpCount(sin=1)

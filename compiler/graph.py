@@ -23,12 +23,15 @@ from __future__ import annotations
 import enum
 import fnmatch
 from fractions import Fraction
-from typing import Callable, Hashable, Iterable, Iterator, Mapping, Sequence, TypeVar
+from typing import TYPE_CHECKING, Callable, Hashable, Iterable, Iterator, Mapping, Sequence, TypeVar
 
 import attrs
 import networkx as nx
 
 from .errors import GraphError
+
+if TYPE_CHECKING:  # compiler.poly imports compiler.counting, which imports this module
+    from .poly import Poly
 
 ARG = "arg"
 """The edge key of the connection from an angle to its sine or cosine."""
@@ -92,13 +95,6 @@ class Addend:
 
     coef: Fraction = attrs.field(converter=Fraction)
     factors: tuple[tuple[str, int], ...] = attrs.field(default=(), converter=_factors)
-    mults: int = attrs.field(init=False, eq=False, repr=False)
-    """Its multiplications, as the paper counts them (see :mod:`compiler.counting`)."""
-
-    @mults.default
-    def _mults(self) -> int:
-        d = self.degree
-        return 0 if d == 0 else d - 1 + (0 if self.coef == 1 or self.coef == -1 else 1)
 
     @property
     def degree(self) -> int:
@@ -160,7 +156,7 @@ class CalculatingGraph:
         self.name = name
         self._g = nx.MultiDiGraph()
         self.outputs: list[str] = []
-        self.analytic: dict[str, object] = {}
+        self.analytic: dict[str, Poly] = {}
         self.selection: Selection | None = None
         self.meta: dict[str, object] = {}
         self._levels_ok = False
@@ -227,7 +223,7 @@ class CalculatingGraph:
         """What ``code`` is computed from in the model as it stands: the basic quantities of its
         analytical expression if it has one, else its formula's factors (or its angle)."""
         if code in self.analytic:
-            return set(self.analytic[code].variables())  # type: ignore[attr-defined]
+            return set(self.analytic[code].variables())
         return set(self._g.predecessors(code))
 
     # ------------------------------------------------------------------ building
@@ -306,7 +302,7 @@ class CalculatingGraph:
         self.analytic.pop(code, None)
         self._levels_ok = False
 
-    def set_analytic(self, code: str, poly: object) -> None:
+    def set_analytic(self, code: str, poly: Poly) -> None:
         self.analytic[code] = poly
         self._levels_ok = False
 
@@ -469,7 +465,7 @@ class CalculatingGraph:
         for code, poly in self.analytic.items():
             if code not in g:
                 raise GraphError(f"analytical expression of missing variable '{code}'")
-            for u in poly.variables():  # type: ignore[attr-defined]
+            for u in poly.variables():
                 if u not in g:
                     raise GraphError(f"analytical expression of '{code}' uses missing variable '{u}'")
         deps = {c: self.dependencies(c) for c in g.nodes}

@@ -14,6 +14,8 @@ from typing import Iterable, Iterator, Mapping, Sequence
 import flint
 import numpy as np
 
+from .counting import sum_mults
+
 Monomial = tuple[int, ...]
 _ONE = flint.fmpq(1)
 _MINUS_ONE = flint.fmpq(-1)
@@ -214,9 +216,11 @@ class Poly:
 
     # cost and evaluation ------------------------------------------------------------------------
     def cost(self) -> tuple[int, int]:
-        """(multiplications, additions) of computing the expanded form term by term, as the paper
-        counts: a term of degree d costs d-1 multiplications plus one for a coefficient other than
-        ±1; k terms cost k-1 additions."""
+        """(multiplications, additions) of computing the expanded form term by term, by the one
+        counting rule (:func:`compiler.counting.sum_mults`: a term of degree d costs d-1
+        multiplications plus one for a coefficient other than ±1); k terms cost k-1 additions.
+        The degrees are summed at C level, from the lengths of repeated derivatives."""
+
         p = self._p
         n = len(p)
         if n == 0:
@@ -232,8 +236,8 @@ class Poly:
         coefs = p.coeffs()
         unit = coefs.count(_ONE) + coefs.count(_MINUS_ONE)
         nonconst = n - (1 if const != 0 else 0)
-        coef_mults = n - unit - (1 if const != 0 and const != 1 and const != -1 else 0)
-        return exps - nonconst + coef_mults, n - 1
+        scaled = n - unit - (1 if const != 0 and const != 1 and const != -1 else 0)
+        return sum_mults(exps, nonconst, scaled), n - 1
 
     def _constant_raw(self) -> flint.fmpq:
         return self._p(*([0] * self.ring.nvars)) if self.ring.names else self._p.coeffs()[0] if len(self._p) else 0

@@ -90,8 +90,8 @@ def save(graph: CalculatingGraph, path: str | Path) -> None:
                     con.executemany("INSERT INTO multiply VALUES (?,?,?,?)",
                                     [(var.code, ser, f, e) for f, e in a.factors])
             for code, poly in graph.analytic.items():
-                names = poly.ring.names  # type: ignore[attr-defined]
-                for ser, (mono, c) in enumerate(poly.terms(), start=1):  # type: ignore[attr-defined]
+                names = poly.ring.names
+                for ser, (mono, c) in enumerate(poly.terms(), start=1):
                     con.execute("INSERT INTO addends VALUES (?,?,?,'anaadd')", (code, ser, _q(c)))
                     con.executemany("INSERT INTO anavar VALUES (?,?,?,?)",
                                     [(code, ser, names[i], e) for i, e in enumerate(mono) if e])

@@ -63,8 +63,8 @@ def dump_graph(graph: CalculatingGraph, live_only: bool = False) -> str:
         var = graph[code]
         if code in graph.analytic:
             poly = graph.analytic[code]
-            names = poly.ring.names  # type: ignore[attr-defined]
-            terms = [(c, [(names[i], e) for i, e in enumerate(m) if e]) for m, c in poly.terms()]  # type: ignore
+            names = poly.ring.names
+            terms = [(c, [(names[i], e) for i, e in enumerate(m) if e]) for m, c in poly.terms()]
             lines.append(f"{code} := {format_sum(terms)}")
         elif var.is_input:
             lines.append(f"{code} = {INPUT_WORDS[var.func]}({var.index + 1})")

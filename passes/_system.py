@@ -43,7 +43,7 @@ def batches(graph: CalculatingGraph, max_terms: int, max_expression: int) -> lis
     group: list[str] = []
     size = held = 0
     for code in pending(graph):
-        n = len(graph.analytic[code])  # type: ignore[arg-type]
+        n = len(graph.analytic[code])
         if n > max_expression or not budget.fits(pairs(n)):
             out.append(([code], True))
             continue
@@ -63,14 +63,14 @@ def gather(graph: CalculatingGraph, codes: list[str] | None = None) -> tuple[Sys
     outputs of the System, and whose inputs are every other variable they use."""
     codes = pending(graph) if codes is None else codes
     targets = set(codes)
-    inputs = sorted({n for c in codes for n in graph.analytic[c].variables()} - targets)  # type: ignore
+    inputs = sorted({n for c in codes for n in graph.analytic[c].variables()} - targets)
     S = System(inputs)
     ids = {n: i for i, n in enumerate(inputs)}
     for code in codes:
         poly = graph.analytic[code]
-        names = poly.ring.names  # type: ignore[attr-defined]
+        names = poly.ring.names
         expr: dict[tuple[int, ...], Fraction] = {}
-        for mono, c in poly.terms():  # type: ignore[attr-defined]
+        for mono, c in poly.terms():
             m: list[int] = []
             for i, e in enumerate(mono):
                 if e:

@@ -66,8 +66,8 @@ class Cse(Pass):
         changed = 0
         for code in self._order(graph, list(graph.analytic)):
             poly = graph.analytic[code]
-            if poly.is_constant():  # type: ignore[attr-defined]
-                value = poly.constant()  # type: ignore[attr-defined]
+            if poly.is_constant():
+                value = poly.constant()
                 graph.set_formula(code, [Addend(value)] if value != 0 else [])
                 graph.drop_analytic(code)
                 changed += 1
@@ -76,7 +76,7 @@ class Cse(Pass):
             if key in kept:
                 rep, rep_lead = kept[key]
                 ratio = lead / rep_lead
-                if ratio in (1, -1) or (self.scale and sum(poly.cost()) > 1):  # type: ignore[attr-defined]
+                if ratio in (1, -1) or (self.scale and sum(poly.cost()) > 1):
                     if graph[rep].formula:  # rep is defined by its analytical expression: its old
                         graph.set_formula(rep, ())  # formula could lead back to code (a cycle)
                     graph.set_formula(code, [Addend(ratio, [(rep, 1)])])

@@ -160,7 +160,7 @@ class Expand(Pass):
                 continue
             seen.add(code)
             if code in graph.analytic:
-                basic.update(graph.analytic[code].variables())  # type: ignore[attr-defined]
+                basic.update(graph.analytic[code].variables())
                 closure.append(code)
             elif self.is_basic(graph, code, target_set):
                 basic.add(code)
@@ -172,7 +172,7 @@ class Expand(Pass):
     def _expand_one(self, graph: CalculatingGraph, code: str, ring: Ring,
                     memo: dict[str, Poly | None]) -> Poly | None | bool:
         if code in graph.analytic:
-            return graph.analytic[code].convert(ring)  # type: ignore[attr-defined]
+            return graph.analytic[code].convert(ring)
         total = ring.zero()
         for a in graph[code].formula:
             if budget.spent():

@@ -40,9 +40,9 @@ def _terms_of(graph: CalculatingGraph, code: str) -> Terms:
     """The expression of ``code`` as (coefficient, sorted factors) terms."""
     if code in graph.analytic:
         poly = graph.analytic[code]
-        names = poly.ring.names  # type: ignore[attr-defined]
+        names = poly.ring.names
         return [(c, tuple((names[i], e) for i, e in enumerate(m) if e))
-                for m, c in poly.terms()]  # type: ignore[attr-defined]
+                for m, c in poly.terms()]
     return [(a.coef, a.factors) for a in graph[code].formula]
 
 

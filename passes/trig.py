@@ -149,7 +149,7 @@ class Trig(Pass):
         """The analytical expressions ``codes`` and the basis of the angles they hold."""
         names: set[str] = set()
         for c in codes:
-            names.update(graph.analytic[c].variables())  # type: ignore[attr-defined]
+            names.update(graph.analytic[c].variables())
         angles: dict[Combo, _Angle] = {}
         for n in sorted(names):
             var = graph[n]
@@ -162,9 +162,9 @@ class Trig(Pass):
         polys = {}
         for c in codes:  # every expression's ring holds both the sine and cosine of its angles
             p = graph.analytic[c]
-            own = set(p.variables())  # type: ignore[attr-defined]
+            own = set(p.variables())
             extra = {t for a in basis if {a.sin, a.cos} & own for t in (a.sin, a.cos)}
-            polys[c] = p.convert(Ring.get(tuple(sorted(own | extra))))  # type: ignore[attr-defined]
+            polys[c] = p.convert(Ring.get(tuple(sorted(own | extra))))
         return _State(basis, polys, {}, {})
 
     # -- cost -------------------------------------------------------------------------------------
