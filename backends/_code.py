@@ -21,11 +21,13 @@ from typing import ClassVar, Iterable, Mapping, Sequence
 
 import attrs
 
+from calcgraph.compiler.counting import count
 from calcgraph.compiler.errors import GraphError
 from calcgraph.compiler.evaluate import parse_output
 from calcgraph.compiler.forms import DEFAULT_FORM, form_of
 from calcgraph.compiler.graph import Addend, CalculatingGraph, reachable
 
+from ._params import constants_block
 from .base import Printer, Step, program
 
 _LOCAL = "~"
@@ -170,7 +172,7 @@ def constant_value(graph: CalculatingGraph, code: str) -> Fraction | None:
     """The value of a variable whose formula (or analytical expression) is a constant, else None."""
     if code in graph.analytic:
         poly = graph.analytic[code]
-        return poly.constant() if poly.is_constant() else None  # type: ignore[attr-defined]
+        return poly.constant() if poly.is_constant() else None
     var = graph[code]
     if var.is_basic:
         return None
@@ -291,6 +293,12 @@ class CodePrinter(Printer):
         self.name = module_name(graph, name)
         self.layout = Layout.of(graph)
         self.n = self.layout.n
+        self.block = constants_block(graph)
+        """θ and k of a symbolic model (None for a numeric one, whose code keeps its signatures):
+        every function but ``params`` reads the constants k (:mod:`backends._params`)."""
+        self.k_arrays = {} if self.block is None else {c: ("k", j) for j, c in enumerate(self.block.k)}
+        self.theta_arrays = ({} if self.block is None else
+                             {c: ("theta", i) for i, c in enumerate(self.block.theta) if c in graph})
         self.names: dict[str, str] = {}
         taken = set(self.reserved) | self.function_names()
         locals_ = ([f"{_LOCAL}qd_{k + 1}" for k in range(self.n)]
@@ -339,11 +347,14 @@ class CodePrinter(Printer):
     def number(self, x: Fraction) -> str:
         return repr(float(x))
 
-    def statements(self, outputs: Iterable[str]) -> list[Statement]:
+    def statements(self, outputs: Iterable[str],
+                   arrays: Mapping[str, tuple[str, int]] | None = None) -> list[Statement]:
         """One statement per variable that ``outputs`` need, in level order (section 2.2.3), each
-        with the codes it defines and reads (the sine and cosine of one angle are one statement)."""
+        with the codes it defines and reads (the sine and cosine of one angle are one statement).
+        The variables in ``arrays`` (default: the constants k of a symbolic model) are read from
+        those arrays."""
         keep = set(outputs)
-        steps = program(self.graph, keep)
+        steps = program(self.graph, keep, self.k_arrays if arrays is None else arrays)
         pairs = trig_pairs(steps)
         last: dict[str, int] = {}
         for t, st in enumerate(steps):
@@ -409,7 +420,7 @@ class CodePrinter(Printer):
         return None
 
     def gives(self) -> list[str]:
-        """Every function this graph can give."""
+        """Every function this graph can give (``params`` apart: see :meth:`functions`)."""
         return [f for f in FUNCTIONS if self.how(f) is not None]
 
     def natural(self) -> list[str]:
@@ -420,25 +431,39 @@ class CodePrinter(Printer):
         return [f for f in self.gives() if self.how(f) == "fill" and not (closed and f == "gravity")
                 or self.how(f) == "eq1"]
 
-    functions = natural
+    def functions(self) -> list[str]:
+        """The functions to emit by default: :meth:`natural`, and first, for a symbolic model,
+        ``params`` (θ → k), which every other function's constants k come from."""
+        return (["params"] if self.block is not None else []) + self.natural()
 
-    def cost(self, function: str) -> "OpCount":
+    def computed(self, outputs: Iterable[str]) -> list[str]:
+        """The variables computed for ``outputs`` (a symbolic model's constants k and parameters
+        θ are read from their arrays, not computed per configuration)."""
+        return [st.code for st in program(self.graph, outputs, self.k_arrays)
+                if st.kind != "input" or st.array not in ("k", "theta")]
+
+    def cost(self, function: str) -> "OpCount":  # noqa: F821
         """What ``function`` costs: the variables it needs, and for eq. (1) or the Christoffel
         contraction the operations over them (the locals and the products of the sums)."""
-        from calcgraph.compiler.counting import OpCount, count
+        from calcgraph.compiler.counting import OpCount, addend_mults
 
-        from .base import needed
-
+        if function == "params":
+            assert self.block is not None
+            return count(self.graph, [st.code for st in program(self.graph, self.block.k, self.theta_arrays)])
         how = self.how(function)
         if how == "fill":
-            return count(self.graph, needed(self.graph, self.outputs_of(FUNCTIONS[function].arrays)))
+            return count(self.graph, self.computed(self.outputs_of(FUNCTIONS[function].arrays)))
         rows = self.assembly(function)
         terms = [a for t in rows for a in t]
         used = [f for a in terms for f, _ in a.factors if not f.startswith(_LOCAL)]
-        base = count(self.graph, needed(self.graph, used))
-        mult = sum(a.mults for a in terms) + sum(a.mults for _, a in self.local_products(terms))
+        base = count(self.graph, self.computed(used))
+        mult = sum(addend_mults(a) for a in (*terms, *(m for _, m in self.local_products(terms))))
         add = sum(max(len(t) - 1, 0) for t in rows)
         return base + OpCount(mult, add)
+    def params_statements(self) -> list[Statement]:
+        """The statements of ``params``: the constants k from the parameters θ."""
+        assert self.block is not None
+        return self.statements(self.block.k, self.theta_arrays)
 
     def shape(self, array: str) -> tuple[int, ...]:
         return Layout.shape_of(array, self.n)

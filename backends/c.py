@@ -268,13 +268,15 @@ class CPrinter(CodePrinter):
     """C99: ``const double`` temporaries, row-major output arrays, restrict pointers."""
 
     reserved: ClassVar[frozenset[str]] = C99_KEYWORDS | MATH_H | frozenset(
-        "q qd qdd sigma H C hG g tau Cmat B cg_sincos cg_sincos_libm cg_sincos2 cg_sincos2_libm cg_sin cg_cos "
-        "cg_table cg_store2 cg_w CG_INLINE CG_COLD CG_PART CG_RESTRICT CALCGRAPH_LIBM_TRIG CALCGRAPH_NO_SIMD".split())
+        "q qd qdd sigma k theta H C hG g tau Cmat B cg_sincos cg_sincos_libm cg_sincos2 cg_sincos2_libm cg_sin "
+        "cg_cos cg_table cg_store2 cg_w CG_INLINE CG_COLD CG_PART CG_RESTRICT CALCGRAPH_LIBM_TRIG "
+        "CALCGRAPH_NO_SIMD".split())
     reserved_prefixes: ClassVar[tuple[str, ...]] = ("cg_", "CG_", "CALCGRAPH_")
     indent: ClassVar[str] = "    "
 
     def function_names(self) -> set[str]:
-        return {f"{self.name}_{f}" for f in FUNCTIONS} | {self.guard, self.dof_macro}
+        return ({f"{self.name}_{f}" for f in (*FUNCTIONS, "params", "theta_names")}
+                | {self.guard, self.dof_macro, f"{self.name.upper()}_NTHETA", f"{self.name.upper()}_NK"})
 
     @property
     def guard(self) -> str:
@@ -306,16 +308,28 @@ class CPrinter(CodePrinter):
         "model": ("q", "H", "C", "hG"), "inertia": ("q", "H"), "tau": ("q", "qd", "qdd", "tau"),
         "gravity": ("q", "g"), "coriolis": ("q", "qd", "Cmat"), "closure": ("q", "B")}
     """The arrays each function takes: the inputs q, qd, qdd (read) and the arrays it fills."""
-    INPUTS: ClassVar[frozenset[str]] = frozenset({"q", "qd", "qdd"})
+    INPUTS: ClassVar[frozenset[str]] = frozenset({"q", "qd", "qdd", "theta"})
     PARAMS: ClassVar[dict[tuple[str, str], str]] = {("gravity", "hG"): "g"}
     """The argument that an array goes to where it is not named after the array (NAME_gravity(q, g))."""
 
     def param(self, function: str, array: str) -> str:
         return self.PARAMS.get((function, array), array)
 
+    def args(self, function: str) -> tuple[str, ...]:
+        """The arrays ``function`` takes; for a symbolic model every function but ``params``
+        (θ → k) also reads the constants k, after its other inputs."""
+        if function == "params":
+            return ("theta", "k")
+        args = self.ARGS[function]
+        if self.block is None:
+            return args
+        cut = sum(1 for a in args if a in self.INPUTS)
+        return args[:cut] + ("k",) + args[cut:]
+
     def parameters(self, function: str, restrict: bool = False) -> list[str]:
         r = "CG_RESTRICT " if restrict else ""
-        return [f"const double *{r}{a}" if a in self.INPUTS else f"double *{r}{a}" for a in self.ARGS[function]]
+        read = self.INPUTS | ({"k"} if function != "params" else set())
+        return [f"const double *{r}{a}" if a in read else f"double *{r}{a}" for a in self.args(function)]
 
     def signature(self, function: str) -> str:
         return f"void {self.name}_{function}({', '.join(self.parameters(function))})"
@@ -342,7 +356,7 @@ class CPrinter(CodePrinter):
         body = [st for st in body if st.lines]
         if self.long(body):
             return self.parts(function, body)
-        return self._define(self.definition(function), self.ARGS[function], body)
+        return self._define(self.definition(function), self.args(function), body)
 
     def long(self, body: list[Statement]) -> bool:
         """Whether ``body`` is long enough to be split into parts."""
@@ -377,7 +391,7 @@ class CPrinter(CodePrinter):
                         raise GraphError(f"the emitted code reads '{c}' before it computes it")
                     if part_of[c] < k:
                         slot.setdefault(c, len(slot))
-        args = self.ARGS[function]
+        args = self.args(function)
         params = ", ".join(self.parameters(function, True) + ["double *restrict cg_w"])
         out = []
         for k, chunk in enumerate(chunks):
@@ -410,7 +424,16 @@ class CPrinter(CodePrinter):
 
     def emit_function(self, function: str) -> str:
         """The definition of ``function``, as this graph gives it (:meth:`CodePrinter.how`)."""
+        if function == "params":
+            return self.params()
         return self.filler(function) if self.how(function) == "fill" else self.tau(function)
+
+    def params(self) -> str:
+        """``NAME_params(theta, k)``: the constants block, once per parameter set."""
+        assert self.block is not None
+        stores = [Statement((self.store("k", j, self.symbol(c)),), reads=(c,), writes=("k",))
+                  for j, c in enumerate(self.block.k)]
+        return self.function("params", self.schedule(self.params_statements(), stores))
 
     def stores(self, array: str, target: str | None = None) -> list[Statement]:
         """The stores of ``array`` into the argument ``target`` (default: the array's name):
@@ -518,6 +541,30 @@ class CPrinter(CodePrinter):
         """This graph's default functions, each from this graph."""
         return [(self, f) for f in self.functions()]
 
+    def theta_header(self) -> list[str]:
+        """For a symbolic model: the sizes of θ and k, and θ's order."""
+        if self.block is None:
+            return []
+        up = self.name.upper()
+        theta = self.block.theta
+        lines = ["", f"/* Symbolic model: {self.name}_params(theta, k) computes the constants k once per",
+                 f" * parameter set; every other function reads them. theta[{up}_NTHETA] holds, in order:"]
+        row = " *"
+        for i, c in enumerate(theta):
+            item = f" [{i}] {c}" + ("," if i + 1 < len(theta) else ".")
+            if len(row) + len(item) > 96:
+                lines.append(row)
+                row = " *"
+            row += item
+        lines += [row, " */", f"#define {up}_NTHETA {len(theta)}", f"#define {up}_NK {len(self.block.k)}"]
+        return lines
+
+    def theta_names(self) -> str:
+        """The definition of ``NAME_theta_names``: θ's names, so that a program can read its order."""
+        assert self.block is not None
+        names = ", ".join(f'"{c}"' for c in self.block.theta)
+        return (f"const char *const {self.name}_theta_names[{self.name.upper()}_NTHETA] = {{{names}}};\n")
+
     def source(self) -> str:
         return c_source(self.plan())
 
@@ -526,14 +573,28 @@ def _described(plan: "list[tuple[CPrinter, str]]") -> list[str]:
     """One comment line per function: which form it comes from, how, and what it costs."""
     out = []
     for p, f in plan:
+        if f == "params":
+            out.append(f" * {p.name}_params: the constants k of the form {form_of(p.graph)}, once per "
+                       f"parameter set; costs {p.cost(f)}.")
+            continue
         how = {"fill": "", "eq1": ", by eq. (1) over H, C, h^G", "christoffel": ", as sum_l C^i_kl qd_l"}[p.how(f)]
-        out.append(f" * {p.name}_{f}: from the form {form_of(p.graph)}{how}; costs {p.cost(f)}.")
+        per = " per configuration" if p.block is not None else ""
+        out.append(f" * {p.name}_{f}: from the form {form_of(p.graph)}{how}; costs {p.cost(f)}{per}.")
     return out
+
+
+def _symbolic(plan: "list[tuple[CPrinter, str]]") -> "CPrinter | None":
+    """The printer of the one symbolic graph of ``plan`` (its θ and k), if any."""
+    found = {id(p): p for p, _ in plan if p.block is not None}
+    if len(found) > 1:
+        raise GraphError("code of several symbolic forms at once: each has its own constants k; "
+                         "emit one form at a time")
+    return next(iter(found.values()), None)
 
 
 def c_header(plan: "list[tuple[CPrinter, str]]") -> str:
     """``NAME.h`` of the functions of ``plan``, (printer, function) each."""
-    first = plan[0][0]
+    first, sym = plan[0][0], _symbolic(plan)
     closed = any(p.layout.B for p, _ in plan)
     lines = [f"/* {first.name}.h: the dynamic model, {origin(first.graph)}.",
              " * P = H q'' + q'^T C q' + h^G" + (" + B Sigma" if closed else "")
@@ -541,9 +602,11 @@ def c_header(plan: "list[tuple[CPrinter, str]]") -> str:
              + ", hG[i], tau[i], Cmat[i*n+k]" + (", B[i*6+j]." if closed else "."),
              *_described(plan), " */",
              f"#ifndef {first.guard}", f"#define {first.guard}", "",
-             f"#define {first.dof_macro} {first.n}", "",
+             f"#define {first.dof_macro} {first.n}", *(sym.theta_header() if sym else []), "",
              "#ifdef __cplusplus", 'extern "C" {', "#endif", ""]
     lines += [p.signature(f) + ";" for p, f in plan]
+    if sym is not None:
+        lines.append(f"extern const char *const {sym.name}_theta_names[{sym.name.upper()}_NTHETA];")
     lines += ["", "#ifdef __cplusplus", "}", "#endif", "", f"#endif /* {first.guard} */", ""]
     return "\n".join(lines)
 
@@ -551,8 +614,8 @@ def c_header(plan: "list[tuple[CPrinter, str]]") -> str:
 def c_source(plan: "list[tuple[CPrinter, str]]") -> str:
     """``NAME.c`` of the functions of ``plan``, (printer, function) each: the helpers once, then
     every function, each the walk of its own graph."""
-    first = plan[0][0]
-    code = "\n".join(p.emit_function(f) for p, f in plan)
+    first, sym = plan[0][0], _symbolic(plan)
+    code = "\n".join(([sym.theta_names()] if sym else []) + [p.emit_function(f) for p, f in plan])
     helpers = [_PREAMBLE] + ([_PART] if "CG_PART static" in code else [])
     if "cg_store2" in code:
         helpers.append(_STORE2)

@@ -14,6 +14,7 @@ import builtins
 import keyword
 from typing import ClassVar
 
+from calcgraph.compiler.errors import GraphError
 from calcgraph.compiler.forms import form_of
 from calcgraph.compiler.graph import CalculatingGraph
 
@@ -26,7 +27,8 @@ class PythonPrinter(CodePrinter):
     """Python: one assignment per temporary, ``sin``/``cos`` from :mod:`math`, the arrays built with
     numpy at the end."""
 
-    reserved: ClassVar[frozenset[str]] = PYTHON_RESERVED | frozenset("np sin cos DOF q qd qdd".split())
+    reserved: ClassVar[frozenset[str]] = PYTHON_RESERVED | frozenset(
+        "np sin cos DOF NTHETA NK THETA_NAMES q qd qdd k theta params".split())
     indent: ClassVar[str] = "    "
     sin_function: ClassVar[str] = "sin"
     cos_function: ClassVar[str] = "cos"
@@ -43,7 +45,31 @@ class PythonPrinter(CodePrinter):
     }
 
     def function_names(self) -> set[str]:
-        return set(FUNCTIONS)
+        return set(FUNCTIONS) | {"params"}
+
+    def arguments(self, function: str) -> str:
+        """The function's arguments: for a symbolic model every function but ``params(theta)``
+        also takes the constants k (what ``params`` returned), after its other inputs."""
+        if function == "params":
+            return "theta"
+        args = self.args[function]
+        if self.block is None:
+            return args
+        parts = args.split(", ")
+        cut = next((i for i, a in enumerate(parts) if "=" in a), len(parts))
+        return ", ".join(parts[:cut] + ["k"] + parts[cut:])
+
+    def doc(self, function: str) -> str:
+        if function == "params":
+            return ("The constants k (NK,) computed from the parameters theta (NTHETA,), in the order "
+                    "of THETA_NAMES: once per parameter set.")
+        doc = self.docs[function]
+        if self.block is None:
+            return doc
+        return doc.rstrip() + f"\n\n{self.indent}k: the constants of a parameter set, params(theta).\n{self.indent}"
+
+    LENGTHS: ClassVar[dict[str, str]] = {"theta": "NTHETA", "k": "NK"}
+    """The length of each argument that is not a coordinate array (DOF)."""
 
     # ---------------------------------------------------------------- syntax
     def assign(self, ident: str, expr: str) -> str:
@@ -62,17 +88,20 @@ class PythonPrinter(CodePrinter):
 
     # ---------------------------------------------------------------- functions
     def function(self, function: str, body: list[str]) -> str:
-        lines = [f"def {function}({self.args[function]}):", f'{self.indent}"""{self.docs[function]}"""']
+        lines = [f"def {function}({self.arguments(function)}):", f'{self.indent}"""{self.doc(function)}"""']
         lines += [self.indent + x for x in self.checks(function) + body]
         return "\n".join(lines) + "\n"
 
     def checks(self, function: str) -> list[str]:
         """Statements that refuse arguments of the wrong length (a ValueError naming the argument)."""
-        out = []
-        for a in self.args[function].split(", "):
-            out += [f"if len({a}) != DOF:",
-                    f'{self.indent}raise ValueError(f"{a} has {{len({a})}} values; the model has {{DOF}} coordinates")']
-        return out
+        return [line for a in self.arguments(function).split(", ") for line in self.checks_of(a)]
+
+    def checks_of(self, a: str) -> list[str]:
+        """``if len(a) != SIZE: raise ValueError(...)`` for the argument ``a``."""
+        size = self.LENGTHS.get(a, "DOF")
+        what = {"DOF": "coordinates", "NTHETA": "parameters (theta)", "NK": "constants (k = params(theta))"}[size]
+        return [f"if len({a}) != {size}:",
+                f'{self.indent}raise ValueError(f"{a} has {{len({a})}} values; the model has {{{size}}} {what}")']
 
     def array(self, array: str) -> list[str]:
         """``_H = np.array([...]).reshape(n, n)``, one line per last-axis row."""
@@ -94,7 +123,26 @@ class PythonPrinter(CodePrinter):
 
     def emit_function(self, function: str) -> str:
         """The definition of ``function``, as this graph gives it (:meth:`CodePrinter.how`)."""
+        if function == "params":
+            return self.params()
         return self.filler(function) if self.how(function) == "fill" else self.tau(function)
+
+    def theta_lines(self) -> list[str]:
+        """For a symbolic model: the sizes of θ and k, and θ's order."""
+        if self.block is None:
+            return []
+        names = ", ".join(repr(c) for c in self.block.theta)
+        return [f"NTHETA = {len(self.block.theta)}", f"NK = {len(self.block.k)}",
+                "# the parameters theta of params(theta), in order",
+                f"THETA_NAMES = ({names},)"]
+
+    def params(self) -> str:
+        """``params(theta)``: the constants k, once per parameter set."""
+        assert self.block is not None
+        body = lines_of(self.params_statements())
+        ks = [self.symbol(c) for c in self.block.k]
+        body.append("return np.array([" + ", ".join(ks) + "], dtype=float)")
+        return PythonPrinter.function(self, "params", body)
 
     def tau(self, function: str = "tau") -> str:
         """``tau`` by eq. (1), or ``coriolis`` by the Christoffel contraction (n×n)."""
@@ -108,12 +156,23 @@ class PythonPrinter(CodePrinter):
     def module(self, plan: "list[tuple[PythonPrinter, str]] | None" = None) -> str:
         """The module of ``plan``'s functions, (printer, function) each (default: this graph's)."""
         plan = plan or [(self, f) for f in self.functions()]
+        symbolic = {id(p): p for p, _ in plan if p.block is not None}
+        if len(symbolic) > 1:
+            raise GraphError("code of several symbolic forms at once: each has its own constants k; "
+                             "emit one form at a time")
+        sym = next(iter(symbolic.values()), None)
+
+        def said(p: "PythonPrinter", f: str) -> str:
+            if f == "params":
+                return f"params() computes the constants k once per parameter set; it costs {p.cost(f)}."
+            per = " per configuration" if p.block is not None else ""
+            return f"{f}() comes from the form {form_of(p.graph)} and costs {p.cost(f)}{per} (as compiler.counting counts)."
+
         head = [f'"""The dynamic model, {origin(self.graph)}.',
                 "",
-                "P = H q'' + q'^T C q' + h^G. " + ", ".join(f"{f}({self.args[f]})" for _, f in plan) + ".",
-                *(f"{f}() comes from the form {form_of(p.graph)} and costs {p.cost(f)} (as "
-                  "compiler.counting counts)." for p, f in plan),
-                '"""', "", *self.imports, "", f"DOF = {self.n}", "", "", ""]
+                "P = H q'' + q'^T C q' + h^G. " + ", ".join(f"{f}({p.arguments(f)})" for p, f in plan) + ".",
+                *(said(p, f) for p, f in plan),
+                '"""', "", *self.imports, "", f"DOF = {self.n}", *(sym.theta_lines() if sym else []), "", "", ""]
         funcs = [p.emit_function(f) for p, f in plan]
         return "\n".join(head) + "\n\n".join(funcs)
 

@@ -149,7 +149,7 @@ class Trig(Pass):
         """The analytical expressions ``codes`` and the basis of the angles they hold."""
         names: set[str] = set()
         for c in codes:
-            names.update(graph.analytic[c].variables())  # type: ignore[attr-defined]
+            names.update(graph.analytic[c].variables())
         angles: dict[Combo, _Angle] = {}
         for n in sorted(names):
             var = graph[n]
@@ -162,9 +162,9 @@ class Trig(Pass):
         polys = {}
         for c in codes:  # every expression's ring holds both the sine and cosine of its angles
             p = graph.analytic[c]
-            own = set(p.variables())  # type: ignore[attr-defined]
+            own = set(p.variables())
             extra = {t for a in basis if {a.sin, a.cos} & own for t in (a.sin, a.cos)}
-            polys[c] = p.convert(Ring.get(tuple(sorted(own | extra))))  # type: ignore[attr-defined]
+            polys[c] = p.convert(Ring.get(tuple(sorted(own | extra))))
         return _State(basis, polys, {}, {})
 
     # -- cost -------------------------------------------------------------------------------------
@@ -180,8 +180,12 @@ class Trig(Pass):
         """Reduce ``codes`` modulo s² + c² − 1 for ``angles``, eliminating the square ``choice``
         names."""
         pairs = [(a.sin, a.cos) if choice[a.combo] == "sin" else (a.cos, a.sin) for a in angles]
-        reduced = reduce_squares([state.polys[c] for c in codes], pairs)
-        return state.replace(dict(zip(codes, reduced)), choice=choice)
+        reduced = {}
+        for c in codes:  # each expression alone: where the budget is spent, the rest stay as they are
+            if budget.spent():
+                break
+            reduced[c] = reduce_squares([state.polys[c]], pairs)[0]
+        return state.replace(reduced, choice=choice)
 
     def _reduce(self, state: _State, angles: list[_Angle]) -> _State:
         """Reduce for ``angles``, choosing for each the square to eliminate (unless fixed)."""
@@ -240,6 +244,8 @@ class Trig(Pass):
         (sin(b ± a))."""
         score: dict[tuple[int, int, int], int] = {}
         for code, p in state.polys.items():
+            if budget.spent():  # fewer candidates: still valid moves
+                break
             names = p.ring.names
             pos = {n: i for i, n in enumerate(names)}
             here = [k for k, a in enumerate(angles) if a.sin in pos and a.cos in pos]

@@ -17,8 +17,7 @@ from calcgraph.cli import main
 from calcgraph.compiler.forms import form_of
 from calcgraph.compiler.mechanism import load_mechanism
 from calcgraph.emit import emit_files, plan, without_reaction
-from mechanisms import random_mechanism
-from reference import PinocchioReference, PinocchioUrdfReference
+from reference import robots
 from test_backends import c_function, c_operators, compile_c, import_target
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -27,21 +26,12 @@ SHAPES = {"tau": ("n",), "inertia": ("n", "n"), "gravity": ("n",), "coriolis": (
 INPUTS = {"tau": ("q", "qd", "qdd"), "inertia": ("q",), "gravity": ("q",), "coriolis": ("q", "qd")}
 
 
-def _robot(name):
-    if name == "paper":
-        mech = load_mechanism(ROOT / "examples" / "paper_6dof.toml")
-        return mech, PinocchioReference(mech)
-    if name == "ur5":
-        path = ROOT / "tests" / "fixtures" / "ur5.urdf"
-        mech = load_mechanism(path)
-        return mech, PinocchioUrdfReference(path, mech)
-    mech = random_mechanism(31, 5, tree=True, prismatic=0.4, rotated=True)
-    return mech, PinocchioReference(mech)
+ROBOTS = robots()
 
 
 @pytest.fixture(scope="module", params=["paper", "ur5", "tree"])
 def emitted(request, tmp_path_factory):
-    mech, ref = _robot(request.param)
+    mech, ref = ROBOTS[request.param]()
     pipelines = {"closed": "zero-one,cse"}  # the closed form small and fast; the others their default
     graphs = [build(mech, pipelines.get(f), form=f).graph for f in FORMS]
     steps = plan(graphs, ["tau", "inertia", "gravity", "coriolis", "model"])
