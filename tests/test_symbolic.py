@@ -167,6 +167,10 @@ def test_paper_robot_symbolic_through_the_paper_pipeline(paper_path, which):
     assert hoisted.per_parameter_set.mult > 0  # the constants block
     final = result.report.final
     assert final.sin <= 5 and final.cos <= 5
+    # the prescribed zeros are folded: no parameter of a zero number (J_2_xy) or of a number that
+    # only multiplies zeros (J_1_xx) is left; the symbols that matter are
+    assert "J_2_xy" not in result.graph and "J_1_xx" not in result.graph.live()
+    assert {"m_2", "J_6_zz"} <= set(result.graph.live())
     for seed in (1, 2):
         _check_against_numeric_and_pinocchio(mech, result.graph, make_symbolic(mech, which), seed)
 
