@@ -26,7 +26,7 @@ from calcgraph.compiler.evaluate import model_arrays
 
 from calcgraph.compiler.mechanism import SYMBOLIC_CHOICES
 
-from . import __version__, compare, convert, draw, query
+from . import __version__, compare, convert, draw, identify, query
 from .emit import add_parser as add_emit_parser
 from .api import build, dof, report, save
 from .study import cli as study_cli
@@ -34,8 +34,8 @@ from .budget_options import add_budget_options, budget_of
 from .io import atomic_write
 
 
-FORM_HELP = ("the model form: closed (H, C, h^G; the default), tau, inertia, gravity or coriolis "
-             "(see calcgraph.compiler.forms)")
+FORM_HELP = ("the model form: closed (H, C, h^G; the default), tau, inertia, gravity, coriolis or "
+             "regressor (see calcgraph.compiler.forms)")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -83,11 +83,19 @@ def one_form(text: str | None) -> str | None:
 
 
 def cmd_build(args: argparse.Namespace) -> int:
+    from calcgraph.compiler.forms import form_of
+
     only = None if args.only is None else [c.strip() for c in args.only.split(",") if c.strip()]
     result = build(args.mechanism, args.pipeline, form=one_form(args.form), verify=args.verify,
                    budget=budget_of(args), symbolic=args.symbolic, only=only)
     if args.save:
         _save(result.graph, args.save)
+    if form_of(result.graph) == "regressor":
+        from calcgraph.compiler.forms.regressor import zero_columns
+
+        zero = zero_columns(result.graph)
+        result.report.note(f"identically zero columns of Y ({len(zero)}): {', '.join(zero) or 'none'} "
+                           "(calcgraph base-params MECH: those that cancel too)")
     print(report(result, "json" if args.report == "json" else "text"))
     return 0
 
@@ -261,7 +269,8 @@ def make_parser() -> argparse.ArgumentParser:
     query.add_parser(sub)
     study_cli.add_parser(sub)
     draw.add_parser(sub)
-    for name in ("build", "eval", "print", "emit", "compare", "convert", "query"):
+    identify.add_parser(sub)
+    for name in ("build", "eval", "print", "emit", "compare", "convert", "query", "base-params"):
         sub.choices[name].add_argument(
             "--strict", action="store_true",
             help="refuse doubtful input (an inertia that no rigid body has) with exit status 2 "

@@ -86,6 +86,16 @@ class PinocchioReference:
         out[np.ix_(self.perm, self.perm)] = M_pin
         return out
 
+    def torque_regressor(self, q, qd, qdd) -> np.ndarray:
+        """Pinocchio's ``computeJointTorqueRegressor`` (n × 10n), rows and each link's block of
+        ten columns in the file's joint order."""
+        Y = pin.computeJointTorqueRegressor(self.model, self.data, self._to_pin(q), self._to_pin(qd),
+                                            self._to_pin(qdd))
+        cols = np.concatenate([np.arange(10 * j, 10 * j + 10) for j in self.perm])
+        out = np.zeros((self.n, 10 * self.n))
+        out[np.ix_(self.perm, cols)] = Y
+        return out
+
     def coriolis_matrix(self, q, qd) -> np.ndarray:
         """Pinocchio's ``computeCoriolisMatrix``: C(q, q̇) with C q̇ = c and Ḣ − 2C skew."""
         return self._to_file_mat(pin.computeCoriolisMatrix(self.model, self.data, self._to_pin(q), self._to_pin(qd)))
@@ -210,3 +220,40 @@ def assert_matches_pinocchio_urdf(path: Path, graph, mech, samples: int = 50, at
         for key in ("H", "C", "hG"):
             np.testing.assert_allclose(ours[key][t], theirs[key], rtol=0, atol=atol,
                                        err_msg=f"{path.name}: {key} at q={Q[t]}")
+
+
+def robots() -> dict:
+    """The robots every form is checked on, each a function giving (mechanism, its Pinocchio
+    reference): the paper robot, random chains and trees with prismatic joints and rotated frames,
+    and the UR5, Panda and Solo 12 URDFs (Pinocchio's own parser)."""
+    from calcgraph.compiler.mechanism import load_mechanism
+    from calcgraph.compiler.random_mechanisms import random_mechanism
+
+    here = Path(__file__).resolve().parent
+
+    def paper():
+        mech = load_mechanism(here.parent / "examples" / "paper_6dof.toml")
+        return mech, PinocchioReference(mech)
+
+    def urdf(name):
+        def make():
+            mech = load_mechanism(here / "fixtures" / name)
+            return mech, PinocchioUrdfReference(here / "fixtures" / name, mech)
+        return make
+
+    def random(seed, n, **kw):
+        def make():
+            mech = random_mechanism(seed, n, **kw)
+            return mech, PinocchioReference(mech)
+        return make
+
+    return {"paper": paper, "chain": random(11, 5, rotated=True),
+            "prismatic-chain": random(12, 5, prismatic=0.5, rotated=True),
+            "tree": random(13, 7, tree=True, prismatic=0.3, rotated=True),
+            "ur5": urdf("ur5.urdf"), "panda": urdf("panda_arm.urdf"), "solo12": urdf("solo12.urdf")}
+
+
+def random_states(n: int, samples: int = 6, seed: int = 3):
+    """``samples`` random (q, q̇, q̈) of an n-joint mechanism, as three (samples, n) arrays."""
+    rng = np.random.default_rng(seed)
+    return rng.uniform(-np.pi, np.pi, (samples, n)), rng.normal(0, 2, (samples, n)), rng.normal(0, 2, (samples, n))
