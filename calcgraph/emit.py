@@ -86,6 +86,13 @@ def plan(graphs: list[CalculatingGraph], functions: list[str] | None = None, whe
                              file=where)
         best = min(able, key=lambda p: weighted(p, f))
         out.append((best.graph, f))
+    symbolic = {id(g) for g, _ in out if CodePrinter(g).block is not None}
+    if len(symbolic) > 1:
+        raise InputError("the code of a symbolic model comes from one form (its constants k, computed by "
+                         "NAME_params): give one form, or functions that one form gives", file="--form")
+    if symbolic:
+        g = next(g for g, _ in out if id(g) in symbolic)
+        out.insert(0, (g, "params"))
     return out
 
 

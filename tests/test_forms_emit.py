@@ -142,3 +142,16 @@ def test_bad_emit_input_exits_2(paper_path, tmp_path, capsys, args, option, mess
     err = capsys.readouterr().err
     assert err.startswith(f"calcgraph: error: {option}") and message in err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_symbolic_code_comes_from_one_form(paper_path, tmp_path, capsys):
+    """A symbolic model's functions read its constants k (NAME_params): one form's, so several
+    symbolic forms at once exit 2; one form gives params first, then its function."""
+    assert main(["emit", str(paper_path), "--symbolic", "--form", "tau,gravity", "--target", "c",
+                 "-o", str(tmp_path)]) == 2
+    assert "--form: the code of a symbolic model comes from one form" in capsys.readouterr().err
+    assert main(["emit", str(paper_path), "--symbolic", "--form", "gravity", "--target", "c",
+                 "-o", str(tmp_path)]) == 0
+    header = (tmp_path / "industrial_6dof.h").read_text()
+    assert "void industrial_6dof_params(const double *theta, double *k);" in header
+    assert "void industrial_6dof_gravity(const double *q, const double *k, double *g);" in header
