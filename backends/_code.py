@@ -23,7 +23,7 @@ import attrs
 
 from calcgraph.compiler.counting import count
 from calcgraph.compiler.errors import GraphError
-from calcgraph.compiler.evaluate import parse_output
+from calcgraph.compiler.evaluate import NAMES, declared_arrays, declared_functions, parse_output
 from calcgraph.compiler.graph import Addend, CalculatingGraph, reachable
 
 from ._params import constants_block
@@ -85,7 +85,10 @@ class Layout:
         n = int(graph.meta.get("dof", len(graph.coordinates())))  # type: ignore[arg-type]
         maps: dict[str, dict[tuple[int, ...], str]] = {"H": {}, "C": {}, "hG": {}, "B": {}}
         shape = {"H": (n, n), "C": (n, n, n), "hG": (n,), "B": (n, 6)}
+        declared = {c for _, entries in declared_arrays(graph).values() for c in entries}
         for code in graph.outputs:
+            if code in declared:
+                continue  # an entry of an array the form declares (compiler.evaluate.declared_arrays)
             parsed = parse_output(code)
             if parsed is not None and parsed[0] not in shape:
                 continue  # A, At, Bu, Bt, Cq of eq. (8) (compiler.forms.closing): ±copies of B's entries and Q'
@@ -237,6 +240,10 @@ class CodePrinter(Printer):
         self.name = module_name(graph, name)
         self.layout = Layout.of(graph)
         self.n = self.layout.n
+        self.declared = declared_arrays(graph)
+        self.declared_functions = declared_functions(graph)
+        """The functions and arrays the graph's form declares (such as the regressor's): when there
+        are any, they are the functions emitted (:meth:`functions`), each filling its arrays."""
         self.block = constants_block(graph)
         """θ and k of a symbolic model (None for a numeric one, whose code keeps its signatures):
         every function but ``params`` reads the constants k (:mod:`backends._params`)."""
@@ -352,15 +359,41 @@ class CodePrinter(Printer):
     """The arrays each function fills (``tau`` is eq. (1) over the temporaries)."""
 
     def functions(self) -> list[str]:
-        """The functions to emit: B Σ only for a closed chain, and first, for a symbolic model,
-        ``params`` (θ → k)."""
-        return ((["params"] if self.block is not None else []) + ["model", "inertia", "tau"]
-                + (["closure"] if self.layout.B else []))
+        """The functions to emit: those the form declares, or the closed form's (B Σ only for a
+        closed chain); and first, for a symbolic model, ``params`` (θ → k)."""
+        own = list(self.declared_functions) or (["model", "inertia", "tau"] + (["closure"] if self.layout.B else []))
+        return (["params"] if self.block is not None else []) + own
+
+    def arrays_of(self, function: str) -> tuple[str, ...]:
+        """The arrays ``function`` fills."""
+        if function in self.declared_functions:
+            return tuple(self.declared_functions[function][0])
+        return self.ARRAYS[function]
+
+    def inputs_of(self, function: str) -> tuple[str, ...]:
+        """The input arrays (q, qd, qdd, sigma) a declared function takes: every kind of input the
+        model has, so that all its functions take the same (q only for the closed form's fillers)."""
+        if function not in self.declared_functions:
+            return ("q",)
+        return tuple(NAMES[f] for f in self.graph.input_kinds())
+
+    @property
+    def title(self) -> str:
+        """What the emitted files hold, for their first lines."""
+        if self.declared_functions:
+            return f"the {self.graph.meta.get('form', 'model')} model"
+        return "the closed-form dynamic model"
+
+    @property
+    def main_function(self) -> str:
+        """The function whose cost the files' headers state: ``model``, or the first declared one."""
+        return next(iter(self.declared_functions), "model")
 
     def cost_text(self) -> str:
-        """What ``model`` costs, as :mod:`compiler.counting` counts; for a symbolic model, per
-        configuration and, apart, what ``params`` costs once per parameter set."""
-        outputs = self.outputs_of(self.ARRAYS["model"])
+        """What the main function (:attr:`main_function`) costs, as :mod:`compiler.counting`
+        counts; for a symbolic model, per configuration and, apart, what ``params`` costs once per
+        parameter set."""
+        outputs = self.outputs_of(self.arrays_of(self.main_function))
         computed = [st.code for st in program(self.graph, outputs, self.k_arrays) if st.kind != "input"
                     or st.array not in ("k", "theta")]
         text = str(count(self.graph, computed))
@@ -376,11 +409,15 @@ class CodePrinter(Printer):
         return self.statements(self.block.k, self.theta_arrays)
 
     def shape(self, array: str) -> tuple[int, ...]:
+        if array in self.declared:
+            return self.declared[array][0]
         n = self.n
         return {"H": (n, n), "C": (n, n, n), "hG": (n,), "B": (n, 6)}[array]
 
     def entries(self, array: str) -> list[tuple[int, str | None]]:
         """(row-major flat index, output code or None for 0) of every entry of ``array``."""
+        if array in self.declared:
+            return list(enumerate(self.declared[array][1]))
         L = self.layout
         get = {"H": L.h, "C": L.c, "hG": L.g, "B": L.b}[array]
         idx = itertools.product(*(range(m) for m in self.shape(array)))

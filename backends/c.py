@@ -266,7 +266,8 @@ class CPrinter(CodePrinter):
     indent: ClassVar[str] = "    "
 
     def function_names(self) -> set[str]:
-        return ({f"{self.name}_{f}" for f in ("model", "inertia", "tau", "closure", "params", "theta_names")}
+        own = ("model", "inertia", "tau", "closure", "params", "theta_names", *self.declared_functions)
+        return ({f"{self.name}_{f}" for f in own} | set(self.declared)
                 | {self.guard, self.dof_macro, f"{self.name.upper()}_NTHETA", f"{self.name.upper()}_NK"})
 
     @property
@@ -299,14 +300,18 @@ class CPrinter(CodePrinter):
         "model": ("q", "H", "C", "hG"), "inertia": ("q", "H"), "tau": ("q", "qd", "qdd", "tau"),
         "closure": ("q", "B")}
     """The arrays each function takes: the inputs q, qd, qdd (read) and the arrays it fills."""
-    INPUTS: ClassVar[frozenset[str]] = frozenset({"q", "qd", "qdd", "theta"})
+    INPUTS: ClassVar[frozenset[str]] = frozenset({"q", "qd", "qdd", "sigma", "theta"})
 
     def args(self, function: str) -> tuple[str, ...]:
-        """The arrays ``function`` takes; for a symbolic model every function but ``params``
-        (θ → k) also reads the constants k, after its other inputs."""
+        """The arrays ``function`` takes (a declared function: the model's inputs, then the arrays
+        it fills); for a symbolic model every function but ``params`` (θ → k) also reads the
+        constants k, after its other inputs."""
         if function == "params":
             return ("theta", "k")
-        args = self.ARGS[function]
+        if function in self.declared_functions:
+            args = self.inputs_of(function) + self.arrays_of(function)
+        else:
+            args = self.ARGS[function]
         if self.block is None:
             return args
         cut = sum(1 for a in args if a in self.INPUTS)
@@ -399,9 +404,10 @@ class CPrinter(CodePrinter):
         return "\n".join(out)
 
     def filler(self, function: str) -> str:
-        """``model``, ``inertia`` or ``closure``: the entries of each array two at a time
-        (:meth:`stores`), each pair right after the temporaries it needs (:meth:`schedule`)."""
-        arrays = self.ARRAYS[function]
+        """``model``, ``inertia``, ``closure`` or a declared function: the entries of each array
+        two at a time (:meth:`stores`), each pair right after the temporaries it needs
+        (:meth:`schedule`)."""
+        arrays = self.arrays_of(function)
         body = self.statements(self.outputs_of(arrays))
         return self.function(function, self.schedule(body, [s for a in arrays for s in self.stores(a)]))
 
@@ -506,11 +512,20 @@ class CPrinter(CodePrinter):
             body = [deps.statements[i] for i in self._order(deps, [])]
         return self.function("tau", body + stores)
 
+    def contents(self) -> list[str]:
+        """The header's lines that say what the functions compute and how the arrays are laid out."""
+        if self.declared_functions:
+            lines = [f" * {self.name}_{f}: {doc}." for f, (_, doc) in self.declared_functions.items()]
+            index = {1: "i", 2: "i*{1}+j", 3: "(i*{1}+j)*{2}+k"}
+            layout = [f"{a}[{index.get(len(self.shape(a)), '...').format(*self.shape(a))}]"
+                      for f in self.declared_functions for a in self.arrays_of(f)]
+            return lines + [f" * Arrays are row-major, 0-based: {', '.join(layout)}. */"]
+        return [" * P = H q'' + q'^T C q' + h^G" + (" + B Sigma" if self.layout.B else "")
+                + "; arrays are row-major, 0-based: H[i*n+k], C[(i*n+k)*n+l] = C^(i+1)_(k+1)(l+1)"
+                + (", hG[i], B[i*6+j]. */" if self.layout.B else ", hG[i]. */")]
+
     def header(self) -> str:
-        lines = [f"/* {self.name}.h: the closed-form dynamic model, {origin(self.graph)}.",
-                 " * P = H q'' + q'^T C q' + h^G" + (" + B Sigma" if self.layout.B else "")
-                 + "; arrays are row-major, 0-based: H[i*n+k], C[(i*n+k)*n+l] = C^(i+1)_(k+1)(l+1)"
-                 + (", hG[i], B[i*6+j]. */" if self.layout.B else ", hG[i]. */"),
+        lines = [f"/* {self.name}.h: {self.title}, {origin(self.graph)}.", *self.contents(),
                  f"#ifndef {self.guard}", f"#define {self.guard}", "",
                  f"#define {self.dof_macro} {self.n}", *self.theta_header(), "",
                  "#ifdef __cplusplus", 'extern "C" {', "#endif", ""]
@@ -545,8 +560,8 @@ class CPrinter(CodePrinter):
         return (f"const char *const {self.name}_theta_names[{self.name.upper()}_NTHETA] = {{{names}}};\n")
 
     def source(self) -> str:
-        funcs = [self.tau() if f == "tau" else self.params() if f == "params" else self.filler(f)
-                 for f in self.functions()]
+        funcs = [self.tau() if f == "tau" and f not in self.declared_functions else self.params()
+                 if f == "params" else self.filler(f) for f in self.functions()]
         if self.block is not None:
             funcs.insert(0, self.theta_names())
         code = "\n".join(funcs)
@@ -562,8 +577,8 @@ class CPrinter(CodePrinter):
             if "cg_cos(" in code:
                 helpers.append(_SINGLE.format(f="cos", v="c"))
         cost = self.cost_text()
-        head = [f"/* {self.name}.c: the closed-form dynamic model, {origin(self.graph)}.",
-                f" * {self.name}_model costs {cost} (as compiler.counting counts); "
+        head = [f"/* {self.name}.c: {self.title}, {origin(self.graph)}.",
+                f" * {self.name}_{self.main_function} costs {cost} (as compiler.counting counts); "
                 "-DCALCGRAPH_LIBM_TRIG takes sin and cos from libm. */",
                 f'#include "{self.name}.h"', "", "#include <float.h>", "#include <math.h>",
                 *([_INCLUDE_SIMD] if "cg_store2" in code or "cg_sincos2(" in code else [""])]

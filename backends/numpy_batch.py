@@ -48,7 +48,20 @@ class NumpyPrinter(PythonPrinter):
     docs = {k: v + "\n\n    out: what an earlier call returned for as many configurations, to be filled "
             "again in place.\n    " for k, v in docs.items()}
     # the scaffolding names start with "_", which no temporary does; these are the rest
-    reserved: ClassVar[frozenset[str]] = PythonPrinter.reserved | frozenset({"CHUNK", "Q", "Qd", "Qdd"})
+    reserved: ClassVar[frozenset[str]] = PythonPrinter.reserved | frozenset({"CHUNK", "Q", "Qd", "Qdd", "Sigma"})
+
+    BATCH: ClassVar[dict[str, str]] = {"q": "Q", "qd": "Qd", "qdd": "Qdd", "sigma": "Sigma"}
+    """The argument that holds each input's rows."""
+
+    def declared_arguments(self, function: str) -> str:
+        return ", ".join([self.BATCH[a] for a in self.inputs_of(function)] + ["out=None"])
+
+    def declared_doc(self, function: str) -> str:
+        doc = self.declared_functions[function][1]
+        shapes = ", ".join(f"{a} (N, {', '.join(map(str, self.shape(a)))})" for a in self.arrays_of(function))
+        rows = ", ".join(f"{self.BATCH[a]} (N, n)" for a in self.inputs_of(function))
+        return (f"{doc[:1].upper()}{doc[1:]}: {shapes} at the rows of {rows}.\n\n    out: what an earlier "
+                "call returned for as many configurations, to be filled again in place.\n    ")
 
     def __init__(self, graph: CalculatingGraph, name: str | None = None, chunk: int = CHUNK):
         super().__init__(graph, name)
@@ -98,7 +111,7 @@ class NumpyPrinter(PythonPrinter):
 
     def zero_rows(self, array: str) -> tuple[int, ...]:
         """The rows of ``array`` that :meth:`stores` never writes (its entries equal to 0)."""
-        if array == "tau":
+        if array == "tau" and array not in self.declared:
             return ()
         return tuple(i for i, c in self.entries(array) if self.entry_value(c) == 0)
 
@@ -120,11 +133,11 @@ class NumpyPrinter(PythonPrinter):
         return f"_{array}.reshape({', '.join(map(str, shape))}, _N).transpose{order}"
 
     def filler(self, function: str) -> str:
-        arrays = self.ARRAYS[function]
+        arrays = self.arrays_of(function)
         body = self.body(self.outputs_of(arrays))
         for a in arrays:
             body += self.stores(a)
-        lines = self.loop([("q", "Q")], list(arrays), body)
+        lines = self.loop([(a, self.BATCH[a]) for a in self.inputs_of(function)], list(arrays), body)
         views = [self.view(a) for a in arrays]
         lines.append("return " + (views[0] if len(views) == 1 else ", ".join(views)))
         return self.function(function, lines)
@@ -138,7 +151,7 @@ class NumpyPrinter(PythonPrinter):
         return self.function("tau", lines)
 
     def shape(self, array: str) -> tuple[int, ...]:
-        return (self.n,) if array == "tau" else super().shape(array)
+        return (self.n,) if array == "tau" and array not in self.declared else super().shape(array)
 
     def module(self) -> str:
         text = super().module()

@@ -38,14 +38,19 @@ class PythonPrinter(CodePrinter):
     }
 
     def function_names(self) -> set[str]:
-        return {"model", "inertia", "tau", "closure", "params"}
+        return {"model", "inertia", "tau", "closure", "params", *self.declared_functions}
+
+    def declared_arguments(self, function: str) -> str:
+        """The arguments of a declared function: the model's inputs."""
+        return ", ".join(self.inputs_of(function))
 
     def arguments(self, function: str) -> str:
         """The function's arguments: for a symbolic model every function but ``params(theta)``
         also takes the constants k (what ``params`` returned), after its other inputs."""
         if function == "params":
             return "theta"
-        args = self.args[function]
+        args = (self.declared_arguments(function) if function in self.declared_functions
+                else self.args[function])
         if self.block is None:
             return args
         parts = args.split(", ")
@@ -56,10 +61,15 @@ class PythonPrinter(CodePrinter):
         if function == "params":
             return ("The constants k (NK,) computed from the parameters theta (NTHETA,), in the order "
                     "of THETA_NAMES: once per parameter set.")
-        doc = self.docs[function]
+        doc = self.declared_doc(function) if function in self.declared_functions else self.docs[function]
         if self.block is None:
             return doc
         return doc.rstrip() + f"\n\n{self.indent}k: the constants of a parameter set, params(theta).\n{self.indent}"
+
+    def declared_doc(self, function: str) -> str:
+        """The docstring of a declared function."""
+        doc = self.declared_functions[function][1]
+        return f"{doc[:1].upper()}{doc[1:]}, at {', '.join(self.inputs_of(function))}."
 
     LENGTHS: ClassVar[dict[str, str]] = {"theta": "NTHETA", "k": "NK"}
     """The length of each argument that is not a coordinate array (DOF)."""
@@ -107,7 +117,7 @@ class PythonPrinter(CodePrinter):
         return [f"_{array} = np.array(["] + [self.indent + r + "," for r in rows[:-1]] + [self.indent + rows[-1]]
 
     def filler(self, function: str) -> str:
-        arrays = self.ARRAYS[function]
+        arrays = self.arrays_of(function)
         body = self.body(self.outputs_of(arrays))
         for a in arrays:
             body += self.array(a)
@@ -139,14 +149,14 @@ class PythonPrinter(CodePrinter):
 
     def module(self) -> str:
         cost = self.cost_text()
-        head = [f'"""The closed-form dynamic model, {origin(self.graph)}.',
+        what = "" if self.declared_functions else "P = H q'' + q'^T C q' + h^G. "
+        head = [f'"""{self.title[:1].upper()}{self.title[1:]}, {origin(self.graph)}.',
                 "",
-                "P = H q'' + q'^T C q' + h^G. " + ", ".join(f"{f}({self.arguments(f)})" for f in self.functions())
-                + ".",
-                f"model() costs {cost} (as compiler.counting counts).",
+                what + ", ".join(f"{f}({self.arguments(f)})" for f in self.functions()) + ".",
+                f"{self.main_function}() costs {cost} (as compiler.counting counts).",
                 '"""', "", *self.imports, "", f"DOF = {self.n}", *self.theta_lines(), "", "", ""]
-        funcs = [self.tau() if f == "tau" else self.params() if f == "params" else self.filler(f)
-                 for f in self.functions()]
+        funcs = [self.tau() if f == "tau" and f not in self.declared_functions else self.params()
+                 if f == "params" else self.filler(f) for f in self.functions()]
         return "\n".join(head) + "\n\n".join(funcs)
 
 

@@ -86,7 +86,7 @@ def cmd_emit(args: argparse.Namespace) -> int:
         raise InputError("the output directory does not exist", file=str(out))
     if not out.is_dir():
         raise InputError("is not a directory", file=str(out))
-    result = build(args.mechanism, args.pipeline, budget=budget_of(args),
+    result = build(args.mechanism, args.pipeline, form=args.form, budget=budget_of(args),
                    symbolic=getattr(args, "symbolic", None))
     for path in write_targets(result.graph, args.target, out):
         print(path)
@@ -99,6 +99,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("mechanism", help="mechanism file (.toml or .urdf), or a model database (.db)")
     p.add_argument("--pipeline", help="a named pipeline (paper, best, large, ...), a pipeline TOML file, "
                    "or a one-line spec (default: zero-one)")
+    p.add_argument("--form", help="the model form (default closed: NAME_model, NAME_inertia, NAME_tau); "
+                   "regressor gives NAME_regressor and NAME_base_regressor")
     p.add_argument("--target", action="append", required=True, choices=sorted(TARGETS),
                    help="c (NAME.h, NAME.c), python (NAME.py), numpy (NAME_batch.py) or text "
                    "(NAME.txt); repeat for several")

@@ -11,7 +11,8 @@ import json
 
 from calcgraph.compiler.errors import InputError
 from calcgraph.compiler.forms import form_model
-from calcgraph.compiler.forms.regressor import check_identifiable, standard_parameters, zero_columns
+from calcgraph.compiler.forms.regressor import (check_identifiable, regressor_size, standard_parameters,
+                                                zero_columns)
 from calcgraph.compiler.graph import CalculatingGraph
 from calcgraph.compiler.identification import (BaseParameters, combinations_on, grouping_rules,
                                                numerical_base)
@@ -56,7 +57,7 @@ def analyse(mech: Mechanism, samples: int = 24, seed: int = 0, method: str = "ru
         if values is not None:
             entry["value"] = float(values[k])
         base.append(entry)
-    n, p = graph.meta["shapes"]["Y"]  # type: ignore[index]
+    n, p = regressor_size(graph)
     return {"mechanism": mech.name, "method": shown.method, "standard_count": p, "count": shown.count,
             "standard": list(shown.standard), "zero_columns": rules.zero_columns(),
             "computed_zero_columns": zero_columns(graph), "base": base,

@@ -17,7 +17,7 @@ import numpy as np
 from .errors import InputError
 from .graph import CalculatingGraph, Func, VarType
 
-_OUTPUT = re.compile(r"^(H|Cmat|Cq|C|hG|tau|c|B|At|A|Bu|Bt|Y)((?:_\d+)+)$")
+_OUTPUT = re.compile(r"^(H|Cmat|Cq|C|hG|tau|c|B|At|A|Bu|Bt)((?:_\d+)+)$")
 
 NAMES = {Func.COORDINATE: "q", Func.VELOCITY: "qd", Func.ACCELERATION: "qdd", Func.REACTION: "sigma"}
 """The keyword of each kind of input (its :class:`~compiler.graph.Func` value)."""
@@ -150,42 +150,68 @@ class Evaluator:
 
 _SHAPES = {"H": ("n", "n"), "C": ("n", "n", "n"), "hG": ("n",), "tau": ("n",), "c": ("n",),
            "Cmat": ("n", "n"), "B": ("n", 6), "A": (3, 6), "At": (3, 6), "Bu": (3, "u"), "Bt": (3, "u"),
-           "Cq": (3, 3), "Y": ("n", "p")}
+           "Cq": (3, 3)}
 _SYMMETRIC = {"H": (1, 0), "C": (0, 2, 1)}
 """The kinds whose outputs hold one of two symmetric halves: the index permutation of the other."""
+
+
+def declared_arrays(graph: CalculatingGraph) -> dict[str, tuple[tuple[int, ...], list[str | None]]]:
+    """The arrays a form declares in ``meta["arrays"]`` (name → {"shape": [...], "entries": [...]}):
+    name → (shape, the row-major entries, each an output's code or None for 0). An array some of
+    whose entries are no longer outputs (``build --only``) is left out."""
+    out: dict[str, tuple[tuple[int, ...], list[str | None]]] = {}
+    outputs = set(graph.outputs)
+    for name, spec in dict(graph.meta.get("arrays") or {}).items():  # type: ignore[call-overload]
+        entries = [None if c is None else str(c) for c in spec["entries"]]
+        if all(c is None or c in outputs for c in entries):
+            out[str(name)] = (tuple(int(x) for x in spec["shape"]), entries)
+    return out
+
+
+def declared_functions(graph: CalculatingGraph) -> dict[str, tuple[list[str], str]]:
+    """The functions a form declares in ``meta["functions"]`` (name → {"arrays": [...], "doc":
+    ...}) that the emitted code gives, each filling its arrays (:func:`declared_arrays`): name →
+    (arrays, a one-line description). Empty for a graph that declares none (the closed form's
+    ``model``, ``inertia``, ``tau``)."""
+    arrays = declared_arrays(graph)
+    out = {}
+    for name, spec in dict(graph.meta.get("functions") or {}).items():  # type: ignore[call-overload]
+        names = [str(a) for a in spec["arrays"]]
+        if all(a in arrays for a in names):
+            out[str(name)] = (names, str(spec.get("doc", "")))
+    return out
 
 
 def model_arrays(graph: CalculatingGraph, q: np.ndarray, params: Mapping[str, float] | None = None,
                  evaluator: Evaluator | None = None, **inputs: np.ndarray | None) -> dict[str, np.ndarray]:
     """The model's outputs as arrays at the states ``q`` (and ``qd``, ``qdd``, ``sigma`` where the
-    model needs them), one per kind of output the graph has, in the order the outputs first give
-    each kind:
+    model needs them): first the arrays the graph declares (:func:`declared_arrays`, such as the
+    regressor's Y and Yb), then one per kind of output the graph has, in the order the outputs
+    first give each kind:
 
     * H (N,n,n, symmetric), C (N,n,n,n; C[:,i,k,l] = C^(i+1)_(k+1)(l+1), both halves), hG (N,n);
     * tau (N,n), c (N,n) = q̇ᵀ C q̇, Cmat (N,n,n), the Coriolis matrix (Cmat q̇ = c);
     * for closed chains B (N,n,6) of eq. (11) and the matrices of eq. (8) (see
       :mod:`compiler.forms.closing`): A and At (Ã) (N,3,6), Bu (B) and Bt (B̃) (N,3,n-6), Cq (C)
-      (N,3,3);
-    * Y (N,n,10n), the regressor (:mod:`compiler.forms.regressor`);
-
-    a kind the graph declares in ``meta["shapes"]`` takes its shape from there.
+      (N,3,3).
     """
     n = int(graph.meta.get("dof", len(graph.coordinates())))  # type: ignore[arg-type]
     ev = evaluator or Evaluator(graph, params)
     q2 = np.atleast_2d(np.asarray(q, dtype=float))
     vals = ev.outputs_at(q2, **inputs)
     N = q2.shape[0]
-    size = {"n": n, "u": n - 6, "p": 10 * n}
-    declared = dict(graph.meta.get("shapes") or {})  # type: ignore[call-overload]
+    size = {"n": n, "u": n - 6}
     out: dict[str, np.ndarray] = {}
+    zero = np.zeros(N)
+    for name, (shape, entries) in declared_arrays(graph).items():
+        out[name] = np.stack([zero if c is None else vals[c] for c in entries], axis=-1).reshape(N, *shape)
     for code, v in vals.items():
         parsed = parse_output(code)
         if parsed is None:
             continue
         kind, idx = parsed
         if kind not in out:
-            shape = declared.get(kind) or [size.get(d, d) for d in _SHAPES[kind]]
-            out[kind] = np.zeros((N, *shape))  # type: ignore[misc]
+            out[kind] = np.zeros((N, *(size.get(d, d) for d in _SHAPES[kind])))  # type: ignore[misc]
         out[kind][(slice(None), *idx)] = v
         if kind in _SYMMETRIC:
             other = tuple(idx[k] for k in _SYMMETRIC[kind])

@@ -51,6 +51,7 @@ import flint
 import numpy as np
 
 from .errors import InputError
+from .forms.regressor import regressor_size, standard_names
 from .graph import CalculatingGraph, Func, VarType
 from .mechanism import BASE, Mechanism, is_symbolic
 from .numbers import format_exact
@@ -240,8 +241,6 @@ class _Geometry:
 
 def grouping_rules(mech: Mechanism) -> BaseParameters:
     """The base parameters by the grouping rules (see the module's docstring)."""
-    from .forms.regressor import standard_names
-
     geo = _Geometry(mech)
     n = mech.n
     G: list[Row] = [{c: Fraction(1)} for c in range(10 * n)]
@@ -452,7 +451,7 @@ def exact_values(graph: CalculatingGraph, states: Sequence[dict[str, object]]) -
 
 def regressor_samples(graph: CalculatingGraph, states: Sequence[dict[str, object]]) -> flint.fmpq_mat:
     """W: Y of a regressor graph at each state, stacked (rows: state by state, joint by joint)."""
-    n, p = graph.meta["shapes"]["Y"]  # type: ignore[index]
+    n, p = regressor_size(graph)
     values = exact_values(graph, states)
     entries = [v for row in values for v in row]  # each state's Y row-major, so rows stack
     return flint.fmpq_mat(n * len(states), p, entries)
@@ -522,7 +521,7 @@ class NumericalResult:
 def numerical_base(graph: CalculatingGraph, samples: int = 24, seed: int = 0) -> NumericalResult:
     """The base parameters of a regressor graph by QR with column pivoting of Y stacked at
     ``samples`` random rational states (see the module's docstring)."""
-    n, p = graph.meta["shapes"]["Y"]  # type: ignore[index]
+    n, p = regressor_size(graph)
     if samples < 3:
         raise SampleTooSmall(f"{samples} states cannot show the rank of the regressor; take at least 3",
                              file="--samples")

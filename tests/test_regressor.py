@@ -24,7 +24,7 @@ from calcgraph.compiler.graph import VarType
 from calcgraph.compiler.mechanism import load_mechanism, mechanism_from_dict
 from calcgraph.passes.zero_one import ZeroOne
 from mechanisms import random_mechanism
-from reference import PinocchioReference, random_states, robots
+from reference import PinocchioReference, PinocchioUrdfReference, random_states, robots
 
 ROOT = Path(__file__).resolve().parent.parent
 FIXTURES = Path(__file__).resolve().parent / "fixtures"
@@ -192,3 +192,74 @@ def test_bad_input_exits_2(tmp_path, capsys):
         assert main(["build", str(mech), "--form", "regressor"]) == 2
         err = capsys.readouterr().err
         assert message in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+@pytest.fixture(scope="module")
+def emitted(tmp_path_factory):
+    """The regressor of the Panda (default pipeline) emitted as C, Python and NumPy."""
+    from calcgraph.emit import emit_files
+
+    from test_backends import compile_c, import_target
+
+    path = FIXTURES / "panda_arm.urdf"
+    mech = load_mechanism(path)
+    graph = build(mech, form="regressor").graph
+    files = emit_files(graph, ["c", "python", "numpy"])
+    where = tmp_path_factory.mktemp("regressor")
+    lib = compile_c({k: v for k, v in files.items() if k.endswith((".c", ".h"))}, where / "c")
+    py = import_target({k: v for k, v in files.items() if k == "panda.py"}, where / "py")
+    batch = import_target({k: v for k, v in files.items() if k.endswith("_batch.py")}, where / "np")
+    return mech, PinocchioUrdfReference(path, mech), graph, files, lib, py, batch
+
+
+def test_emitted_regressors_are_pinocchios(emitted):
+    """NAME_regressor(q, qd, qdd, Y) in C, Python and NumPy equals computeJointTorqueRegressor;
+    NAME_base_regressor(q, qd, qdd, Yb) gives Yb θ_b = rnea."""
+    import ctypes
+
+    from calcgraph.compiler.identification import grouping_rules
+
+    mech, ref, graph, files, lib, py, batch = emitted
+    n, rules = mech.n, grouping_rules(mech)
+    b = rules.count
+    assert graph.meta["base"]["columns"] == list(rules.columns)
+    theta_b = np.array([float(x) for x in rules.values(standard_parameters(mech))])
+    Q, V, A = _states(n, samples=4)
+    p = lambda a: a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))  # noqa: E731
+    Yn, Ybn = batch.regressor(Q, V, A), batch.base_regressor(Q, V, A)
+    assert Yn.shape == (4, n, 10 * n) and Ybn.shape == (4, n, b)
+    for t in range(4):
+        q, v, a = (np.ascontiguousarray(x[t]) for x in (Q, V, A))
+        Yc, Ybc = np.full((n, 10 * n), np.nan), np.full((n, b), np.nan)
+        lib.panda_regressor(p(q), p(v), p(a), p(Yc))
+        lib.panda_base_regressor(p(q), p(v), p(a), p(Ybc))
+        expected = ref.torque_regressor(q, v, a)
+        tau = ref.rnea(q, v, a)
+        for Y, Yb, what in [(Yc, Ybc, "C"), (py.regressor(q, v, a), py.base_regressor(q, v, a), "Python"),
+                            (Yn[t], Ybn[t], "NumPy")]:
+            np.testing.assert_allclose(Y, expected, rtol=0, atol=1e-10, err_msg=what)
+            np.testing.assert_allclose(Yb @ theta_b, tau, rtol=0, atol=1e-9, err_msg=what)
+            np.testing.assert_allclose(Yb, Y[:, list(rules.columns)], rtol=0, atol=0, err_msg=what)
+
+
+def test_emitted_regressor_costs_what_the_graph_counts(emitted):
+    from calcgraph.compiler.counting import count
+
+    from test_backends import c_function, c_operators
+
+    _, _, graph, files, *_ = emitted
+    source = files["panda.c"]
+    assert c_operators(c_function(source, "panda_regressor")) == count(graph)
+    header = files["panda.h"]
+    assert ("void panda_regressor(const double *q, const double *qd, const double *qdd, double *Y);"
+            in header)
+    assert "void panda_base_regressor(const double *q, const double *qd, const double *qdd, double *Yb);" in header
+    assert "panda_model" not in header and "Yb[i*43+j]" in header
+
+
+def test_emit_takes_a_form(tmp_path, capsys):
+    assert main(["emit", str(FIXTURES / "ur5.urdf"), "--form", "regressor", "--target", "c",
+                 "-o", str(tmp_path)]) == 0
+    assert "ur5_base_regressor(" in (tmp_path / "ur5.h").read_text()
+    assert main(["emit", str(FIXTURES / "ur5.urdf"), "--form", "newton", "--target", "c", "-o", str(tmp_path)]) == 2
+    assert "unknown form 'newton'" in capsys.readouterr().err

@@ -22,6 +22,14 @@ regressor  the joint torque regressor Y of τ = Y θ, θ the standard      ``Y_i
            inertial parameters (:mod:`.regressor`)
 ========== ======================================================= ============================
 
+A form may declare the functions that code of its graph gives, each filling arrays of its outputs:
+``meta["arrays"]`` (name → {"shape": [...], "entries": [output code or null, row-major]}) and
+``meta["functions"]`` (name → {"arrays": [...], "doc": "..."}), read by
+:func:`compiler.evaluate.declared_functions`. The backends then emit ``NAME_<function>(inputs...,
+arrays...)`` for each (C, Python, NumPy), and ``eval`` prints the arrays; the regressor declares
+``regressor`` (Y) and ``base_regressor`` (Yb, a choice of Y's columns). A graph that declares none
+gets the closed form's ``model``, ``inertia`` and ``tau``.
+
 Forms that come later fit the same interface: forward dynamics is a form whose graph takes τ as an
 input (a new kind of :class:`~compiler.graph.Func`) and gives q̈; derivatives for optimal control are
 *transformations*, functions from a form's graph to a new graph (∂τ/∂q, ∂τ/∂q̇, ...), registered

@@ -20,9 +20,11 @@ Pinocchio's joint i, with the masses of links fixed to link i merged into it as
 to the parent's at q = 0 (turned by ``rpy``), with the CoM at −r_ii. The mechanism's own masses and
 inertias do not enter Y; :func:`standard_parameters` gives their θ, so that Y θ = τ.
 
-``meta["standard"]`` names the columns; ``meta["functions"]`` declares the emitted functions
-(``NAME_regressor`` filling Y, and ``NAME_base_regressor`` filling Yb, the columns of the base
-parameters that :func:`compiler.identification.grouping_rules` keeps, Yb θ_b = τ).
+``meta["standard"]`` names the columns; ``meta["arrays"]`` and ``meta["functions"]`` declare
+the emitted functions (:func:`compiler.evaluate.declared_functions`): ``regressor`` fills Y, and
+``base_regressor`` fills Yb, the columns of the base parameters that
+:func:`compiler.identification.grouping_rules` keeps, so that Yb θ_b = τ (``meta["base"]`` holds
+those columns and the base parameters' names).
 """
 
 from __future__ import annotations
@@ -132,35 +134,37 @@ def form_regressor(mech: Mechanism) -> CalculatingGraph:
     if left:  # τ is linear in θ, so no adjoint has a factor of θ
         raise GraphError(f"the regressor still depends on {', '.join(left[:4])}: τ is not linear in θ")
     free = [c for c in graph.meta.get("theta", ()) if c in graph and graph[c].type == VarType.PARAMETER]
-    graph.meta.update(theta=free, standard=theta, shapes={"Y": [n, p]},
-                      functions={"regressor": {"Y": [n, p]}})
+    graph.meta.update(theta=free, standard=theta)
+    arrays = {"Y": {"shape": [n, p], "entries": list(graph.outputs)}}
+    functions = {"regressor": {"arrays": ["Y"], "doc": REGRESSOR_DOC.format(n=n, p=p)}}
     if not is_symbolic([jt.axis for jt in mech.joints]) and not free:
         from ..identification import grouping_rules
 
         base = grouping_rules(mech)
         columns = list(base.columns)
         graph.meta["base"] = {"columns": columns, "names": base.names()}
-        graph.meta["shapes"]["Yb"] = [n, len(columns)]
-        graph.meta["functions"]["base_regressor"] = {"Yb": [n, len(columns)]}
+        arrays["Yb"] = {"shape": [n, len(columns)], "entries": [output_code(i, j) for i in range(n) for j in columns]}
+        functions["base_regressor"] = {"arrays": ["Yb"], "doc": BASE_DOC.format(n=n, b=len(columns))}
+    graph.meta.update(arrays=arrays, functions=functions)
     return graph
 
 
-def regressor_arrays(graph: CalculatingGraph) -> dict[str, list[str | None]]:
-    """The entries of the arrays of a regressor graph, row-major, as output codes: ``Y`` (n × 10n)
-    and, where the base parameters are known, ``Yb`` (n × b, the base columns of Y)."""
-    n, p = graph.meta["shapes"]["Y"]  # type: ignore[index]
-    out: dict[str, list[str | None]] = {"Y": [output_code(i, j) for i in range(n) for j in range(p)]}
-    base = graph.meta.get("base")
-    if base:
-        cols = base["columns"]  # type: ignore[index]
-        out["Yb"] = [output_code(i, j) for i in range(n) for j in cols]
-    return out
+REGRESSOR_DOC = ("Y ({n}, {p}), the joint torque regressor: tau = Y theta, theta the standard inertial "
+                 "parameters m, mx, my, mz, Ixx, Ixy, Iyy, Ixz, Iyz, Izz of each link about its joint")
+BASE_DOC = ("Yb ({n}, {b}), the base regressor: tau = Yb theta_b, theta_b the {b} base parameters "
+            "(calcgraph base-params), the columns of Y that they keep")
+
+
+def regressor_size(graph: CalculatingGraph) -> tuple[int, int]:
+    """(n, 10n) of a regressor graph."""
+    n, p = graph.meta["arrays"]["Y"]["shape"]  # type: ignore[index]
+    return int(n), int(p)
 
 
 def zero_columns(graph: CalculatingGraph) -> list[str]:
     """The standard parameters whose column of Y is identically 0 in the graph as it stands (every
     entry a formula without addends, or a constant 0)."""
-    n, p = graph.meta["shapes"]["Y"]  # type: ignore[index]
+    n, p = regressor_size(graph)
     names = graph.meta["standard"]
 
     def zero(code: str) -> bool:
