@@ -10,7 +10,7 @@ For each robot:
 * calcgraph's C: ``calcgraph emit ROBOT --pipeline P --target c`` (with ``--form`` and
   ``--functions`` when given; ``--form`` repeated emits each form, and each is timed beside the
   others, its rows marked ``[--form F]``); every function that ``NAME.h`` declares and the benchmark knows is
-  used (``NAME_tau``, ``NAME_inertia``, ``NAME_gravity``, ``NAME_coriolis``, ``NAME_model``), read
+  used (``NAME_tau``, ``NAME_inertia``, ``NAME_gravity``, ``NAME_coriolis``, ``NAME_model``, ``NAME_regressor``, ``NAME_base_regressor``), read
   from the header's prototypes, so new functions are picked up as they come. h^G without
   ``NAME_gravity`` is ``NAME_tau(q, 0, 0)``, and c + h^G is always ``NAME_tau(q, q̇, 0)``; the
   table's "via" column says which function each row calls;
@@ -71,6 +71,7 @@ import casadi as ca  # noqa: E402
 import pinocchio as pin  # noqa: E402
 
 from calcgraph.backends._code import module_name  # noqa: E402
+from calcgraph.compiler.identification import grouping_rules  # noqa: E402
 from calcgraph.compiler.mechanism import Mechanism, load_mechanism  # noqa: E402
 
 import sx_dynamics  # noqa: E402
@@ -114,21 +115,22 @@ PIN_FLAGS = ["-std=c++17", "-O3", "-DNDEBUG", "-DPINOCCHIO_ENABLE_TEMPLATE_INSTA
 """The Pinocchio-calling translation unit: the compile definitions of the wheel's
 ``pinocchio::pinocchio_default`` target, no ``-march`` (the library is built for SSE2)."""
 
-QUANTITIES = ("tau", "H", "hG", "nle", "c", "Cmat", "model")
+QUANTITIES = ("tau", "H", "hG", "nle", "c", "Cmat", "model", "Y", "Yb")
 LABELS = {"tau": "τ", "H": "H", "hG": "h^G", "nle": "c + h^G", "c": "c", "Cmat": "C(q, q̇)",
-          "model": "H, C^i_kl, h^G"}
+          "model": "H, C^i_kl, h^G", "Y": "regressor Y", "Yb": "base regressor Yb"}
 FUNCTIONS = {"tau": ("tau",), "inertia": ("H",), "gravity": ("hG",), "coriolis": ("Cmat", "c"),
-             "model": ("model",)}
+             "model": ("model",), "regressor": ("Y",), "base_regressor": ("Yb",)}
 """calcgraph's C functions that the benchmark knows, NAME_f, and the quantities each may give."""
 PARTS = {"tau": (("tau",),), "H": (("H",),), "hG": (("hG", "g"),), "c": (("c",),), "Cmat": (("Cmat", "C"),),
-         "model": (("H",), ("C",), ("hG", "g"))}
+         "model": (("H",), ("C",), ("hG", "g")), "Y": (("Y",),), "Yb": (("Yb",),)}
 """The output arrays of each quantity, in the order of its layout (bench.h), each with the names a
 prototype may give it."""
 
 
-def part_sizes(quantity: str, n: int) -> list[int]:
-    """The lengths of the arrays of PARTS[quantity]."""
-    return {"H": [n * n], "Cmat": [n * n], "model": [n * n, n ** 3, n]}.get(quantity, [n])
+def part_sizes(quantity: str, n: int, base: int = 0) -> list[int]:
+    """The lengths of the arrays of PARTS[quantity] (``base``: the base parameters' count)."""
+    return {"H": [n * n], "Cmat": [n * n], "model": [n * n, n ** 3, n], "Y": [10 * n * n],
+            "Yb": [n * base]}.get(quantity, [n])
 
 
 # ------------------------------------------------------------------------------------ calcgraph
@@ -222,10 +224,10 @@ def c_operations(source: str, function: str) -> dict[str, int]:
 
 
 # ------------------------------------------------------------------------------------ CasADi
-def emit_casadi(mech: Mechanism, prefix: str, out: Path, quantities) -> dict:
+def emit_casadi(mech: Mechanism, prefix: str, out: Path, quantities, columns=None) -> dict:
     """CasADi's C for ``quantities`` (of :mod:`sx_dynamics`): file, function names, op counts, seconds."""
     t0 = time.perf_counter()
-    fs = sx_dynamics.functions(mech, prefix, quantities)
+    fs = sx_dynamics.functions(mech, prefix, quantities, columns=columns)
     cg = ca.CodeGenerator(f"{prefix}.c", {"with_header": True, "casadi_real": "double"})
     for f in fs.values():
         cg.add(f)
@@ -261,12 +263,15 @@ def pinocchio_model(path: Path, mech: Mechanism) -> pin.Model:
     return model
 
 
-def write_model(model: pin.Model, out: Path) -> None:
+def write_model(model: pin.Model, out: Path, base_columns: list[int] | None = None) -> None:
     """The text file that pinocchio_impl.cpp reads. An unaligned revolute or prismatic joint whose
     axis is exactly +x, +y or +z is written as Pinocchio's RX, RY, RZ (PX, ...) joint, the same
-    joint with the specialised code that buildModelFromUrdf also chooses."""
+    joint with the specialised code that buildModelFromUrdf also chooses. ``base_columns`` (the
+    regressor's, when it is timed) go on a line of their own."""
     lines = ["# pinocchio model for benches/native/pinocchio_impl.cpp",
              "gravity " + " ".join(repr(float(x)) for x in model.gravity.linear)]
+    if base_columns:
+        lines.append("base_columns " + " ".join(map(str, base_columns)))
     for j in range(1, model.njoints):
         jm = model.joints[j]
         kind = _JOINT_TYPES.get(jm.shortname())
@@ -306,7 +311,7 @@ def calcgraph_adapters(cname: str, protos: dict[str, list[tuple[bool, str]]], n:
     (quantity, implementation, via: the function called, with the emitted ``--form``)."""
     tag = f" [--form {form}]" if form else ""
     lines = ['#include "bench.h"', f'#include "{cname}.h"', "", f"#define N {n}", "static const double zero[N];",
-             "static double scratch[N * N * N + N * N + N];", ""]
+             "static double scratch[N * N * N + 10 * N * N + N];", ""]
     rows: list[dict] = []
     have: set[str] = set()
     for func, args in protos.items():
@@ -317,7 +322,7 @@ def calcgraph_adapters(cname: str, protos: dict[str, list[tuple[bool, str]]], n:
             found = [next((a for a in names if a in outputs), None) for names in PARTS[quantity]]
             if None in found:
                 continue
-            offsets = np.cumsum([0] + part_sizes(quantity, n))
+            offsets = np.cumsum([0] + part_sizes(quantity, n, 0))
             where = {a: f"out + {offsets[k]}" for k, a in enumerate(found)}
             call = [a if inp else where.get(a, "scratch") for inp, a in args]
             fn = f"cg_{func}_{quantity}"
@@ -402,15 +407,19 @@ def prepare_robot(key: str, path: Path, pipeline: str, args, build: Path) -> dic
         source, rows = calcgraph_adapters(cname, protos, mech.n, form)
         (out / "impl.c").write_text(source)
         emits.append({**emitted, "form": form, "protos": protos, "rows": rows, "dir": out})
-    # the Christoffel symbols (n³ of them) only beside a calcgraph NAME_model
-    quantities = [x for x in sx_dynamics.QUANTITIES if x != "model" or any("model" in e["protos"] for e in emits)]
+    # the Christoffel symbols (n³ of them) only beside a calcgraph NAME_model, the regressors
+    # beside a calcgraph NAME_regressor (the base columns those of the grouping rules, as calcgraph's)
+    regressor = any("regressor" in e["protos"] for e in emits)
+    columns = list(grouping_rules(mech).columns) if regressor else None
+    quantities = [x for x in sx_dynamics.QUANTITIES if (x != "model" or any("model" in e["protos"] for e in emits))
+                  and (x not in ("Y", "Yb") or regressor)]
     cas_dir = where / "casadi"
     cas_dir.mkdir()
-    cas = emit_casadi(mech, "cas_" + re.sub(r"\W", "_", key), cas_dir, quantities)
+    cas = emit_casadi(mech, "cas_" + re.sub(r"\W", "_", key), cas_dir, quantities, columns)
     source, _ = casadi_adapters(cas, cas["source"].with_suffix(".h").name)
     (cas_dir / "impl.c").write_text(source)
     model_file = where / "pinocchio_model.txt"
-    write_model(pinocchio_model(path, mech), model_file)
+    write_model(pinocchio_model(path, mech), model_file, columns)
     t0 = time.perf_counter()
     for label in args.flags:
         for e in emits:

@@ -24,6 +24,7 @@ from calcgraph.api import build  # noqa: E402
 from calcgraph.backends.base import needed  # noqa: E402
 from calcgraph.backends.c import emit_c  # noqa: E402
 from calcgraph.compiler.counting import count  # noqa: E402
+from calcgraph.compiler.identification import grouping_rules  # noqa: E402
 from calcgraph.compiler.mechanism import load_mechanism  # noqa: E402
 from mechanisms import random_mechanism  # noqa: E402
 from reference import PinocchioReference  # noqa: E402
@@ -40,9 +41,12 @@ def reference(ref: PinocchioReference, q, qd, qdd) -> dict[str, np.ndarray]:
         ref.model.gravity.linear = g
     C = ref.C(q)
     H = ref.H(q)
+    Y = ref.torque_regressor(q, qd, qdd)
+    columns = list(grouping_rules(ref.mech).columns)
     return {"tau": ref.rnea(q, qd, qdd), "H": H.ravel(), "hG": ref.hG(q), "nle": ref.rnea(q, qd, zero),
             "c": c, "Cmat": np.einsum("ikl,l->ik", C, qd).ravel(),
-            "model": np.concatenate([H.ravel(), C.ravel(), ref.hG(q)])}
+            "model": np.concatenate([H.ravel(), C.ravel(), ref.hG(q)]), "Y": Y.ravel(),
+            "Yb": Y[:, columns].ravel()}
 
 
 @pytest.mark.parametrize("mech", [
@@ -128,3 +132,21 @@ def test_adapters_follow_the_prototypes():
     _, rows = bench_native.calcgraph_adapters("x", {"tau": protos["tau"]}, 3, form="tau")
     assert [(r["quantity"], r["via"]) for r in rows] == [
         ("tau", "x_tau [--form tau]"), ("nle", "x_tau(q, q̇, 0) [--form tau]"), ("hG", "x_tau(q, 0, 0) [--form tau]")]
+
+
+def test_regressor_rows(tmp_path):
+    """NAME_regressor and NAME_base_regressor become the rows Y and Yb, and the model file lists
+    the base columns that the harness's Pinocchio rows keep."""
+    protos = {"regressor": [(True, "q"), (True, "qd"), (True, "qdd"), (False, "Y")],
+              "base_regressor": [(True, "q"), (True, "qd"), (True, "qdd"), (False, "Yb")]}
+    source, rows = bench_native.calcgraph_adapters("x", protos, 3, form="regressor")
+    assert [(r["quantity"], r["via"]) for r in rows] == [
+        ("Y", "x_regressor [--form regressor]"), ("Yb", "x_base_regressor [--form regressor]")]
+    assert "x_base_regressor(q, qd, qdd, out + 0);" in source
+    mech = load_mechanism(ROOT / "examples" / "paper_6dof.toml")
+    path = tmp_path / "m.txt"
+    columns = list(grouping_rules(mech).columns)
+    bench_native.write_model(bench_native.pinocchio_model(ROOT / "examples" / "paper_6dof.toml", mech), path,
+                             columns)
+    line = next(x.split() for x in path.read_text().splitlines() if x.startswith("base_columns"))
+    assert [int(c) for c in line[1:]] == columns and len(columns) == 36

@@ -2,7 +2,8 @@
  *
  * Every implementation of every quantity is called as  f(q, qd, qdd, out):  the arguments it does
  * not need are ignored, and out receives the quantity row-major (H[i*n+k], Cmat[i*n+k],
- * C[(i*n+k)*n+l] for the Christoffel symbols of NAME_model, after H, followed by hG). */
+ * C[(i*n+k)*n+l] for the Christoffel symbols of NAME_model, after H, followed by hG; the
+ * regressor Y[i*10n+j] and the base regressor Yb[i*b+j], the base columns of Y). */
 #ifndef BENCH_NATIVE_H
 #define BENCH_NATIVE_H
 
@@ -14,7 +15,7 @@ typedef void (*bench_fn)(const double *q, const double *qd, const double *qdd, d
 
 /* One implementation of one quantity, as a generated library (impl_ROBOT.c) lists them. */
 struct bench_impl {
-    const char *quantity; /* tau, H, hG, nle, c, Cmat, model, empty */
+    const char *quantity; /* tau, H, hG, nle, c, Cmat, model, Y, Yb, empty */
     const char *impl;     /* calcgraph, casadi, empty */
     const char *via;      /* the function called, e.g. "NAME_tau" */
     bench_fn fn;
@@ -32,6 +33,9 @@ void pin_nle(const double *q, const double *qd, const double *qdd, double *out);
 void pin_c(const double *q, const double *qd, const double *qdd, double *out);
 void pin_coriolis(const double *q, const double *qd, const double *qdd, double *out);
 void pin_model_reference(const double *q, const double *qd, const double *qdd, double *out);
+void pin_regressor(const double *q, const double *qd, const double *qdd, double *out);
+void pin_base_regressor(const double *q, const double *qd, const double *qdd, double *out);
+int pin_base_count(void); /* the base columns the model file lists (0: no regressor rows) */
 
 #ifdef __cplusplus
 }

@@ -89,6 +89,10 @@ size_t out_size(const std::string &quantity, int n)
         return (size_t)n * n;
     if (quantity == "model")
         return (size_t)n * n + (size_t)n * n * n + n;
+    if (quantity == "Y")
+        return (size_t)n * 10 * n;
+    if (quantity == "Yb")
+        return (size_t)n * pin_base_count();
     return (size_t)n;
 }
 
@@ -101,6 +105,8 @@ bench_fn reference_of(const std::string &quantity)
     if (quantity == "c") return pin_c;
     if (quantity == "Cmat") return pin_coriolis;
     if (quantity == "model") return pin_model_reference;
+    if (quantity == "Y") return pin_regressor;
+    if (quantity == "Yb") return pin_base_regressor;
     return nullptr;
 }
 
@@ -148,6 +154,11 @@ int main(int argc, char **argv)
         {"Cmat", "computeCoriolisMatrix", pin_coriolis}};
     for (const auto &p : pin)
         entries.emplace_back(p.quantity, "pinocchio", p.via, "wheel", p.fn, p.fn);
+    if (pin_base_count() > 0) {  // the regressors, when the model file lists the base columns
+        entries.emplace_back("Y", "pinocchio", "computeJointTorqueRegressor", "wheel", pin_regressor, pin_regressor);
+        entries.emplace_back("Yb", "pinocchio", "computeJointTorqueRegressor, base columns", "wheel",
+                             pin_base_regressor, pin_base_regressor);
+    }
     for (int a = 5; a < argc; ++a) {
         const char *eq = std::strchr(argv[a], '=');
         if (eq == nullptr) {
@@ -173,7 +184,10 @@ int main(int argc, char **argv)
     // 1. verification
     std::vector<double> vq, vqd, vqdd;
     states(n, VERIFY_STATES, 12345, vq, vqd, vqdd);
-    std::vector<double> ref(out_size("model", n) + 1);
+    size_t largest = 0;
+    for (const Entry &e : entries)
+        largest = std::max(largest, out_size(e.quantity, n));
+    std::vector<double> ref(largest + 1);
     for (Entry &e : entries) {
         if (e.reference == nullptr)
             continue;

@@ -10,11 +10,14 @@
 // (pin.buildModelFromUrdf for a URDF robot): one line per joint, in Pinocchio's order,
 //   parent TYPE ax ay az  R00 R01 R02 R10 ... R22  px py pz  m cx cy cz  I00 I01 ... I22
 // TYPE is RX, RY, RZ, RU (revolute, unaligned axis), PX, PY, PZ or PU; R, p the joint placement in
-// the parent joint's frame; m, c, I the body's mass, centre of mass and inertia about it.
+// the parent joint's frame; m, c, I the body's mass, centre of mass and inertia about it. An
+// optional line "base_columns j1 j2 ..." lists the columns of the joint torque regressor that the
+// base regressor keeps.
 
 #include <pinocchio/multibody.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
 #include <pinocchio/algorithm/crba.hpp>
+#include <pinocchio/algorithm/regressor.hpp>
 
 #include <cstdio>
 #include <cstring>
@@ -30,6 +33,8 @@ namespace {
 pinocchio::Model g_model, g_model0;  // g_model0: the same model without gravity (for c alone)
 pinocchio::Data *g_data = nullptr, *g_data0 = nullptr;
 int g_n = 0;
+std::vector<int> g_columns;          // the base columns of the regressor (the model file's base_columns)
+Eigen::VectorXd g_q, g_v, g_a;       // computeJointTorqueRegressor's arguments (the library's instantiation)
 
 // The library instantiates the algorithms for Eigen::Ref<const VectorXd> arguments: passing exactly
 // that type (a Ref to a Map of the caller's array, no copy) keeps the compiler from instantiating
@@ -60,6 +65,12 @@ int build(const char *path, pinocchio::Model &model, bool gravity, char *error, 
             continue;
         if (word == "gravity") {
             s >> g[0] >> g[1] >> g[2];
+            continue;
+        }
+        if (word == "base_columns") {
+            g_columns.clear();
+            for (int c; s >> c;)
+                g_columns.push_back(c);
             continue;
         }
         const int parent = std::stoi(word);
@@ -106,6 +117,17 @@ int build(const char *path, pinocchio::Model &model, bool gravity, char *error, 
 
 }  // namespace
 
+// The library instantiates computeJointTorqueRegressor for VectorXd arguments (a weak symbol of
+// libpinocchio_default): declared here, so that this file uses that code and does not instantiate
+// the template again.
+namespace pinocchio {
+extern template DataTpl<double, 0, JointCollectionDefaultTpl>::MatrixXs &
+computeJointTorqueRegressor<double, 0, JointCollectionDefaultTpl, Eigen::VectorXd, Eigen::VectorXd, Eigen::VectorXd>(
+    const ModelTpl<double, 0, JointCollectionDefaultTpl> &, DataTpl<double, 0, JointCollectionDefaultTpl> &,
+    const Eigen::MatrixBase<Eigen::VectorXd> &, const Eigen::MatrixBase<Eigen::VectorXd> &,
+    const Eigen::MatrixBase<Eigen::VectorXd> &);
+}
+
 // Reads the model (once per process); its number of velocities, or -1 with a message in error.
 extern "C" int pin_load(const char *path, char *error, int size)
 {
@@ -118,7 +140,15 @@ extern "C" int pin_load(const char *path, char *error, int size)
     g_data = new pinocchio::Data(g_model);  // never freed: one model per process
     g_data0 = new pinocchio::Data(g_model0);
     g_n = g_model.nv;
+    g_q.resize(g_n);
+    g_v.resize(g_n);
+    g_a.resize(g_n);
     return g_n;
+}
+
+extern "C" int pin_base_count(void)
+{
+    return (int)g_columns.size();
 }
 
 // The timed functions: Pinocchio's algorithm on the arrays (Eigen::Map, no copy in), its result
@@ -191,4 +221,33 @@ extern "C" void pin_model_reference(const double *q, const double *, const doubl
             for (int i = 0; i < n; ++i)
                 C[(i * n + k) * n + l] = C[(i * n + l) * n + k] = c[i];
         }
+}
+
+// computeJointTorqueRegressor (n x 10n; the arguments copied into VectorXd, the type the library
+// instantiates), copied out row-major; the base regressor is the same with the base columns alone
+// (Pinocchio has no base regressor of its own).
+static const Eigen::MatrixXd &regressor(const double *q, const double *qd, const double *qdd)
+{
+    std::memcpy(g_q.data(), q, sizeof(double) * (size_t)g_n);
+    std::memcpy(g_v.data(), qd, sizeof(double) * (size_t)g_n);
+    std::memcpy(g_a.data(), qdd, sizeof(double) * (size_t)g_n);
+    return pinocchio::computeJointTorqueRegressor(g_model, *g_data, g_q, g_v, g_a);
+}
+
+extern "C" void pin_regressor(const double *q, const double *qd, const double *qdd, double *out)
+{
+    const Eigen::MatrixXd &Y = regressor(q, qd, qdd);
+    const int p = (int)Y.cols();
+    for (int i = 0; i < g_n; ++i)
+        for (int j = 0; j < p; ++j)
+            out[i * p + j] = Y(i, j);
+}
+
+extern "C" void pin_base_regressor(const double *q, const double *qd, const double *qdd, double *out)
+{
+    const Eigen::MatrixXd &Y = regressor(q, qd, qdd);
+    const int b = (int)g_columns.size();
+    for (int i = 0; i < g_n; ++i)
+        for (int j = 0; j < b; ++j)
+            out[i * b + j] = Y(i, g_columns[(size_t)j]);
 }

@@ -13,7 +13,10 @@ algorithm for H(q), and CasADi's algorithmic differentiation for the rest:
   Christoffel symbols C^i_kl of calcgraph's model: Pinocchio's ``computeCoriolisMatrix``
   convention (C q̇ = c, Ḣ − 2C skew-symmetric);
 * ``model``: H, the Christoffel symbols C^i_kl = ½ ∂²c_i/∂q̇_k∂q̇_l and h^G, laid out as
-  calcgraph's ``NAME_model`` fills its arrays.
+  calcgraph's ``NAME_model`` fills its arrays;
+* ``Y``: the joint torque regressor ∂τ/∂θ, the jacobian of the same Newton–Euler written with
+  each link's standard parameters θ (m, m·c, I about the joint's origin, Pinocchio's order) as
+  SX symbols; ``Yb``: its base columns (``columns``).
 
 Frames follow ``tests/reference.py``: joint i's frame sits at the joint, oriented as link i
 (Q_i = Q_parent · R(rpy) · Rot(e_i, q_i)); its placement in the parent joint's frame is
@@ -30,7 +33,7 @@ import numpy as np
 
 from calcgraph.compiler.mechanism import BASE, Mechanism
 
-QUANTITIES = ("tau", "H", "hG", "nle", "c", "Cmat", "model")
+QUANTITIES = ("tau", "H", "hG", "nle", "c", "Cmat", "model", "Y", "Yb")
 """What :func:`functions` builds, in this order."""
 
 
@@ -125,9 +128,11 @@ def _joints(mech: Mechanism, q) -> list[_Joint]:
     return [_Joint(mech, i, q) for i in range(mech.n)]
 
 
-def rnea(mech: Mechanism, q, qd, qdd, gravity: bool = True) -> list:
+def rnea(mech: Mechanism, q, qd, qdd, gravity: bool = True, theta=None) -> list:
     """τ_i of the recursive Newton–Euler algorithm, i = 1..n (a list of SX). ``qd`` and ``qdd``
-    may hold numeric zeros; ``gravity=False`` leaves g out."""
+    may hold numeric zeros; ``gravity=False`` leaves g out. With ``theta`` (10n SX: each link's
+    m, m·c, Ixx, Ixy, Iyy, Ixz, Iyz, Izz about the joint's origin) the links' inertial parameters
+    are those symbols."""
     joints = _joints(mech, q)
     zero = [ca.SX(0)] * 3
     g = _vec(mech.gravity) if gravity else np.zeros(3)
@@ -150,6 +155,12 @@ def rnea(mech: Mechanism, q, qd, qdd, gravity: bool = True) -> list:
         w.append(wi)
         dw.append(dwi)
         a.append(ai)
+        if theta is not None:  # F = m a + α × h + ω × (ω × h), N = I α + ω × I ω + h × a
+            m, h, I = _standard(theta, i)
+            f = _add(_add(_scale(m, ai), _cross(dwi, h)), _cross(wi, _cross(wi, h)))
+            force.append(f)
+            moment.append(_add(_add(_smv(I, dwi), _cross(wi, _smv(I, wi))), _cross(h, ai)))
+            continue
         c = jt.com
         acom = _add(_add(ai, _cross(dwi, c)), _cross(wi, _cross(wi, c)))
         f = _scale(jt.mass, acom)
@@ -166,6 +177,18 @@ def rnea(mech: Mechanism, q, qd, qdd, gravity: bool = True) -> list:
             force[jt.parent] = _add(force[jt.parent], f)
             moment[jt.parent] = _add(moment[jt.parent], m)
     return tau
+
+
+def _standard(theta, i: int) -> tuple:
+    """Link i's m, h (3) and I_O (3×3 rows) from θ (Pinocchio's order)."""
+    t = [theta[10 * i + k] for k in range(10)]
+    xx, xy, yy, xz, yz, zz = t[4:]
+    return t[0], t[1:4], [[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]]
+
+
+def _smv(m, v) -> list:
+    """m · v for 3×3 and 3 lists of SX."""
+    return [m[r][0] * v[0] + m[r][1] * v[1] + m[r][2] * v[2] for r in range(3)]
 
 
 def crba(mech: Mechanism, q) -> list[list]:
@@ -225,9 +248,11 @@ def _outer_cross(p, h) -> list[list]:
     return [[p[b] * h[a] - (d if a == b else 0) for b in range(3)] for a in range(3)]
 
 
-def functions(mech: Mechanism, prefix: str, quantities=QUANTITIES, cse: bool = True) -> dict[str, ca.Function]:
+def functions(mech: Mechanism, prefix: str, quantities=QUANTITIES, cse: bool = True,
+              columns=None) -> dict[str, ca.Function]:
     """The CasADi Functions ``PREFIX_QUANTITY(q, qd, qdd) -> out`` (each takes all three inputs,
-    and ignores those it does not need, as the benchmark calls every implementation)."""
+    and ignores those it does not need, as the benchmark calls every implementation); ``Yb``
+    keeps the regressor's ``columns`` (default: those of calcgraph's grouping rules)."""
     n = mech.n
     q, qd, qdd = ca.SX.sym("q", n), ca.SX.sym("qd", n), ca.SX.sym("qdd", n)
     zeros = [0.0] * n
@@ -250,6 +275,16 @@ def functions(mech: Mechanism, prefix: str, quantities=QUANTITIES, cse: bool = T
             return c_vector()
         if what == "H":
             return [x for row in crba(mech, qs) for x in row]
+        if what in ("Y", "Yb"):
+            theta = ca.SX.sym("theta", 10 * n)
+            Y = ca.jacobian(ca.vertcat(*rnea(mech, qs, qds, qdds, theta=theta)), theta)  # linear in θ
+            if what == "Y":
+                cols = range(10 * n)
+            else:
+                from calcgraph.compiler.identification import grouping_rules
+
+                cols = columns if columns is not None else grouping_rules(mech).columns
+            return [Y[i, j] for i in range(n) for j in cols]
         c = ca.vertcat(*c_vector())
         dc = ca.jacobian(c, qd)  # ∂c_i/∂q̇_k = 2 Σ_l C^i_kl q̇_l
         if what == "Cmat":
