@@ -189,3 +189,21 @@ def test_bad_input_exits_2(args, message, capsys, monkeypatch):
     assert main(["base-params", *args]) == 2
     err = capsys.readouterr().err
     assert message in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+def test_the_identification_example_recovers_the_truth_without_noise(capsys):
+    """examples/identification: least squares through the emitted NumPy base regressor, on torques
+    from Pinocchio's rnea; without noise the estimates are the true base parameters."""
+    import importlib.util
+
+    path = ROOT / "examples" / "identification" / "identify_panda.py"
+    spec = importlib.util.spec_from_file_location("identify_panda", path)
+    example = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(example)
+    assert example.main(["--noise", "0", "--samples", "300"]) == 0
+    out = capsys.readouterr().out
+    assert "43 base parameters; 300 states" in out
+    rows = [line.split() for line in out.splitlines()[5:]]
+    assert len(rows) == 43
+    for name, truth, estimate, *_ in rows:
+        assert abs(float(estimate) - float(truth)) <= 1e-4 * max(1.0, abs(float(truth))), name
