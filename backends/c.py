@@ -38,9 +38,10 @@ import math
 from typing import ClassVar
 
 from calcgraph.compiler.errors import GraphError
+from calcgraph.compiler.forms import form_of
 from calcgraph.compiler.graph import CalculatingGraph
 
-from ._code import CodePrinter, Dependencies, Statement, lines_of, origin
+from ._code import FUNCTIONS, CodePrinter, Dependencies, Statement, lines_of, origin
 from ._sincos import sincos_constants
 
 TABLE = 256
@@ -218,6 +219,13 @@ _INCLUDE_SIMD = """\
 """
 
 _PREAMBLE = """\
+#if !defined(__cplusplus)
+#define CG_RESTRICT restrict
+#elif defined(__GNUC__) || defined(_MSC_VER)
+#define CG_RESTRICT __restrict /* C++ has no restrict; g++, clang++ and MSVC take __restrict */
+#else
+#define CG_RESTRICT
+#endif
 #if defined(__GNUC__)
 #define CG_INLINE __attribute__((always_inline)) /* gcc -O2 would call it: every xmm register spilled */
 #define CG_COLD __attribute__((cold, noinline))  /* and keep the rare libm path from spilling the rest */
@@ -260,14 +268,14 @@ class CPrinter(CodePrinter):
     """C99: ``const double`` temporaries, row-major output arrays, restrict pointers."""
 
     reserved: ClassVar[frozenset[str]] = C99_KEYWORDS | MATH_H | frozenset(
-        "q qd qdd k theta H C hG tau B cg_sincos cg_sincos_libm cg_sincos2 cg_sincos2_libm cg_sin cg_cos cg_table "
-        "cg_store2 cg_w CG_INLINE CG_COLD CG_PART CALCGRAPH_LIBM_TRIG CALCGRAPH_NO_SIMD".split())
+        "q qd qdd sigma k theta H C hG g tau Cmat B Y Yb cg_sincos cg_sincos_libm cg_sincos2 cg_sincos2_libm cg_sin "
+        "cg_cos cg_table cg_store2 cg_w CG_INLINE CG_COLD CG_PART CG_RESTRICT CALCGRAPH_LIBM_TRIG "
+        "CALCGRAPH_NO_SIMD".split())
     reserved_prefixes: ClassVar[tuple[str, ...]] = ("cg_", "CG_", "CALCGRAPH_")
     indent: ClassVar[str] = "    "
 
     def function_names(self) -> set[str]:
-        own = ("model", "inertia", "tau", "closure", "params", "theta_names", *self.declared_functions)
-        return ({f"{self.name}_{f}" for f in own} | set(self.declared)
+        return ({f"{self.name}_{f}" for f in (*FUNCTIONS, "params", "theta_names")}
                 | {self.guard, self.dof_macro, f"{self.name.upper()}_NTHETA", f"{self.name.upper()}_NK"})
 
     @property
@@ -298,27 +306,29 @@ class CPrinter(CodePrinter):
     # ---------------------------------------------------------------- functions
     ARGS: ClassVar[dict[str, tuple[str, ...]]] = {
         "model": ("q", "H", "C", "hG"), "inertia": ("q", "H"), "tau": ("q", "qd", "qdd", "tau"),
-        "closure": ("q", "B")}
+        "gravity": ("q", "g"), "coriolis": ("q", "qd", "Cmat"), "closure": ("q", "B"),
+        "regressor": ("q", "qd", "qdd", "Y"), "base_regressor": ("q", "qd", "qdd", "Yb")}
     """The arrays each function takes: the inputs q, qd, qdd (read) and the arrays it fills."""
-    INPUTS: ClassVar[frozenset[str]] = frozenset({"q", "qd", "qdd", "sigma", "theta"})
+    INPUTS: ClassVar[frozenset[str]] = frozenset({"q", "qd", "qdd", "theta"})
+    PARAMS: ClassVar[dict[tuple[str, str], str]] = {("gravity", "hG"): "g"}
+    """The argument that an array goes to where it is not named after the array (NAME_gravity(q, g))."""
+
+    def param(self, function: str, array: str) -> str:
+        return self.PARAMS.get((function, array), array)
 
     def args(self, function: str) -> tuple[str, ...]:
-        """The arrays ``function`` takes (a declared function: the model's inputs, then the arrays
-        it fills); for a symbolic model every function but ``params`` (θ → k) also reads the
-        constants k, after its other inputs."""
+        """The arrays ``function`` takes; for a symbolic model every function but ``params``
+        (θ → k) also reads the constants k, after its other inputs."""
         if function == "params":
             return ("theta", "k")
-        if function in self.declared_functions:
-            args = self.inputs_of(function) + self.arrays_of(function)
-        else:
-            args = self.ARGS[function]
+        args = self.ARGS[function]
         if self.block is None:
             return args
         cut = sum(1 for a in args if a in self.INPUTS)
         return args[:cut] + ("k",) + args[cut:]
 
     def parameters(self, function: str, restrict: bool = False) -> list[str]:
-        r = "restrict " if restrict else ""
+        r = "CG_RESTRICT " if restrict else ""
         read = self.INPUTS | ({"k"} if function != "params" else set())
         return [f"const double *{r}{a}" if a in read else f"double *{r}{a}" for a in self.args(function)]
 
@@ -404,12 +414,20 @@ class CPrinter(CodePrinter):
         return "\n".join(out)
 
     def filler(self, function: str) -> str:
-        """``model``, ``inertia``, ``closure`` or a declared function: the entries of each array
+        """A function whose arrays are outputs of the graph (``model``, ``inertia``, ``gravity``,
+        ``closure``, and ``tau`` or ``coriolis`` of the recursive forms): the entries of each array
         two at a time (:meth:`stores`), each pair right after the temporaries it needs
         (:meth:`schedule`)."""
-        arrays = self.arrays_of(function)
+        arrays = self.ARRAYS[function]
         body = self.statements(self.outputs_of(arrays))
-        return self.function(function, self.schedule(body, [s for a in arrays for s in self.stores(a)]))
+        stores = [s for a in arrays for s in self.stores(a, self.param(function, a))]
+        return self.function(function, self.schedule(body, stores))
+
+    def emit_function(self, function: str) -> str:
+        """The definition of ``function``, as this graph gives it (:meth:`CodePrinter.how`)."""
+        if function == "params":
+            return self.params()
+        return self.filler(function) if self.how(function) == "fill" else self.tau(function)
 
     def params(self) -> str:
         """``NAME_params(theta, k)``: the constants block, once per parameter set."""
@@ -418,20 +436,22 @@ class CPrinter(CodePrinter):
                   for j, c in enumerate(self.block.k)]
         return self.function("params", self.schedule(self.params_statements(), stores))
 
-    def stores(self, array: str) -> list[Statement]:
-        """The stores of ``array``: ``cg_store2(&C[2*j], a, b)`` for each pair of entries 2j, 2j+1
-        (0 for an entry no output holds), and a plain store for an odd last entry."""
+    def stores(self, array: str, target: str | None = None) -> list[Statement]:
+        """The stores of ``array`` into the argument ``target`` (default: the array's name):
+        ``cg_store2(&C[2*j], a, b)`` for each pair of entries 2j, 2j+1 (0 for an entry no output
+        holds), and a plain store for an odd last entry."""
+        target = target or array
         codes = [c for _, c in self.entries(array)]
         values = [self.entry(c) for c in codes]
 
         def store(i: int, line: str) -> Statement:
             return Statement((line,), reads=tuple(dict.fromkeys(c for c in codes[i:i + 2] if c is not None)),
-                             writes=(array,))
+                             writes=(target,))
 
-        out = [store(i, f"cg_store2(&{array}[{i}], {values[i]}, {values[i + 1]});")
+        out = [store(i, f"cg_store2(&{target}[{i}], {values[i]}, {values[i + 1]});")
                for i in range(0, len(values) - 1, 2)]
         if len(values) % 2:
-            out.append(store(len(values) - 1, self.store(array, len(values) - 1, values[-1])))
+            out.append(store(len(values) - 1, self.store(target, len(values) - 1, values[-1])))
         return out
 
     def sincos2(self, a: tuple[str, str, str], b: tuple[str, str, str]) -> Statement:
@@ -496,44 +516,31 @@ class CPrinter(CodePrinter):
             deps.post_order(i, done, out)
         return out
 
-    def tau(self) -> str:
-        """``NAME_tau``: P = H q̈ + q̇ᵀ C q̇ + h^G from the output temporaries (eq. (1)). In level
+    def tau(self, function: str = "tau") -> str:
+        """``NAME_tau``: P = H q̈ + q̇ᵀ C q̇ + h^G from the output temporaries (eq. (1)), or
+        ``NAME_coriolis``: Cmat_ik = Σ_l C^i_kl q̇_l (:meth:`CodePrinter.assembly`). In level
         order, but for the sincos, paired and first; a function long enough to be split into parts
-        is ordered depth first from P instead (:meth:`schedule`), so that few temporaries cross
-        from one part to the next."""
-        body, forces = self.forces()
-        stores = [Statement((self.store("tau", i, p),), reads=tuple(dict.fromkeys(
-            f for a in self.force_terms(i) for f, _ in a.factors)), writes=("tau",)) for i, p in enumerate(forces)]
+        is ordered depth first from its stores instead (:meth:`schedule`), so that few temporaries
+        cross from one part to the next."""
+        body, rows = self.forces(function)
+        target = FUNCTIONS[function].arrays[0]
+        stores = [Statement((self.store(target, i, p),), reads=tuple(dict.fromkeys(
+            f for a in terms for f, _ in a.factors)), writes=(target,))
+            for i, (p, terms) in enumerate(zip(rows, self.assembly(function)))]
         if self.long(body + stores):
-            return self.function("tau", self.schedule(body, stores))
+            return self.function(function, self.schedule(body, stores))
         if self.PAIR:
             deps = Dependencies(body)
             deps = Dependencies(self._pair(deps, [i for i, st in enumerate(body) if len(st.sincos) == 1]))
             body = [deps.statements[i] for i in self._order(deps, [])]
-        return self.function("tau", body + stores)
-
-    def contents(self) -> list[str]:
-        """The header's lines that say what the functions compute and how the arrays are laid out."""
-        if self.declared_functions:
-            lines = [f" * {self.name}_{f}: {doc}." for f, (_, doc) in self.declared_functions.items()]
-            index = {1: "i", 2: "i*{1}+j", 3: "(i*{1}+j)*{2}+k"}
-            layout = [f"{a}[{index.get(len(self.shape(a)), '...').format(*self.shape(a))}]"
-                      for f in self.declared_functions for a in self.arrays_of(f)]
-            return lines + [f" * Arrays are row-major, 0-based: {', '.join(layout)}. */"]
-        return [" * P = H q'' + q'^T C q' + h^G" + (" + B Sigma" if self.layout.B else "")
-                + "; arrays are row-major, 0-based: H[i*n+k], C[(i*n+k)*n+l] = C^(i+1)_(k+1)(l+1)"
-                + (", hG[i], B[i*6+j]. */" if self.layout.B else ", hG[i]. */")]
+        return self.function(function, body + stores)
 
     def header(self) -> str:
-        lines = [f"/* {self.name}.h: {self.title}, {origin(self.graph)}.", *self.contents(),
-                 f"#ifndef {self.guard}", f"#define {self.guard}", "",
-                 f"#define {self.dof_macro} {self.n}", *self.theta_header(), "",
-                 "#ifdef __cplusplus", 'extern "C" {', "#endif", ""]
-        lines += [self.signature(f) + ";" for f in self.functions()]
-        if self.block is not None:
-            lines.append(f"extern const char *const {self.name}_theta_names[{self.name.upper()}_NTHETA];")
-        lines += ["", "#ifdef __cplusplus", "}", "#endif", "", f"#endif /* {self.guard} */", ""]
-        return "\n".join(lines)
+        return c_header(self.plan())
+
+    def plan(self) -> "list[tuple[CPrinter, str]]":
+        """This graph's default functions, each from this graph."""
+        return [(self, f) for f in self.functions()]
 
     def theta_header(self) -> list[str]:
         """For a symbolic model: the sizes of θ and k, and θ's order."""
@@ -560,32 +567,86 @@ class CPrinter(CodePrinter):
         return (f"const char *const {self.name}_theta_names[{self.name.upper()}_NTHETA] = {{{names}}};\n")
 
     def source(self) -> str:
-        funcs = [self.tau() if f == "tau" and f not in self.declared_functions else self.params()
-                 if f == "params" else self.filler(f) for f in self.functions()]
-        if self.block is not None:
-            funcs.insert(0, self.theta_names())
-        code = "\n".join(funcs)
-        helpers = [_PREAMBLE] + ([_PART] if "CG_PART static" in code else [])
-        if "cg_store2" in code:
-            helpers.append(_STORE2)
-        if "cg_sin" in code or "cg_cos" in code:
-            helpers.append(_trig_helper())
-            if "cg_sincos2(" in code:
-                helpers.append(_trig2_helper())
-            if "cg_sin(" in code:
-                helpers.append(_SINGLE.format(f="sin", v="s"))
-            if "cg_cos(" in code:
-                helpers.append(_SINGLE.format(f="cos", v="c"))
-        cost = self.cost_text()
-        head = [f"/* {self.name}.c: {self.title}, {origin(self.graph)}.",
-                f" * {self.name}_{self.main_function} costs {cost} (as compiler.counting counts); "
-                "-DCALCGRAPH_LIBM_TRIG takes sin and cos from libm. */",
-                f'#include "{self.name}.h"', "", "#include <float.h>", "#include <math.h>",
-                *([_INCLUDE_SIMD] if "cg_store2" in code or "cg_sincos2(" in code else [""])]
-        return "\n".join(head) + ("\n".join(helpers) + "\n" if helpers else "") + code
+        return c_source(self.plan())
+
+
+def _described(plan: "list[tuple[CPrinter, str]]") -> list[str]:
+    """One comment line per function: which form it comes from, how, and what it costs."""
+    out = []
+    for p, f in plan:
+        if f == "params":
+            out.append(f" * {p.name}_params: the constants k of the form {form_of(p.graph)}, once per "
+                       f"parameter set; costs {p.cost(f)}.")
+            continue
+        how = {"fill": "", "eq1": ", by eq. (1) over H, C, h^G", "christoffel": ", as sum_l C^i_kl qd_l"}[p.how(f)]
+        per = " per configuration" if p.block is not None else ""
+        out.append(f" * {p.name}_{f}: from the form {form_of(p.graph)}{how}; costs {p.cost(f)}{per}.")
+    return out
+
+
+def _symbolic(plan: "list[tuple[CPrinter, str]]") -> "CPrinter | None":
+    """The printer of the one symbolic graph of ``plan`` (its θ and k), if any."""
+    found = {id(p): p for p, _ in plan if p.block is not None}
+    if len(found) > 1:
+        raise GraphError("code of several symbolic forms at once: each has its own constants k; "
+                         "emit one form at a time")
+    return next(iter(found.values()), None)
+
+
+def c_header(plan: "list[tuple[CPrinter, str]]") -> str:
+    """``NAME.h`` of the functions of ``plan``, (printer, function) each."""
+    first, sym = plan[0][0], _symbolic(plan)
+    closed = any(p.layout.B for p, _ in plan)
+    lines = [f"/* {first.name}.h: the dynamic model, {origin(first.graph)}.",
+             " * P = H q'' + q'^T C q' + h^G" + (" + B Sigma" if closed else "")
+             + "; arrays are row-major, 0-based: H[i*n+k], C[(i*n+k)*n+l] = C^(i+1)_(k+1)(l+1)"
+             + ", hG[i], tau[i], Cmat[i*n+k]" + (", B[i*6+j]" if closed else "")
+             + "".join(f", {a}[i*{p.shape(a)[1]}+j]" for p, f in plan for a in p.ARRAYS.get(f, ())
+                       if a in p.layout.declared) + ".",
+             *_described(plan), " */",
+             f"#ifndef {first.guard}", f"#define {first.guard}", "",
+             f"#define {first.dof_macro} {first.n}", *(sym.theta_header() if sym else []), "",
+             "#ifdef __cplusplus", 'extern "C" {', "#endif", ""]
+    lines += [p.signature(f) + ";" for p, f in plan]
+    if sym is not None:
+        lines.append(f"extern const char *const {sym.name}_theta_names[{sym.name.upper()}_NTHETA];")
+    lines += ["", "#ifdef __cplusplus", "}", "#endif", "", f"#endif /* {first.guard} */", ""]
+    return "\n".join(lines)
+
+
+def c_source(plan: "list[tuple[CPrinter, str]]") -> str:
+    """``NAME.c`` of the functions of ``plan``, (printer, function) each: the helpers once, then
+    every function, each the walk of its own graph."""
+    first, sym = plan[0][0], _symbolic(plan)
+    code = "\n".join(([sym.theta_names()] if sym else []) + [p.emit_function(f) for p, f in plan])
+    helpers = [_PREAMBLE] + ([_PART] if "CG_PART static" in code else [])
+    if "cg_store2" in code:
+        helpers.append(_STORE2)
+    if "cg_sin" in code or "cg_cos" in code:
+        helpers.append(_trig_helper())
+        if "cg_sincos2(" in code:
+            helpers.append(_trig2_helper())
+        if "cg_sin(" in code:
+            helpers.append(_SINGLE.format(f="sin", v="s"))
+        if "cg_cos(" in code:
+            helpers.append(_SINGLE.format(f="cos", v="c"))
+    head = [f"/* {first.name}.c: the dynamic model, {origin(first.graph)}.",
+            *_described(plan),
+            " * Costs are as compiler.counting counts; -DCALCGRAPH_LIBM_TRIG takes sin and cos from libm. */",
+            f'#include "{first.name}.h"', "", "#include <float.h>", "#include <math.h>",
+            *([_INCLUDE_SIMD] if "cg_store2" in code or "cg_sincos2(" in code else [""])]
+    return "\n".join(head) + ("\n".join(helpers) + "\n" if helpers else "") + code
 
 
 def emit_c(graph: CalculatingGraph, name: str | None = None) -> dict[str, str]:
-    """The C target: {"NAME.h": ..., "NAME.c": ...}."""
-    p = CPrinter(graph, name)
-    return {f"{p.name}.h": p.header(), f"{p.name}.c": p.source()}
+    """The C target of one graph's default functions: {"NAME.h": ..., "NAME.c": ...}."""
+    return emit_c_plan([(graph, f) for f in CPrinter(graph, name).functions()], name)
+
+
+def emit_c_plan(plan: list[tuple[CalculatingGraph, str]], name: str | None = None) -> dict[str, str]:
+    """The C target of the functions of ``plan``, each (graph, function) from its own graph (the
+    forms of one mechanism): {"NAME.h": ..., "NAME.c": ...}."""
+    printers: dict[int, CPrinter] = {}
+    steps = [(printers.setdefault(id(g), CPrinter(g, name)), f) for g, f in plan]
+    p = steps[0][0]
+    return {f"{p.name}.h": c_header(steps), f"{p.name}.c": c_source(steps)}

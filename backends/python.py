@@ -1,9 +1,11 @@
 """The plain-Python target: a module ``NAME.py`` that computes with the standard :mod:`math`.
 
 ``model(q)`` returns ``(H, C, hG)`` as numpy arrays (C[i, k, l] = C^(i+1)_(k+1)(l+1)),
-``inertia(q)`` returns H, ``tau(q, qd, qdd)`` returns P = H q̈ + q̇ᵀ C q̇ + h^G (eq. (1)) computed
-from the graph's temporaries, and for a closed chain ``closure(q)`` returns B (n×6). Each function is
-the shared walk of :func:`backends.base.program`: one assignment per variable, in level order.
+``inertia(q)`` returns H, ``gravity(q)`` h^G, ``tau(q, qd, qdd)`` P = H q̈ + q̇ᵀ C q̇ + h^G (from the
+form tau, or by eq. (1) over the closed form's temporaries), ``coriolis(q, qd)`` the Coriolis matrix
+(n×n), and for a closed chain ``closure(q)`` returns B (n×6). Each function is the shared walk of
+:func:`backends.base.program` over the graph of the form it comes from: one assignment per variable,
+in level order.
 """
 
 from __future__ import annotations
@@ -12,9 +14,11 @@ import builtins
 import keyword
 from typing import ClassVar
 
+from calcgraph.compiler.errors import GraphError
+from calcgraph.compiler.forms import form_of
 from calcgraph.compiler.graph import CalculatingGraph
 
-from ._code import CodePrinter, lines_of, origin
+from ._code import FUNCTIONS, CodePrinter, lines_of, origin
 
 PYTHON_RESERVED = frozenset(keyword.kwlist) | frozenset(keyword.softkwlist) | frozenset(dir(builtins))
 
@@ -29,28 +33,31 @@ class PythonPrinter(CodePrinter):
     sin_function: ClassVar[str] = "sin"
     cos_function: ClassVar[str] = "cos"
     imports: ClassVar[tuple[str, ...]] = ("from math import cos, sin", "", "import numpy as np")
-    args: ClassVar[dict[str, str]] = {"model": "q", "inertia": "q", "closure": "q", "tau": "q, qd, qdd"}
+    args: ClassVar[dict[str, str]] = {"model": "q", "inertia": "q", "gravity": "q", "closure": "q",
+                                      "tau": "q, qd, qdd", "coriolis": "q, qd", "regressor": "q, qd, qdd",
+                                      "base_regressor": "q, qd, qdd"}
     docs: ClassVar[dict[str, str]] = {
         "model": "H (n, n), C (n, n, n) with C[i, k, l] = C^i_kl, and h^G (n,) at the configuration q.",
         "inertia": "H (n, n) at the configuration q.",
+        "gravity": "h^G (n,) at the configuration q.",
         "closure": "B (n, 6) of the closed chain at the configuration q.",
         "tau": "P = H q'' + q'^T C q' + h^G (n,) at q, q' = qd and q'' = qdd.",
+        "coriolis": "The Coriolis matrix (n, n) at q and q' = qd (its product with qd is q'^T C q').",
+        "regressor": "The joint torque regressor Y (n, 10n) at q, q' = qd and q'' = qdd: tau = Y theta, theta "
+                     "each link's m, mx, my, mz, Ixx, Ixy, Iyy, Ixz, Iyz, Izz about its joint.",
+        "base_regressor": "The base regressor Yb (n, b) at q, q' = qd and q'' = qdd: tau = Yb theta_b, "
+                          "theta_b the base parameters (calcgraph base-params).",
     }
 
     def function_names(self) -> set[str]:
-        return {"model", "inertia", "tau", "closure", "params", *self.declared_functions}
-
-    def declared_arguments(self, function: str) -> str:
-        """The arguments of a declared function: the model's inputs."""
-        return ", ".join(self.inputs_of(function))
+        return set(FUNCTIONS) | {"params"}
 
     def arguments(self, function: str) -> str:
         """The function's arguments: for a symbolic model every function but ``params(theta)``
         also takes the constants k (what ``params`` returned), after its other inputs."""
         if function == "params":
             return "theta"
-        args = (self.declared_arguments(function) if function in self.declared_functions
-                else self.args[function])
+        args = self.args[function]
         if self.block is None:
             return args
         parts = args.split(", ")
@@ -61,15 +68,10 @@ class PythonPrinter(CodePrinter):
         if function == "params":
             return ("The constants k (NK,) computed from the parameters theta (NTHETA,), in the order "
                     "of THETA_NAMES: once per parameter set.")
-        doc = self.declared_doc(function) if function in self.declared_functions else self.docs[function]
+        doc = self.docs[function]
         if self.block is None:
             return doc
         return doc.rstrip() + f"\n\n{self.indent}k: the constants of a parameter set, params(theta).\n{self.indent}"
-
-    def declared_doc(self, function: str) -> str:
-        """The docstring of a declared function."""
-        doc = self.declared_functions[function][1]
-        return f"{doc[:1].upper()}{doc[1:]}, at {', '.join(self.inputs_of(function))}."
 
     LENGTHS: ClassVar[dict[str, str]] = {"theta": "NTHETA", "k": "NK"}
     """The length of each argument that is not a coordinate array (DOF)."""
@@ -117,12 +119,18 @@ class PythonPrinter(CodePrinter):
         return [f"_{array} = np.array(["] + [self.indent + r + "," for r in rows[:-1]] + [self.indent + rows[-1]]
 
     def filler(self, function: str) -> str:
-        arrays = self.arrays_of(function)
+        arrays = self.ARRAYS[function]
         body = self.body(self.outputs_of(arrays))
         for a in arrays:
             body += self.array(a)
         body.append("return " + ", ".join(f"_{a}" for a in arrays))
         return self.function(function, body)
+
+    def emit_function(self, function: str) -> str:
+        """The definition of ``function``, as this graph gives it (:meth:`CodePrinter.how`)."""
+        if function == "params":
+            return self.params()
+        return self.filler(function) if self.how(function) == "fill" else self.tau(function)
 
     def theta_lines(self) -> list[str]:
         """For a symbolic model: the sizes of θ and k, and θ's order."""
@@ -141,26 +149,52 @@ class PythonPrinter(CodePrinter):
         body.append("return np.array([" + ", ".join(ks) + "], dtype=float)")
         return PythonPrinter.function(self, "params", body)
 
-    def tau(self) -> str:
-        statements, forces = self.forces()
+    def tau(self, function: str = "tau") -> str:
+        """``tau`` by eq. (1), or ``coriolis`` by the Christoffel contraction (n×n)."""
+        statements, rows = self.forces(function)
         body = lines_of(statements)
-        body += ["return np.array(["] + [self.indent + p + "," for p in forces[:-1]] + [self.indent + forces[-1] + "])"]
-        return self.function("tau", body)
+        shape = ".reshape(DOF, DOF)" if function == "coriolis" else ""
+        body += (["return np.array(["] + [self.indent + p + "," for p in rows[:-1]]
+                 + [self.indent + rows[-1] + "])" + shape])
+        return self.function(function, body)
 
-    def module(self) -> str:
-        cost = self.cost_text()
-        what = "" if self.declared_functions else "P = H q'' + q'^T C q' + h^G. "
-        head = [f'"""{self.title[:1].upper()}{self.title[1:]}, {origin(self.graph)}.',
+    def module(self, plan: "list[tuple[PythonPrinter, str]] | None" = None) -> str:
+        """The module of ``plan``'s functions, (printer, function) each (default: this graph's)."""
+        plan = plan or [(self, f) for f in self.functions()]
+        symbolic = {id(p): p for p, _ in plan if p.block is not None}
+        if len(symbolic) > 1:
+            raise GraphError("code of several symbolic forms at once: each has its own constants k; "
+                             "emit one form at a time")
+        sym = next(iter(symbolic.values()), None)
+
+        def said(p: "PythonPrinter", f: str) -> str:
+            if f == "params":
+                return f"params() computes the constants k once per parameter set; it costs {p.cost(f)}."
+            per = " per configuration" if p.block is not None else ""
+            return f"{f}() comes from the form {form_of(p.graph)} and costs {p.cost(f)}{per} (as compiler.counting counts)."
+
+        head = [f'"""The dynamic model, {origin(self.graph)}.',
                 "",
-                what + ", ".join(f"{f}({self.arguments(f)})" for f in self.functions()) + ".",
-                f"{self.main_function}() costs {cost} (as compiler.counting counts).",
-                '"""', "", *self.imports, "", f"DOF = {self.n}", *self.theta_lines(), "", "", ""]
-        funcs = [self.tau() if f == "tau" and f not in self.declared_functions else self.params()
-                 if f == "params" else self.filler(f) for f in self.functions()]
+                "P = H q'' + q'^T C q' + h^G. " + ", ".join(f"{f}({p.arguments(f)})" for p, f in plan) + ".",
+                *(said(p, f) for p, f in plan),
+                '"""', "", *self.imports, "", f"DOF = {self.n}", *(sym.theta_lines() if sym else []), "", "", ""]
+        funcs = [p.emit_function(f) for p, f in plan]
         return "\n".join(head) + "\n\n".join(funcs)
 
 
+def printers_of(cls, plan: list[tuple[CalculatingGraph, str]], name: str | None = None, **kw) -> list:
+    """(printer, function) for each (graph, function) of ``plan``, one printer per graph."""
+    printers: dict[int, CodePrinter] = {}
+    return [(printers.setdefault(id(g), cls(g, name, **kw)), f) for g, f in plan]
+
+
 def emit_python(graph: CalculatingGraph, name: str | None = None) -> dict[str, str]:
-    """The Python target: {"NAME.py": ...}."""
-    p = PythonPrinter(graph, name)
-    return {f"{p.name}.py": p.module()}
+    """The Python target of one graph's default functions: {"NAME.py": ...}."""
+    return emit_python_plan([(graph, f) for f in PythonPrinter(graph, name).functions()], name)
+
+
+def emit_python_plan(plan: list[tuple[CalculatingGraph, str]], name: str | None = None) -> dict[str, str]:
+    """The Python target of ``plan``, (graph, function) each: {"NAME.py": ...}."""
+    steps = printers_of(PythonPrinter, plan, name)
+    p = steps[0][0]
+    return {f"{p.name}.py": p.module(steps)}

@@ -168,20 +168,6 @@ def declared_arrays(graph: CalculatingGraph) -> dict[str, tuple[tuple[int, ...],
     return out
 
 
-def declared_functions(graph: CalculatingGraph) -> dict[str, tuple[list[str], str]]:
-    """The functions a form declares in ``meta["functions"]`` (name → {"arrays": [...], "doc":
-    ...}) that the emitted code gives, each filling its arrays (:func:`declared_arrays`): name →
-    (arrays, a one-line description). Empty for a graph that declares none (the closed form's
-    ``model``, ``inertia``, ``tau``)."""
-    arrays = declared_arrays(graph)
-    out = {}
-    for name, spec in dict(graph.meta.get("functions") or {}).items():  # type: ignore[call-overload]
-        names = [str(a) for a in spec["arrays"]]
-        if all(a in arrays for a in names):
-            out[str(name)] = (names, str(spec.get("doc", "")))
-    return out
-
-
 def model_arrays(graph: CalculatingGraph, q: np.ndarray, params: Mapping[str, float] | None = None,
                  evaluator: Evaluator | None = None, **inputs: np.ndarray | None) -> dict[str, np.ndarray]:
     """The model's outputs as arrays at the states ``q`` (and ``qd``, ``qdd``, ``sigma`` where the

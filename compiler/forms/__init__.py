@@ -22,13 +22,11 @@ regressor  the joint torque regressor Y of τ = Y θ, θ the standard      ``Y_i
            inertial parameters (:mod:`.regressor`)
 ========== ======================================================= ============================
 
-A form may declare the functions that code of its graph gives, each filling arrays of its outputs:
-``meta["arrays"]`` (name → {"shape": [...], "entries": [output code or null, row-major]}) and
-``meta["functions"]`` (name → {"arrays": [...], "doc": "..."}), read by
-:func:`compiler.evaluate.declared_functions`. The backends then emit ``NAME_<function>(inputs...,
-arrays...)`` for each (C, Python, NumPy), and ``eval`` prints the arrays; the regressor declares
-``regressor`` (Y) and ``base_regressor`` (Yb, a choice of Y's columns). A graph that declares none
-gets the closed form's ``model``, ``inertia`` and ``tau``.
+A form may declare arrays of its outputs whose entries are listed rather than named by index:
+``meta["arrays"]`` (name → {"shape": [...], "entries": [output code or null, row-major]}), read by
+:func:`compiler.evaluate.declared_arrays`; ``eval`` prints them and the code targets fill them (the
+regressor declares Y and Yb, a choice of Y's columns, for ``NAME_regressor`` and
+``NAME_base_regressor``).
 
 Forms that come later fit the same interface: forward dynamics is a form whose graph takes τ as an
 input (a new kind of :class:`~compiler.graph.Func`) and gives q̈; derivatives for optimal control are

@@ -20,11 +20,11 @@ Pinocchio's joint i, with the masses of links fixed to link i merged into it as
 to the parent's at q = 0 (turned by ``rpy``), with the CoM at −r_ii. The mechanism's own masses and
 inertias do not enter Y; :func:`standard_parameters` gives their θ, so that Y θ = τ.
 
-``meta["standard"]`` names the columns; ``meta["arrays"]`` and ``meta["functions"]`` declare
-the emitted functions (:func:`compiler.evaluate.declared_functions`): ``regressor`` fills Y, and
-``base_regressor`` fills Yb, the columns of the base parameters that
+``meta["standard"]`` names the columns; ``meta["arrays"]`` declares the arrays Y and Yb
+(:func:`compiler.evaluate.declared_arrays`), Yb being the columns of the base parameters that
 :func:`compiler.identification.grouping_rules` keeps, so that Yb θ_b = τ (``meta["base"]`` holds
-those columns and the base parameters' names).
+those columns and the base parameters' names). The code targets fill them in ``NAME_regressor``
+and ``NAME_base_regressor``.
 """
 
 from __future__ import annotations
@@ -136,7 +136,6 @@ def form_regressor(mech: Mechanism) -> CalculatingGraph:
     free = [c for c in graph.meta.get("theta", ()) if c in graph and graph[c].type == VarType.PARAMETER]
     graph.meta.update(theta=free, standard=theta)
     arrays = {"Y": {"shape": [n, p], "entries": list(graph.outputs)}}
-    functions = {"regressor": {"arrays": ["Y"], "doc": REGRESSOR_DOC.format(n=n, p=p)}}
     if not is_symbolic([jt.axis for jt in mech.joints]) and not free:
         from ..identification import grouping_rules
 
@@ -144,15 +143,8 @@ def form_regressor(mech: Mechanism) -> CalculatingGraph:
         columns = list(base.columns)
         graph.meta["base"] = {"columns": columns, "names": base.names()}
         arrays["Yb"] = {"shape": [n, len(columns)], "entries": [output_code(i, j) for i in range(n) for j in columns]}
-        functions["base_regressor"] = {"arrays": ["Yb"], "doc": BASE_DOC.format(n=n, b=len(columns))}
-    graph.meta.update(arrays=arrays, functions=functions)
+    graph.meta["arrays"] = arrays
     return graph
-
-
-REGRESSOR_DOC = ("Y ({n}, {p}), the joint torque regressor: tau = Y theta, theta the standard inertial "
-                 "parameters m, mx, my, mz, Ixx, Ixy, Iyy, Ixz, Iyz, Izz of each link about its joint")
-BASE_DOC = ("Yb ({n}, {b}), the base regressor: tau = Yb theta_b, theta_b the {b} base parameters "
-            "(calcgraph base-params), the columns of Y that they keep")
 
 
 def regressor_size(graph: CalculatingGraph) -> tuple[int, int]:
