@@ -268,7 +268,7 @@ class CPrinter(CodePrinter):
     """C99: ``const double`` temporaries, row-major output arrays, restrict pointers."""
 
     reserved: ClassVar[frozenset[str]] = C99_KEYWORDS | MATH_H | frozenset(
-        "q qd qdd sigma k theta H C hG g tau Cmat B cg_sincos cg_sincos_libm cg_sincos2 cg_sincos2_libm cg_sin "
+        "q qd qdd sigma k theta H C hG g tau Cmat B Y Yb cg_sincos cg_sincos_libm cg_sincos2 cg_sincos2_libm cg_sin "
         "cg_cos cg_table cg_store2 cg_w CG_INLINE CG_COLD CG_PART CG_RESTRICT CALCGRAPH_LIBM_TRIG "
         "CALCGRAPH_NO_SIMD".split())
     reserved_prefixes: ClassVar[tuple[str, ...]] = ("cg_", "CG_", "CALCGRAPH_")
@@ -306,7 +306,8 @@ class CPrinter(CodePrinter):
     # ---------------------------------------------------------------- functions
     ARGS: ClassVar[dict[str, tuple[str, ...]]] = {
         "model": ("q", "H", "C", "hG"), "inertia": ("q", "H"), "tau": ("q", "qd", "qdd", "tau"),
-        "gravity": ("q", "g"), "coriolis": ("q", "qd", "Cmat"), "closure": ("q", "B")}
+        "gravity": ("q", "g"), "coriolis": ("q", "qd", "Cmat"), "closure": ("q", "B"),
+        "regressor": ("q", "qd", "qdd", "Y"), "base_regressor": ("q", "qd", "qdd", "Yb")}
     """The arrays each function takes: the inputs q, qd, qdd (read) and the arrays it fills."""
     INPUTS: ClassVar[frozenset[str]] = frozenset({"q", "qd", "qdd", "theta"})
     PARAMS: ClassVar[dict[tuple[str, str], str]] = {("gravity", "hG"): "g"}
@@ -599,7 +600,9 @@ def c_header(plan: "list[tuple[CPrinter, str]]") -> str:
     lines = [f"/* {first.name}.h: the dynamic model, {origin(first.graph)}.",
              " * P = H q'' + q'^T C q' + h^G" + (" + B Sigma" if closed else "")
              + "; arrays are row-major, 0-based: H[i*n+k], C[(i*n+k)*n+l] = C^(i+1)_(k+1)(l+1)"
-             + ", hG[i], tau[i], Cmat[i*n+k]" + (", B[i*6+j]." if closed else "."),
+             + ", hG[i], tau[i], Cmat[i*n+k]" + (", B[i*6+j]" if closed else "")
+             + "".join(f", {a}[i*{p.shape(a)[1]}+j]" for p, f in plan for a in p.ARRAYS.get(f, ())
+                       if a in p.layout.declared) + ".",
              *_described(plan), " */",
              f"#ifndef {first.guard}", f"#define {first.guard}", "",
              f"#define {first.dof_macro} {first.n}", *(sym.theta_header() if sym else []), "",

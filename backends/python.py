@@ -34,7 +34,8 @@ class PythonPrinter(CodePrinter):
     cos_function: ClassVar[str] = "cos"
     imports: ClassVar[tuple[str, ...]] = ("from math import cos, sin", "", "import numpy as np")
     args: ClassVar[dict[str, str]] = {"model": "q", "inertia": "q", "gravity": "q", "closure": "q",
-                                      "tau": "q, qd, qdd", "coriolis": "q, qd"}
+                                      "tau": "q, qd, qdd", "coriolis": "q, qd", "regressor": "q, qd, qdd",
+                                      "base_regressor": "q, qd, qdd"}
     docs: ClassVar[dict[str, str]] = {
         "model": "H (n, n), C (n, n, n) with C[i, k, l] = C^i_kl, and h^G (n,) at the configuration q.",
         "inertia": "H (n, n) at the configuration q.",
@@ -42,6 +43,10 @@ class PythonPrinter(CodePrinter):
         "closure": "B (n, 6) of the closed chain at the configuration q.",
         "tau": "P = H q'' + q'^T C q' + h^G (n,) at q, q' = qd and q'' = qdd.",
         "coriolis": "The Coriolis matrix (n, n) at q and q' = qd (its product with qd is q'^T C q').",
+        "regressor": "The joint torque regressor Y (n, 10n) at q, q' = qd and q'' = qdd: tau = Y theta, theta "
+                     "each link's m, mx, my, mz, Ixx, Ixy, Iyy, Ixz, Iyz, Izz about its joint.",
+        "base_regressor": "The base regressor Yb (n, b) at q, q' = qd and q'' = qdd: tau = Yb theta_b, "
+                          "theta_b the base parameters (calcgraph base-params).",
     }
 
     def function_names(self) -> set[str]:
