@@ -244,3 +244,44 @@ def test_an_axisymmetric_leaf_needs_no_sine_of_its_angle():
     graph = form_model(attrs.evolve(mech, joints=tuple(joints)), "tau")
     ZeroOne().run(graph)
     assert "SQ_6" in graph
+
+
+RR = """
+name = "rr"
+[[joint]]
+name = "a"
+parent = "base"
+axis = [0, 0, 1]
+from_parent = [0, 0, 0]
+to_joint = [-0.5, 0, 0]
+mass = 2
+inertia = [0.01, 0.1, 0.1]
+[[joint]]
+name = "b"
+axis = [0, 0, 1]
+from_parent = [0.5, 0, 0]
+to_joint = [-0.4, 0, 0]
+mass = 1
+inertia = [0.01, 0.05, 0.05]
+"""
+
+
+def test_the_planar_two_link_arm_reads_as_the_textbook_writes_it(tmp_path):
+    """A horizontal RR arm (l1 = 1, c1 = 0.5, c2 = 0.4, m1 = 2, m2 = 1, I1 = 0.1, I2 = 0.05): τ after
+    zero-one is 11 mult / 8 add, read line by line (τ_2 = (I2 + m2 c2²) α_2 + m2 l1 c2 (cos q2 q̈1
+    + sin q2 q̇1²)), and equals the textbook's closed form."""
+    path = tmp_path / "rr.toml"
+    path.write_text(RR)
+    result = build(path, "zero-one", form="tau")
+    assert str(result.report.final) == "11 mult / 8 add / 1 sin / 1 cos"
+    text = dump_graph(result.graph, live_only=True)
+    for line in ("n_2_3 = 0.21*dw_2_3 + 0.4*a_2_2", "a_2_2 = CQ_2*qdd_1 - SQ_2*ap_2_1", "ap_2_1 = U_1_1_1",
+                 "U_1_1_1 = -wq_1_3", "tau_2 = n_2_3", "tau_1 = N_1_3 + np_2_3", "N_1_3 = 0.6*qdd_1"):
+        assert line in text, line
+    Q, V, A = _states(2, samples=5)
+    tau = model_arrays(result.graph, Q, qd=V, qdd=A)["tau"]
+    c, s = np.cos(Q[:, 1]), np.sin(Q[:, 1])
+    h11, h12, h22 = 1.81 + 0.8 * c, 0.21 + 0.4 * c, 0.21
+    t1 = h11 * A[:, 0] + h12 * A[:, 1] - 0.4 * s * (2 * V[:, 0] * V[:, 1] + V[:, 1] ** 2)
+    t2 = h12 * A[:, 0] + h22 * A[:, 1] + 0.4 * s * V[:, 0] ** 2
+    np.testing.assert_allclose(tau, np.stack([t1, t2], axis=1), atol=1e-12)

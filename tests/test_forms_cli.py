@@ -73,3 +73,18 @@ def test_bad_form_input_exits_2(paper_path, capsys, args, option, message):
     captured = capsys.readouterr()
     assert captured.err.startswith(f"calcgraph: error: {option}") and message in captured.err
     assert captured.out == "" and "Traceback" not in captured.err
+
+
+def test_eval_tau_of_a_closed_chain_takes_sigma(root, capsys):
+    """τ of the locomotion mechanism's closed chain: H q̈ + q̇ᵀ C q̇ + h^G + B Σ of the closed form."""
+    mech = root / "examples" / "locomotion_8dof.toml"
+    q, qd, qdd, sigma = [0.1] * 8, [0.2] * 8, [-0.3] * 8, [10, -5, 30, 1, 2, -3]
+    args = ["eval", str(mech), f"--q={_csv(q)}", "--json"]
+    assert main(args + ["--form", "tau", f"--qd={_csv(qd)}", f"--qdd={_csv(qdd)}"]) == 2
+    assert "--sigma: the form 'tau' needs sigma" in capsys.readouterr().err
+    assert main(args + ["--form", "tau", f"--qd={_csv(qd)}", f"--qdd={_csv(qdd)}", f"--sigma={_csv(sigma)}"]) == 0
+    tau = np.array(json.loads(capsys.readouterr().out)["tau"])
+    assert main(args) == 0
+    doc = {k: np.array(v) for k, v in json.loads(capsys.readouterr().out).items()}
+    P = doc["H"] @ qdd + np.einsum("ikl,k,l->i", doc["C"], qd, qd) + doc["hG"] + doc["B"] @ sigma
+    np.testing.assert_allclose(tau, P, atol=1e-9)
