@@ -8,8 +8,12 @@ How URDF maps onto the mechanism model:
 * Revolute and continuous joints become revolute joints, prismatic joints prismatic ones. Fixed
   joints disappear: the child link's mass and inertia are merged into the body of its parent
   (parallel-axis theorem), and the child's own children hang from that body with the composed
-  transform. Floating and planar joints, and mimic joints, are refused; a ``<mimic>`` on a fixed
-  joint is ignored, as urdfdom ignores it.
+  transform. Floating and planar joints are refused. A ``<mimic>`` on a fixed joint is ignored,
+  as urdfdom ignores it; on a movable joint it is ignored with a warning (an error under
+  ``--strict``), and the joint keeps its own coordinate, as ``pinocchio.buildModelFromUrdf``
+  gives it by default (``mimic=False``).
+* An axis is normalised, as Pinocchio does: to an exactly unit rational vector, with a warning
+  when its length is off 1 by more than 1e-9; a zero axis is an error.
 * An inertia that no rigid body can have is a warning naming the link (an error under
   ``--strict``), except on the root link and the links fixed to it, which cannot affect the model.
 * Each movable joint's link frame is its URDF joint frame (= the child link's frame at q = 0).
@@ -29,6 +33,7 @@ inertia tensors are composed with exact arithmetic.
 from __future__ import annotations
 
 import math
+import warnings
 import xml.etree.ElementTree as ET
 from fractions import Fraction
 from pathlib import Path
@@ -36,7 +41,7 @@ from typing import Sequence
 
 import attrs
 
-from .errors import InputError
+from .errors import InputError, InputWarning
 from .mechanism import (BASE, DEFAULT_GRAVITY, UNIT_TOLERANCE, Joint, JointType, Mechanism,
                         _Where, check_physical, inertia_tensor)
 from .numbers import IDENTITY, ZERO, Mat3, Vec3, exact, matmul, matvec, rotation_from_rpy, transpose
@@ -211,9 +216,12 @@ def _joint(file: str, element: ET.Element, index: int) -> UrdfJoint:
     if kind not in MOVABLE and kind != "fixed":
         raise InputError(f"unknown joint type {kind!r} (expected revolute, continuous, prismatic "
                          "or fixed)", file=file, element=label, key="type")
-    if element.find("mimic") is not None and kind != "fixed":  # urdfdom ignores it on a fixed joint
-        raise InputError("mimic joints are not supported: give the joint its own coordinate or "
-                         "make it fixed", file=file, element=f"{label} <mimic>")
+    mimic = element.find("mimic")
+    if mimic is not None and kind != "fixed":  # urdfdom ignores it on a fixed joint
+        warnings.warn(InputWarning(  # as pinocchio.buildModelFromUrdf does by default (mimic=False)
+            f"the mimic relation to joint '{mimic.get('joint')}' is ignored: the joint gets its own "
+            "coordinate, as Pinocchio's URDF parser gives it by default", file=file,
+            element=f"{label} <mimic>"), stacklevel=2)
     links = []
     for tag in ("parent", "child"):
         el = element.find(tag)
@@ -235,15 +243,19 @@ def _joint(file: str, element: ET.Element, index: int) -> UrdfJoint:
 
 
 def unit_axis(where: _Where, axis: Vec3) -> Vec3:
-    """The axis itself when it is exactly unit; an exactly unit rational vector within about 1e-24
-    of its direction when its length is 1 within the unit tolerance; otherwise an error."""
+    """The axis itself when it is exactly unit; else an exactly unit rational vector within about
+    1e-24 of its direction. Pinocchio normalises every URDF axis, so calcgraph does too; an axis
+    whose length is off 1 by more than the unit tolerance (real files write 0.9999998) is a warning
+    (an error under ``--strict``), and a zero axis is an error."""
     square = sum((a * a for a in axis), ZERO)
     if square == 1:
         return axis
     norm = math.sqrt(float(square))
+    if norm < 1e-6:
+        raise where.error(f"axis must not be zero, its length is {norm:.3g}", "xyz")
     if abs(norm - 1.0) > UNIT_TOLERANCE:
-        raise where.error(f"axis must have unit length (within {UNIT_TOLERANCE:g}), its length is "
-                          f"{norm:.12g}", "xyz")
+        warnings.warn(InputWarning(f"axis has length {norm:.12g}; it is normalised, as Pinocchio does",
+                                   file=where.file, element=where.element, key="xyz"), stacklevel=2)
     return rational_unit(tuple(float(a) / norm for a in axis))  # type: ignore[arg-type]
 
 

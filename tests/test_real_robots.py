@@ -52,6 +52,7 @@ ROBOTS = {
     "anymal_b": (lambda: FIXTURES / "anymal_b.urdf", set()),
     "anymal_c": (lambda: FIXTURES / "anymal_c.urdf", set()),
     "romeo_small": (lambda: FIXTURES / "romeo_small.urdf", {"RShoulderYawLink", "RElbowYawLink"}),
+    "romeo": (lambda: _installed("romeo_description/urdf/romeo.urdf"), set()),
     "talos_left_arm": (lambda: _installed("talos_data/robots/talos_left_arm.urdf"), set()),
     "talos_reduced": (lambda: _installed("talos_data/robots/talos_reduced.urdf"), set()),
     "icub": (lambda: _installed("icub_description/robots/icub.urdf"), set()),
@@ -72,9 +73,12 @@ def test_robot_is_read_as_pinocchio_reads_it(robot):
     get, warned = ROBOTS[robot]
     path = get()
     mech, messages = _load(path)
-    assert {m.element.split("'")[1] for m in messages} == warned
-    for m in messages:
-        assert "inertia is not physical" in str(m) and "principal moments" in str(m)
+    inertia = [m for m in messages if "inertia is not physical" in str(m)]
+    assert {m.element.split("'")[1] for m in inertia} == warned
+    for m in inertia:
+        assert "principal moments" in str(m)
+    for m in messages:  # romeo.urdf also has mimic fingers and axes of length 0.9999998
+        assert m in inertia or "normalised, as Pinocchio does" in str(m) or "mimic relation" in str(m)
     theirs = PinocchioUrdf(path, mech.gravity)
     ours = PinocchioReference(mech)
     names = [j.name for j in mech.joints]
@@ -160,9 +164,35 @@ def test_mimic_on_a_fixed_joint_is_ignored(tmp_path):
     assert mech.n == 1 and mech.joints[0].mass == 2  # the finger is merged into l1
     p.write_text(p.read_text().replace('type="fixed"', 'type="revolute"').replace(
         '<mimic', '<axis xyz="1 0 0"/><mimic'))
-    with pytest.raises(InputError) as info:
-        load_urdf(p)
+    mech, messages = _load(p)  # on a movable joint: Pinocchio's default, a coordinate of its own
+    assert mech.n == 2 and [m.element for m in messages] == ["joint 'f' <mimic>"]
+    assert "mimic relation to joint 'j1' is ignored" in str(messages[0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", InputWarning)  # what --strict does
+        with pytest.raises(InputError) as info:
+            load_urdf(p)
     assert info.value.element == "joint 'f' <mimic>"
+
+
+def test_an_axis_is_normalised_as_pinocchio_does(tmp_path, capsys):
+    """romeo.urdf writes axes of length 0.9999998; Pinocchio normalises them, and so does
+    calcgraph, to an exactly unit rational axis, with a warning (exit 2 under --strict)."""
+    import pinocchio as pin
+
+    p = tmp_path / "axis.urdf"
+    limits = '<limit lower="-1" upper="1" effort="1" velocity="1"/>'  # urdfdom wants them
+    p.write_text(_robot(_link("base") + _link("l1") + _link("l2"),
+                        _joint("j1", "base", "l1", extra=limits) + _joint("j2", "l1", "l2", extra=limits).replace(
+                            'xyz="0 1 0"', 'xyz="0.121869 -0.992546 -4.37114e-08"')))
+    mech, messages = _load(p)
+    axis = mech.joints[1].axis
+    assert sum(a * a for a in axis) == 1  # exactly
+    assert [m.element for m in messages] == ["joint 'j2' <axis>"] and messages[0].key == "xyz"
+    model = pin.buildModelFromUrdf(str(p))
+    np.testing.assert_allclose([float(a) for a in axis],
+                               model.joints[2].extract().axis, rtol=0, atol=1e-12)
+    assert main(["build", str(p), "--strict"]) == 2
+    assert "axis has length 0.999999807638" in capsys.readouterr().err
 
 
 ZERO_TENSOR = 'ixx="0" ixy="0" ixz="2.40741e-35" iyy="0" iyz="0" izz="0"'  # iCub's head
