@@ -23,7 +23,7 @@ import attrs
 
 from calcgraph.compiler.counting import count
 from calcgraph.compiler.errors import GraphError
-from calcgraph.compiler.evaluate import parse_output
+from calcgraph.compiler.evaluate import declared_arrays, parse_output
 from calcgraph.compiler.forms import DEFAULT_FORM, form_of
 from calcgraph.compiler.graph import Addend, CalculatingGraph, reachable
 
@@ -93,12 +93,24 @@ class Layout:
     implied: frozenset[str] = frozenset()
     """Kinds the graph gives even where it has no output of them (all entries 0): H, C and h^G of
     a graph of the closed form."""
+    declared: Mapping[str, tuple[int, ...]] = attrs.field(factory=dict)
+    """The shapes of the arrays the graph's form declares (:func:`compiler.evaluate.declared_arrays`:
+    the regressor's Y and Yb), whose entries are listed in the graph rather than named by index."""
 
     @classmethod
     def of(cls, graph: CalculatingGraph) -> "Layout":
         n = int(graph.meta.get("dof", len(graph.coordinates())))  # type: ignore[arg-type]
         maps: dict[str, dict[tuple[int, ...], str]] = {}
+        shapes: dict[str, tuple[int, ...]] = {}
+        listed: set[str] = set()
+        for name, (shape, entries) in declared_arrays(graph).items():
+            shapes[name] = shape
+            index = list(itertools.product(*(range(m) for m in shape)))
+            maps[name] = {index[flat]: code for flat, code in enumerate(entries) if code is not None}
+            listed.update(c for c in entries if c is not None)
         for code in graph.outputs:
+            if code in listed:
+                continue
             parsed = parse_output(code)
             if parsed is not None and parsed[0] in _SIDE:
                 continue
@@ -112,11 +124,15 @@ class Layout:
                                  f"{kind} of a {n}-joint mechanism")
             maps.setdefault(kind, {})[idx] = code
         closed = form_of(graph) == DEFAULT_FORM
-        return cls(n, maps, frozenset({"H", "C", "hG"}) if closed else frozenset())
+        return cls(n, maps, frozenset({"H", "C", "hG"}) if closed else frozenset(), shapes)
 
     @staticmethod
     def shape_of(kind: str, n: int) -> tuple[int, ...]:
         return tuple(n if d == "n" else d for d in SHAPES[kind])  # type: ignore[misc]
+
+    def shape(self, kind: str) -> tuple[int, ...]:
+        """The shape of the array ``kind``: declared by the graph, or of :data:`SHAPES`."""
+        return self.declared[kind] if kind in self.declared else self.shape_of(kind, self.n)
 
     def has(self, *kinds: str) -> bool:
         """Whether the graph has outputs of every kind in ``kinds``."""
@@ -164,6 +180,10 @@ FUNCTIONS: dict[str, Function] = {f.name: f for f in (
     Function("gravity", ("q",), ("hG",), "the gravity forces h^G"),
     Function("coriolis", ("q", "qd"), ("Cmat",), "the Coriolis matrix Cmat(q, qd), Cmat qd = c"),
     Function("closure", ("q",), ("B",), "B of the closed chain (P = ... + B Sigma)"),
+    Function("regressor", ("q", "qd", "qdd"), ("Y",),
+             "the joint torque regressor Y (n x 10n), tau = Y theta, theta the standard inertial parameters"),
+    Function("base_regressor", ("q", "qd", "qdd"), ("Yb",),
+             "the base regressor Yb (n x b), tau = Yb theta_b, theta_b the base parameters"),
 )}
 """Every function a program target may emit, in the order it emits them."""
 
@@ -466,7 +486,7 @@ class CodePrinter(Printer):
         return self.statements(self.block.k, self.theta_arrays)
 
     def shape(self, array: str) -> tuple[int, ...]:
-        return Layout.shape_of(array, self.n)
+        return self.layout.shape(array)
 
     def entries(self, array: str) -> list[tuple[int, str | None]]:
         """(row-major flat index, output code or None for 0) of every entry of ``array``."""

@@ -38,7 +38,8 @@ class NumpyPrinter(PythonPrinter):
     imports: ClassVar[tuple[str, ...]] = ("import numpy as np",)
     args: ClassVar[dict[str, str]] = {"model": "Q, out=None", "inertia": "Q, out=None",
                                       "gravity": "Q, out=None", "closure": "Q, out=None",
-                                      "tau": "Q, Qd, Qdd, out=None", "coriolis": "Q, Qd, out=None"}
+                                      "tau": "Q, Qd, Qdd, out=None", "coriolis": "Q, Qd, out=None",
+                                      "regressor": "Q, Qd, Qdd, out=None", "base_regressor": "Q, Qd, Qdd, out=None"}
     docs: ClassVar[dict[str, str]] = {
         "model": "H (N, n, n), C (N, n, n, n) with C[j, i, k, l] = C^i_kl, and h^G (N, n) at the "
                  "configurations Q (N, n).",
@@ -47,6 +48,10 @@ class NumpyPrinter(PythonPrinter):
         "closure": "B (N, n, 6) of the closed chain at the configurations Q (N, n).",
         "tau": "P = H q'' + q'^T C q' + h^G (N, n) at the rows of Q, Qd = q' and Qdd = q''.",
         "coriolis": "The Coriolis matrices (N, n, n) at the rows of Q and Qd = q'.",
+        "regressor": "The joint torque regressors Y (N, n, 10n) at the rows of Q, Qd = q' and Qdd = q'': "
+                     "tau = Y theta, theta each link's m, mx, my, mz, Ixx, Ixy, Iyy, Ixz, Iyz, Izz about its joint.",
+        "base_regressor": "The base regressors Yb (N, n, b) at the rows of Q, Qd = q' and Qdd = q'': "
+                          "tau = Yb theta_b, theta_b the base parameters (calcgraph base-params).",
     }
     docs = {k: v + "\n\n    out: what an earlier call returned for as many configurations, to be filled "
             "again in place.\n    " for k, v in docs.items()}

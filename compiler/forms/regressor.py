@@ -20,9 +20,11 @@ Pinocchio's joint i, with the masses of links fixed to link i merged into it as
 to the parent's at q = 0 (turned by ``rpy``), with the CoM at −r_ii. The mechanism's own masses and
 inertias do not enter Y; :func:`standard_parameters` gives their θ, so that Y θ = τ.
 
-``meta["standard"]`` names the columns; ``meta["functions"]`` declares the emitted functions
-(``NAME_regressor`` filling Y, and ``NAME_base_regressor`` filling Yb, the columns of the base
-parameters that :func:`compiler.identification.grouping_rules` keeps, Yb θ_b = τ).
+``meta["standard"]`` names the columns; ``meta["arrays"]`` declares the arrays Y and Yb
+(:func:`compiler.evaluate.declared_arrays`), Yb being the columns of the base parameters that
+:func:`compiler.identification.grouping_rules` keeps, so that Yb θ_b = τ (``meta["base"]`` holds
+those columns and the base parameters' names). The code targets fill them in ``NAME_regressor``
+and ``NAME_base_regressor``.
 """
 
 from __future__ import annotations
@@ -132,35 +134,29 @@ def form_regressor(mech: Mechanism) -> CalculatingGraph:
     if left:  # τ is linear in θ, so no adjoint has a factor of θ
         raise GraphError(f"the regressor still depends on {', '.join(left[:4])}: τ is not linear in θ")
     free = [c for c in graph.meta.get("theta", ()) if c in graph and graph[c].type == VarType.PARAMETER]
-    graph.meta.update(theta=free, standard=theta, shapes={"Y": [n, p]},
-                      functions={"regressor": {"Y": [n, p]}})
+    graph.meta.update(theta=free, standard=theta)
+    arrays = {"Y": {"shape": [n, p], "entries": list(graph.outputs)}}
     if not is_symbolic([jt.axis for jt in mech.joints]) and not free:
         from ..identification import grouping_rules
 
         base = grouping_rules(mech)
         columns = list(base.columns)
         graph.meta["base"] = {"columns": columns, "names": base.names()}
-        graph.meta["shapes"]["Yb"] = [n, len(columns)]
-        graph.meta["functions"]["base_regressor"] = {"Yb": [n, len(columns)]}
+        arrays["Yb"] = {"shape": [n, len(columns)], "entries": [output_code(i, j) for i in range(n) for j in columns]}
+    graph.meta["arrays"] = arrays
     return graph
 
 
-def regressor_arrays(graph: CalculatingGraph) -> dict[str, list[str | None]]:
-    """The entries of the arrays of a regressor graph, row-major, as output codes: ``Y`` (n × 10n)
-    and, where the base parameters are known, ``Yb`` (n × b, the base columns of Y)."""
-    n, p = graph.meta["shapes"]["Y"]  # type: ignore[index]
-    out: dict[str, list[str | None]] = {"Y": [output_code(i, j) for i in range(n) for j in range(p)]}
-    base = graph.meta.get("base")
-    if base:
-        cols = base["columns"]  # type: ignore[index]
-        out["Yb"] = [output_code(i, j) for i in range(n) for j in cols]
-    return out
+def regressor_size(graph: CalculatingGraph) -> tuple[int, int]:
+    """(n, 10n) of a regressor graph."""
+    n, p = graph.meta["arrays"]["Y"]["shape"]  # type: ignore[index]
+    return int(n), int(p)
 
 
 def zero_columns(graph: CalculatingGraph) -> list[str]:
     """The standard parameters whose column of Y is identically 0 in the graph as it stands (every
     entry a formula without addends, or a constant 0)."""
-    n, p = graph.meta["shapes"]["Y"]  # type: ignore[index]
+    n, p = regressor_size(graph)
     names = graph.meta["standard"]
 
     def zero(code: str) -> bool:
