@@ -246,33 +246,20 @@ def test_an_axisymmetric_leaf_needs_no_sine_of_its_angle():
     assert "SQ_6" in graph
 
 
-RR = """
-name = "rr"
-[[joint]]
-name = "a"
-parent = "base"
-axis = [0, 0, 1]
-from_parent = [0, 0, 0]
-to_joint = [-0.5, 0, 0]
-mass = 2
-inertia = [0.01, 0.1, 0.1]
-[[joint]]
-name = "b"
-axis = [0, 0, 1]
-from_parent = [0.5, 0, 0]
-to_joint = [-0.4, 0, 0]
-mass = 1
-inertia = [0.01, 0.05, 0.05]
-"""
+def _link(name, from_parent, to_joint, mass, inertia, **extra):
+    return {"name": name, "axis": [0, 0, 1], "from_parent": from_parent, "to_joint": to_joint,
+            "mass": mass, "inertia": inertia, **extra}
 
 
-def test_the_planar_two_link_arm_reads_as_the_textbook_writes_it(tmp_path):
+def test_the_planar_two_link_arm_reads_as_the_textbook_writes_it():
     """A horizontal RR arm (l1 = 1, c1 = 0.5, c2 = 0.4, m1 = 2, m2 = 1, I1 = 0.1, I2 = 0.05): τ after
     zero-one is 11 mult / 8 add, read line by line (τ_2 = (I2 + m2 c2²) α_2 + m2 l1 c2 (cos q2 q̈1
     + sin q2 q̇1²)), and equals the textbook's closed form."""
-    path = tmp_path / "rr.toml"
-    path.write_text(RR)
-    result = build(path, "zero-one", form="tau")
+    from calcgraph.compiler.mechanism import mechanism_from_dict
+
+    joints = [_link("a", [0, 0, 0], [-0.5, 0, 0], 2, [0.01, 0.1, 0.1], parent="base"),
+              _link("b", [0.5, 0, 0], [-0.4, 0, 0], 1, [0.01, 0.05, 0.05])]
+    result = build(mechanism_from_dict({"name": "rr", "joint": joints}), "zero-one", form="tau")
     assert str(result.report.final) == "11 mult / 8 add / 1 sin / 1 cos"
     text = dump_graph(result.graph, live_only=True)
     for line in ("n_2_3 = 0.21*dw_2_3 + 0.4*a_2_2", "a_2_2 = CQ_2*qdd_1 - SQ_2*ap_2_1", "ap_2_1 = U_1_1_1",
