@@ -506,6 +506,12 @@ def combinations_on(W: flint.fmpq_mat, columns: Sequence[int], standard: Sequenc
     return BaseParameters(tuple(standard), tuple(c for c, _ in pairs), tuple(r for _, r in pairs), method)
 
 
+MAX_SAMPLES = 200
+"""The most random states :func:`numerical_base` takes: W has n rows per state, each of 10n exact
+rationals, and the rank of Y (at most 10n) shows after about 10 states, so that more only cost
+memory and time."""
+
+
 @attrs.frozen
 class NumericalResult:
     """The numerical method's findings: its base parameters, the sample's exact rank, the rank
@@ -525,6 +531,9 @@ def numerical_base(graph: CalculatingGraph, samples: int = 24, seed: int = 0) ->
     if samples < 3:
         raise SampleTooSmall(f"{samples} states cannot show the rank of the regressor; take at least 3",
                              file="--samples")
+    if samples > MAX_SAMPLES:
+        raise InputError(f"{samples} states: at most {MAX_SAMPLES} (each adds n rows of exact rationals; "
+                         "the rank needs about 10 + 3 of them)", file="--samples")
     states = rational_states(graph, samples, seed)
     W = regressor_samples(graph, states)
     first = samples - max(1, samples // 3)

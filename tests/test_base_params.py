@@ -183,6 +183,7 @@ def test_cli_prints_the_base_parameters(paper_path, capsys):
     (["model.db"], "model.db: base-params takes a mechanism file"),
     (["examples/paper_6dof.toml", "--samples", "4"], "--samples: the rank of Y is still growing"),
     (["examples/paper_6dof.toml", "--samples", "1"], "take at least 3"),
+    (["examples/paper_6dof.toml", "--samples", "100000"], "--samples: 100000 states: at most 200"),
 ])
 def test_bad_input_exits_2(args, message, capsys, monkeypatch):
     monkeypatch.chdir(ROOT)
