@@ -70,7 +70,8 @@ def analyse(mech: Mechanism, samples: int = 24, seed: int = 0, method: str = "ru
 def format_report(doc: dict) -> str:
     """The text form of ``base-params``."""
     lines = [f"{doc['mechanism']}: {doc['standard_count']} standard parameters, {doc['count']} base "
-             f"parameters ({doc['method']})"]
+             f"parameters ({doc['method']}; coefficients exact, or to 12 digits where the exact rational "
+             "is long: --json has them all exact)"]
     num = doc["numerical"]
     check = ("the same count, the same zero columns, and the rules' columns give the rules' "
              "combinations exactly" if doc["agree"] else "THE METHODS DISAGREE")

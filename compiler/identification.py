@@ -117,12 +117,14 @@ class BaseParameters:
         return [sum((c * Fraction(theta[j]) for j, c in row.items()), Fraction(0)) for row in self.combinations]
 
     def describe(self, k: int) -> str:
-        """Base parameter k as ``name = θ_c + coef·θ_j + ...`` (its own parameter first)."""
+        """Base parameter k as ``name = θ_c + coef·θ_j + ...`` (its own parameter first); each
+        coefficient exact (:func:`shown`) unless it would take more than 16 characters, then to 12
+        significant digits."""
         col, row = self.columns[k], self.combinations[k]
         terms = []
         for j in sorted(row, key=lambda j: (j != col, j)):
             c = row[j]
-            mag = "" if abs(c) == 1 else f"{format_exact(abs(c))}·"
+            mag = "" if abs(c) == 1 else f"{shown(abs(c))}·"
             sign = "-" if c < 0 else "+"
             terms.append((sign, f"{mag}{self.standard[j]}"))
         text = ("-" if terms[0][0] == "-" else "") + terms[0][1]
@@ -138,6 +140,13 @@ class BaseParameters:
 
 # ------------------------------------------------------------------------------------------------
 # grouping rules
+
+def shown(x: Fraction) -> str:
+    """A coefficient as text: exact (a terminating decimal, or p/q) when that is short, else to 12
+    significant digits (a rotation that URDF gives in floating point makes long rationals)."""
+    text = format_exact(x)
+    return text if len(text) <= 16 else f"{float(x):.12g}"
+
 
 def _vec(v: Sequence[object]) -> list[Fraction]:
     return [Fraction(x) for x in v]  # type: ignore[arg-type]

@@ -165,7 +165,7 @@ def test_a_sample_too_small_is_reported_not_guessed(paper_path):
 def test_cli_prints_the_base_parameters(paper_path, capsys):
     assert main(["base-params", str(paper_path)]) == 0
     out = capsys.readouterr().out
-    assert out.startswith("industrial-6dof: 60 standard parameters, 36 base parameters (grouping rules)")
+    assert out.startswith("industrial-6dof: 60 standard parameters, 36 base parameters (grouping rules;")
     assert "the same count, the same zero columns, and the rules' columns give the rules' combinations" in out
     assert "\nIzzR_1 = Izz_1 + " in out
     assert main(["base-params", str(paper_path), "--json", "--method", "numeric"]) == 0
