@@ -117,12 +117,14 @@ class BaseParameters:
         return [sum((c * Fraction(theta[j]) for j, c in row.items()), Fraction(0)) for row in self.combinations]
 
     def describe(self, k: int) -> str:
-        """Base parameter k as ``name = θ_c + coef·θ_j + ...`` (its own parameter first)."""
+        """Base parameter k as ``name = θ_c + coef·θ_j + ...`` (its own parameter first); each
+        coefficient exact (:func:`shown`) unless it would take more than 16 characters, then to 12
+        significant digits."""
         col, row = self.columns[k], self.combinations[k]
         terms = []
         for j in sorted(row, key=lambda j: (j != col, j)):
             c = row[j]
-            mag = "" if abs(c) == 1 else f"{format_exact(abs(c))}·"
+            mag = "" if abs(c) == 1 else f"{shown(abs(c))}·"
             sign = "-" if c < 0 else "+"
             terms.append((sign, f"{mag}{self.standard[j]}"))
         text = ("-" if terms[0][0] == "-" else "") + terms[0][1]
@@ -138,6 +140,13 @@ class BaseParameters:
 
 # ------------------------------------------------------------------------------------------------
 # grouping rules
+
+def shown(x: Fraction) -> str:
+    """A coefficient as text: exact (a terminating decimal, or p/q) when that is short, else to 12
+    significant digits (a rotation that URDF gives in floating point makes long rationals)."""
+    text = format_exact(x)
+    return text if len(text) <= 16 else f"{float(x):.12g}"
+
 
 def _vec(v: Sequence[object]) -> list[Fraction]:
     return [Fraction(x) for x in v]  # type: ignore[arg-type]
@@ -506,6 +515,12 @@ def combinations_on(W: flint.fmpq_mat, columns: Sequence[int], standard: Sequenc
     return BaseParameters(tuple(standard), tuple(c for c, _ in pairs), tuple(r for _, r in pairs), method)
 
 
+MAX_SAMPLES = 200
+"""The most random states :func:`numerical_base` takes: W has n rows per state, each of 10n exact
+rationals, and the rank of Y (at most 10n) shows after about 10 states, so that more only cost
+memory and time."""
+
+
 @attrs.frozen
 class NumericalResult:
     """The numerical method's findings: its base parameters, the sample's exact rank, the rank
@@ -525,6 +540,9 @@ def numerical_base(graph: CalculatingGraph, samples: int = 24, seed: int = 0) ->
     if samples < 3:
         raise SampleTooSmall(f"{samples} states cannot show the rank of the regressor; take at least 3",
                              file="--samples")
+    if samples > MAX_SAMPLES:
+        raise InputError(f"{samples} states: at most {MAX_SAMPLES} (each adds n rows of exact rationals; "
+                         "the rank needs about 10 + 3 of them)", file="--samples")
     states = rational_states(graph, samples, seed)
     W = regressor_samples(graph, states)
     first = samples - max(1, samples // 3)

@@ -165,7 +165,7 @@ def test_a_sample_too_small_is_reported_not_guessed(paper_path):
 def test_cli_prints_the_base_parameters(paper_path, capsys):
     assert main(["base-params", str(paper_path)]) == 0
     out = capsys.readouterr().out
-    assert out.startswith("industrial-6dof: 60 standard parameters, 36 base parameters (grouping rules)")
+    assert out.startswith("industrial-6dof: 60 standard parameters, 36 base parameters (grouping rules;")
     assert "the same count, the same zero columns, and the rules' columns give the rules' combinations" in out
     assert "\nIzzR_1 = Izz_1 + " in out
     assert main(["base-params", str(paper_path), "--json", "--method", "numeric"]) == 0
@@ -183,6 +183,7 @@ def test_cli_prints_the_base_parameters(paper_path, capsys):
     (["model.db"], "model.db: base-params takes a mechanism file"),
     (["examples/paper_6dof.toml", "--samples", "4"], "--samples: the rank of Y is still growing"),
     (["examples/paper_6dof.toml", "--samples", "1"], "take at least 3"),
+    (["examples/paper_6dof.toml", "--samples", "100000"], "--samples: 100000 states: at most 200"),
 ])
 def test_bad_input_exits_2(args, message, capsys, monkeypatch):
     monkeypatch.chdir(ROOT)
