@@ -165,28 +165,48 @@ def install_program(graph: CalculatingGraph, program: list[Assignment], codes: l
     return created
 
 
-def extract_in_groups(graph: CalculatingGraph, name: str, max_terms: int, max_expression: int,
-                      method: str, effort: str, **options) -> PassResult:
-    """Form the calculating graph of every pending analytical expression with the optimiser's
-    ``method``, in bounded groups (:func:`batches`); an expression too large for ``method`` is
-    formed alone by the fast monomial extraction. What ``factor`` and ``monomials`` share."""
-    created = changed = 0
+def programs_in_groups(graph: CalculatingGraph, name: str, max_terms: int, max_expression: int,
+                       method: str, effort: str, **options
+                       ) -> tuple[list[tuple[list[Assignment], list[str]]], list[str]]:
+    """The optimiser's programs for every pending analytical expression, in bounded groups
+    (:func:`batches`; an expression too large for ``method`` is formed alone by the fast monomial
+    extraction), with the pass's notes; the graph is not changed. A group only uses the codes of
+    earlier groups as inputs, so the programs may be installed afterwards, in order."""
     notes = []
     groups = batches(graph, max_terms, max_expression)
     if len(groups) > 1:
         notes.append(f"{name}: {sum(len(g) for g, _ in groups)} expressions in {len(groups)} "
                      f"groups of at most {max_terms} terms")
+    done: list[tuple[list[Assignment], list[str]]] = []
     for codes, big in groups:
         if budget.spent():  # the expressions left keep their analytical expressions
             notes.extend(budget.stop_note())
             break
         S, codes = gather(graph, codes)
         program, _ = optimize_system(S, method="monomials-fx" if big and method == "fx" else method,
-                                              effort="fast" if big else effort, **options)
-        created += install_program(graph, program, codes)
-        changed += len(codes)
+                                     effort="fast" if big else effort, **options)
+        done.append((program, codes))
         if budget.spent():
             notes.extend(budget.stop_note())
             break
+    return done, notes
+
+
+def install_programs(graph: CalculatingGraph, done: list[tuple[list[Assignment], list[str]]],
+                     notes: list[str]) -> PassResult:
+    """Install the programs of :func:`programs_in_groups` and drop what no output needs."""
+    created = changed = 0
+    for program, codes in done:
+        created += install_program(graph, program, codes)
+        changed += len(codes)
     removed = graph.prune() if changed else []
     return PassResult(changed=changed, created=created, removed=len(removed), notes=tuple(notes))
+
+
+def extract_in_groups(graph: CalculatingGraph, name: str, max_terms: int, max_expression: int,
+                      method: str, effort: str, **options) -> PassResult:
+    """Form the calculating graph of every pending analytical expression with the optimiser's
+    ``method``, in bounded groups (:func:`batches`); an expression too large for ``method`` is
+    formed alone by the fast monomial extraction. What ``factor`` and ``monomials`` share."""
+    done, notes = programs_in_groups(graph, name, max_terms, max_expression, method, effort, **options)
+    return install_programs(graph, done, notes)

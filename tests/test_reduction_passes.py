@@ -199,3 +199,42 @@ def test_expand_max_growth_expands_nothing_when_the_expansion_grows_too_much():
     assert exact_outputs(g) == before
     run(g, "expand{max-growth=100}")
     assert "D" in g.analytic
+
+
+GROWING_GRAPH = """
+    q_1 = coordinate(1)
+    q_2 = coordinate(2)
+    q_3 = coordinate(3)
+    S_1 = sin(q_1)
+    C_2 = cos(q_2)
+    S_3 = sin(q_3)
+    A = 2*S_1 + 3*C_2
+    B = 5*C_2 + 7*S_3
+    D = 3*S_3 + 11*S_1
+    X = A*B*D
+    Y = X + S_1
+    outputs Y
+"""
+"""The subgraph of X costs 8 mult + 3 add as formulas; expanded, X has 8 terms of degree 3, which
+the monomial extraction forms in 24 mult + add, 2.18 times that."""
+
+
+def test_factor_max_ratio_stops_a_subgraph_that_grew_too_much_and_substitute_restores_it():
+    g = parse_graph(GROWING_GRAPH)
+    before, cost = exact_outputs(g), total(g, trig_weight=4)
+    rep = run_reported(g, 'select{start="X"},expand,factor{max-ratio=1.5}')
+    note = next(n for n in rep.notes if "formed by monomial extraction" in n)
+    assert "more than max-ratio=1.5" in note and "without the two-term divisors" in note
+    assert not g.analytic and exact_outputs(g) == before  # formed (by monomials), exactly equal
+    rep = run_reported(g, "substitute")
+    assert any("made the model dearer" in n for n in rep.notes)
+    assert total(g, trig_weight=4) == cost and exact_outputs(g) == before
+
+
+def test_factor_max_ratio_forms_in_full_a_subgraph_within_the_ratio():
+    g, plain = parse_graph(GROWING_GRAPH), parse_graph(GROWING_GRAPH)
+    before = exact_outputs(g)
+    rep = run_reported(g, 'select{start="X"},expand,factor{max-ratio=100}')
+    assert any("formed in full" in n for n in rep.notes)
+    run(plain, 'select{start="X"},expand,factor')
+    assert total(g) == total(plain) and exact_outputs(g) == before
