@@ -24,7 +24,7 @@ import attrs
 from calcgraph.compiler.counting import count
 from calcgraph.compiler.errors import GraphError
 from calcgraph.compiler.evaluate import declared_arrays, parse_output
-from calcgraph.compiler.forms import DEFAULT_FORM, form_of
+from calcgraph.compiler.forms import FORMS, form_of
 from calcgraph.compiler.graph import Addend, CalculatingGraph, reachable
 
 from ._params import constants_block
@@ -92,7 +92,7 @@ class Layout:
     maps: Mapping[str, Mapping[tuple[int, ...], str]]
     implied: frozenset[str] = frozenset()
     """Kinds the graph gives even where it has no output of them (all entries 0): H, C and h^G of
-    a graph of the closed form."""
+    a graph of a form that gives all three (closed, closed-links)."""
     declared: Mapping[str, tuple[int, ...]] = attrs.field(factory=dict)
     """The shapes of the arrays the graph's form declares (:func:`compiler.evaluate.declared_arrays`:
     the regressor's Y and Yb), whose entries are listed in the graph rather than named by index."""
@@ -123,8 +123,10 @@ class Layout:
                 raise GraphError(f"output '{code}' is outside the {'x'.join(map(str, shape))} "
                                  f"{kind} of a {n}-joint mechanism")
             maps.setdefault(kind, {})[idx] = code
-        closed = form_of(graph) == DEFAULT_FORM
-        return cls(n, maps, frozenset({"H", "C", "hG"}) if closed else frozenset(), shapes)
+        model = {"H", "C", "hG"}
+        form = FORMS.get(form_of(graph))
+        closed = form is not None and model <= set(form.gives)  # closed, closed-links
+        return cls(n, maps, frozenset(model) if closed else frozenset(), shapes)
 
     @staticmethod
     def shape_of(kind: str, n: int) -> tuple[int, ...]:

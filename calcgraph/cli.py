@@ -34,8 +34,8 @@ from .budget_options import add_budget_options, budget_of
 from .io import atomic_write
 
 
-FORM_HELP = ("the model form: closed (H, C, h^G; the default), tau, inertia, gravity, coriolis or "
-             "regressor (see calcgraph.compiler.forms)")
+FORM_HELP = ("the model form: closed (H, C, h^G; the default), closed-links (the same in link frames), "
+             "tau, inertia, gravity, coriolis or regressor (see calcgraph.compiler.forms)")
 
 
 class _Parser(argparse.ArgumentParser):

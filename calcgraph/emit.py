@@ -219,8 +219,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
                    help="a named pipeline (paper, best, large, recursive, ...), a pipeline TOML file, or a "
                    "one-line spec, for every form, or FORM=P for one form; repeat for several (default: "
                    "zero-one for closed, recursive for the other forms)")
-    p.add_argument("--form", help="the forms to build, a comma list of closed, tau, inertia, gravity, "
-                   "coriolis (default: closed); each function comes from the one that gives it cheapest")
+    p.add_argument("--form", help="the forms to build, a comma list of closed, closed-links, tau, inertia, "
+                   "gravity, coriolis (default: closed); each function comes from the one that gives it cheapest")
     p.add_argument("--functions", help=f"the functions to emit, a comma list of {', '.join(FUNCTIONS)} "
                    "(default: those the forms give)")
     p.add_argument("--target", action="append", required=True, choices=sorted(TARGETS),

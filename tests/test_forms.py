@@ -106,7 +106,7 @@ def test_tau_of_a_closed_chain_adds_b_sigma():
 
 
 def test_the_registry_names_each_form_and_its_outputs():
-    assert list(FORMS) == ["closed", "tau", "inertia", "gravity", "coriolis", "regressor"]
+    assert list(FORMS) == ["closed", "tau", "inertia", "gravity", "coriolis", "regressor", "closed-links"]
     mech = random_mechanism(2, 3)
     for name, form in FORMS.items():
         graph = form.form(mech)
@@ -120,7 +120,7 @@ def test_the_registry_names_each_form_and_its_outputs():
 def test_inputs_of_each_form():
     mech = random_mechanism(4, 3)
     kinds = {f: Evaluator(form_model(mech, f)).kinds for f in FORMS}
-    assert kinds["closed"] == kinds["inertia"] == kinds["gravity"] == [Func.COORDINATE]
+    assert kinds["closed"] == kinds["closed-links"] == kinds["inertia"] == kinds["gravity"] == [Func.COORDINATE]
     assert kinds["tau"] == [Func.COORDINATE, Func.VELOCITY, Func.ACCELERATION]
     assert kinds["coriolis"] == [Func.COORDINATE, Func.VELOCITY]
     with pytest.raises(InputError, match="needs qdd"):
@@ -156,7 +156,7 @@ def test_velocities_survive_the_text_form_and_the_store(form, tmp_path):
             np.testing.assert_allclose(got[code], want[code], rtol=1e-12, atol=1e-12)
 
 
-@pytest.mark.parametrize("form", RECURSIVE)
+@pytest.mark.parametrize("form", RECURSIVE + ("closed-links",))
 def test_passes_keep_every_output_of_every_form(form):
     """The Verify instrument (random q, q̇, q̈) around every pass of the paper pipeline."""
     mech = random_mechanism(8, 3, prismatic=0.4, rotated=True)
@@ -176,7 +176,7 @@ def test_a_stored_model_keeps_its_form(tmp_path):
         build(tmp_path / "g.db", form="tau")
 
 
-@pytest.mark.parametrize("form", RECURSIVE)
+@pytest.mark.parametrize("form", RECURSIVE + ("closed-links",))
 def test_symbols_stay_parameters_of_every_form(form):
     """A symbol (here one mass used for two links, and one length) is one parameter without a
     value; given the numbers back, the model equals the numeric one."""

@@ -108,4 +108,4 @@ def form_of(graph: CalculatingGraph) -> str:
     return str(graph.meta.get("form", DEFAULT_FORM))
 
 
-from . import closed, tau, inertia, gravity, coriolis, regressor  # noqa: E402,F401,I001  (they register themselves, in this order)
+from . import closed, tau, inertia, gravity, coriolis, regressor, closed_links  # noqa: E402,F401,I001  (they register themselves, in this order)

@@ -21,14 +21,9 @@ from . import register
 from .links import LinkFrames, Vec, cross, dot, plus, terms_of, times
 
 
-def gravity_outputs(lf: LinkFrames, prefix: str = "hG") -> list[str]:
-    """The h^G_i of a :class:`LinkFrames` graph, as ``prefix_i``."""
+def first_moments(lf: LinkFrames) -> tuple[list[str], list[Vec]]:
+    """(Mc, hc): the mass and first moment about O_i of every link's subtree, in its frame."""
     n = lf.n
-    base = lf.vector("a0", [[(-1, [g])] for g in lf.gravity])
-    ag: list[Vec] = []
-    for i0 in range(n):
-        p = lf.parent[i0]
-        ag.append(lf.vector(f"ag_{i0 + 1}", lf.down(i0, base if p == BASE else ag[p])))
     Mc: list[str] = [""] * n
     hc: list[Vec] = [None] * n  # type: ignore[list-item]
     hp: list[Vec] = [None] * n  # type: ignore[list-item]
@@ -38,6 +33,20 @@ def gravity_outputs(lf: LinkFrames, prefix: str = "hG") -> list[str]:
         hc[i0] = lf.vector(f"hc_{i}", plus(terms_of(lf.h[i0]), *(terms_of(hp[c]) for c in lf.children[i0])))
         if lf.parent[i0] != BASE:
             hp[i0] = lf.vector(f"hp_{i}", plus(lf.up(i0, hc[i0]), times([Mc[i0]], terms_of(lf.d[i0]))))
+    return Mc, hc
+
+
+def gravity_outputs(lf: LinkFrames, prefix: str = "hG",
+                    moments: tuple[list[str], list[Vec]] | None = None) -> list[str]:
+    """The h^G_i of a :class:`LinkFrames` graph, as ``prefix_i``; ``moments`` (Mc, hc) when the
+    graph already holds them (:func:`first_moments`, or the composites of :mod:`.inertia`)."""
+    n = lf.n
+    base = lf.vector("a0", [[(-1, [g])] for g in lf.gravity])
+    ag: list[Vec] = []
+    for i0 in range(n):
+        p = lf.parent[i0]
+        ag.append(lf.vector(f"ag_{i0 + 1}", lf.down(i0, base if p == BASE else ag[p])))
+    Mc, hc = moments if moments is not None else first_moments(lf)
     outs = []
     for i0 in range(n):
         e = lf.el[i0]

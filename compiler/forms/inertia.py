@@ -67,14 +67,13 @@ def composites(lf: LinkFrames) -> tuple[list[str], list[Vec], list[list[str]]]:
     return Mc, hc, Ic
 
 
-@register("inertia", "H(q) by composite rigid bodies in link frames", gives=("H",))
-def form_inertia(mech: Mechanism) -> CalculatingGraph:
-    """The starting graph of H_i_k, i ≤ k (outputs ``H_i_k``)."""
-    lf = LinkFrames(mech)
-    Mc, hc, Ic = composites(lf)
-    n = lf.n
+def carried_columns(lf: LinkFrames, Mc: list[str], hc: list[Vec], Ic: list[list[str]]
+                    ) -> tuple[dict[tuple[int, int], tuple[Vec, Vec]], dict[tuple[int, int], Terms]]:
+    """The spatial force F_j = IC_j S_j of each column j in the frame of j and of every ancestor i
+    (``Ff_j_i``, ``Fn_j_i``; (i, j) → (Ff, Fn), 0-based), and the terms of H_ij = S_i · F_j."""
+    cols: dict[tuple[int, int], tuple[Vec, Vec]] = {}
     entries: dict[tuple[int, int], Terms] = {}
-    for j0 in range(n):
+    for j0 in range(lf.n):
         j = j0 + 1
         e = lf.el[j0]
         if lf.rev[j0]:
@@ -82,6 +81,7 @@ def form_inertia(mech: Mechanism) -> CalculatingGraph:
         else:
             ff, fn = times([Mc[j0]], terms_of(e)), cross(hc[j0], e)
         Ff, Fn = lf.vector(f"Ff_{j}_{j}", ff), lf.vector(f"Fn_{j}_{j}", fn)
+        cols[j0, j0] = Ff, Fn
         c0 = j0
         entries[j0, j0] = dot(e, Fn if lf.rev[j0] else Ff)
         while lf.parent[c0] != BASE:
@@ -89,7 +89,21 @@ def form_inertia(mech: Mechanism) -> CalculatingGraph:
             Ff_up = lf.vector(f"Ff_{j}_{i0 + 1}", lf.up(c0, Ff))
             Fn = lf.vector(f"Fn_{j}_{i0 + 1}", plus(lf.up(c0, Fn), cross(lf.d[c0], Ff_up)))
             Ff = Ff_up
+            cols[i0, j0] = Ff, Fn
             entries[i0, j0] = dot(lf.el[i0], Fn if lf.rev[i0] else Ff)
             c0 = i0
-    outs = [lf.formula(f"H_{i + 1}_{k + 1}", entries.get((i, k), [])) for i in range(n) for k in range(i, n)]
-    return lf.run_outputs(outs)
+    return cols, entries
+
+
+def inertia_outputs(lf: LinkFrames, entries: dict[tuple[int, int], Terms]) -> list[str]:
+    """The outputs ``H_i_k``, i ≤ k (0 for joints on different branches)."""
+    n = lf.n
+    return [lf.formula(f"H_{i + 1}_{k + 1}", entries.get((i, k), [])) for i in range(n) for k in range(i, n)]
+
+
+@register("inertia", "H(q) by composite rigid bodies in link frames", gives=("H",))
+def form_inertia(mech: Mechanism) -> CalculatingGraph:
+    """The starting graph of H_i_k, i ≤ k (outputs ``H_i_k``)."""
+    lf = LinkFrames(mech)
+    _, entries = carried_columns(lf, *composites(lf))
+    return lf.run_outputs(inertia_outputs(lf, entries))
