@@ -4,6 +4,8 @@ side in one process.
     python benches/bench_native.py                                  # paper robot, UR5, Panda, xArm 7
     python benches/bench_native.py --robots paper,panda --samples 101 --json out.json
     python benches/bench_native.py --robots tests/fixtures/ur5.urdf --pipeline best --form tau
+    python benches/bench_native.py --robots panda,xarm7 --form closed --form closed-links \
+        --form-pipeline closed-links=recursive                      # NAME_model of the two forms
 
 For each robot:
 
@@ -134,10 +136,17 @@ def part_sizes(quantity: str, n: int, base: int = 0) -> list[int]:
 
 
 # ------------------------------------------------------------------------------------ calcgraph
-def emit_calcgraph(path: Path, pipeline: str, out: Path, form: str | None, functions: str | None) -> dict:
-    """Run ``calcgraph emit`` into ``out``; its files, wall seconds and peak memory (MB)."""
+def emit_calcgraph(path: Path, pipeline: str, out: Path, form: str | None, functions: str | None,
+                   form_pipelines: list[str] | None = None) -> dict:
+    """Run ``calcgraph emit`` into ``out``; its files, wall seconds and peak memory (MB).
+    ``form_pipelines``: ``FORM=P`` pipelines of single forms, passed on as ``--pipeline FORM=P``
+    where ``form`` (a comma list) builds FORM."""
     cmd = [sys.executable, "-m", "calcgraph", "emit", str(path), "--pipeline", pipeline, "--target", "c",
            "-o", str(out)]
+    built = (form or "closed").split(",")
+    for spec in form_pipelines or []:
+        if spec.partition("=")[0] in built:
+            cmd += ["--pipeline", spec]
     if form is not None:
         cmd += ["--form", form]
     if functions is not None:
@@ -401,7 +410,7 @@ def prepare_robot(key: str, path: Path, pipeline: str, args, build: Path) -> dic
     for k, form in enumerate(args.form):
         out = where / f"calcgraph{k}"
         out.mkdir()
-        emitted = emit_calcgraph(path, pipeline, out, form, args.functions)
+        emitted = emit_calcgraph(path, pipeline, out, form, args.functions, args.form_pipeline)
         cname = emitted["header"].stem
         protos = prototypes(emitted["header"].read_text(), cname)
         source, rows = calcgraph_adapters(cname, protos, mech.n, form)
@@ -552,6 +561,8 @@ def main(argv: list[str] | None = None) -> int:
                                       "ur5, large for panda, xarm7 and files)")
     p.add_argument("--form", action="append",
                    help="passed to calcgraph emit --form; repeat to emit (and time) several forms side by side")
+    p.add_argument("--form-pipeline", action="append", metavar="FORM=P",
+                   help="passed to calcgraph emit as --pipeline FORM=P: the pipeline of one form (repeat it)")
     p.add_argument("--functions", help="passed to calcgraph emit --functions")
     p.add_argument("--flags", default=",".join(FLAGS), help=f"comma-separated flag sets: {', '.join(FLAGS)}")
     p.add_argument("--samples", type=int, default=51, help="interleaved rounds (default 51)")

@@ -12,6 +12,10 @@ at random configurations (``--verify N``), emit the C and compile it with ``gcc 
     python benches/bench_scale.py --pipelines scale large --compile --verify 3
     python benches/bench_scale.py --robots xarm7 z1 --pipelines scale --casadi
     python benches/bench_scale.py --json docs/scale.json --plot docs/scale.png
+    python benches/bench_scale.py --robots panda xarm7 --forms closed closed-links --pipelines recursive scale
+
+``--forms`` forms each model by each form given (default: closed; a form other than closed gives the
+same H, C and h^G, as closed-links does), every form with every pipeline, the rows marked by form.
 
 Robot files are read from example-robot-data where it is installed (the bench extra); robots it
 does not have, or that calcgraph refuses, are rows that say so.
@@ -78,7 +82,7 @@ else:
     mech = load_mechanism(spec["path"])
 out["dof"] = mech.n
 t0 = time.perf_counter()
-r = build(mech, spec["pipeline"])
+r = build(mech, spec["pipeline"], form=spec["form"])
 out["seconds"] = time.perf_counter() - t0
 out["peak_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 out["final"] = r.report.final.as_dict()
@@ -127,8 +131,8 @@ print(json.dumps(out))
 """
 
 
-def run_one(name: str, pipeline: str, args: argparse.Namespace) -> dict:
-    spec: dict = {"pipeline": pipeline, "verify": args.verify, "compile": args.compile,
+def run_one(name: str, pipeline: str, args: argparse.Namespace, form: str = "closed") -> dict:
+    spec: dict = {"pipeline": pipeline, "form": form, "verify": args.verify, "compile": args.compile,
                   "compile_timeout": args.compile_timeout, "casadi": args.casadi}
     if name in RANDOM:
         spec["random"] = RANDOM[name]
@@ -136,7 +140,7 @@ def run_one(name: str, pipeline: str, args: argparse.Namespace) -> dict:
         base = robots_dir()
         path = None if base is None else base / ROBOTS[name]
         if path is None or not path.is_file():
-            return {"robot": name, "pipeline": pipeline, "error": "not installed (example-robot-data)"}
+            return {"robot": name, "pipeline": pipeline, "form": form, "error": "not installed (example-robot-data)"}
         spec["path"] = str(path)
     cap = int(args.memory * (1 << 30))
 
@@ -148,13 +152,18 @@ def run_one(name: str, pipeline: str, args: argparse.Namespace) -> dict:
         p = subprocess.run([sys.executable, "-c", CHILD, str(ROOT), json.dumps(spec)], capture_output=True,
                            text=True, timeout=args.timeout, preexec_fn=limit, cwd=ROOT)
     except subprocess.TimeoutExpired:
-        return {"robot": name, "pipeline": pipeline, "error": f"timeout after {args.timeout:g} s"}
-    row = {"robot": name, "pipeline": pipeline, "wall": time.perf_counter() - t0}
+        return {"robot": name, "pipeline": pipeline, "form": form, "error": f"timeout after {args.timeout:g} s"}
+    row = {"robot": name, "pipeline": pipeline, "form": form, "wall": time.perf_counter() - t0}
     if p.returncode != 0:
         last = (p.stderr.strip().splitlines() or [f"exit {p.returncode}"])[-1]
         return {**row, "error": last[:200]}
     row.update(json.loads(p.stdout.strip().splitlines()[-1]))
     return row
+
+
+def _pipeline(r: dict) -> str:
+    form = r.get("form", "closed")
+    return r["pipeline"] if form == "closed" else f"{r['pipeline']} (--form {form})"
 
 
 def markdown(rows: list[dict]) -> str:
@@ -163,11 +172,11 @@ def markdown(rows: list[dict]) -> str:
     lines = [head, "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for r in rows:
         if "error" in r:
-            lines.append(f"| {r['robot']} | {r['pipeline']} | {r['error']} | | | | | | | | |")
+            lines.append(f"| {r['robot']} | {_pipeline(r)} | {r['error']} | | | | | | | | |")
             continue
         f = r["final"]
         c = r.get("casadi")
-        cells = [f"{r['robot']} ({r['dof']})", r["pipeline"], f"{f['mult']:,} / {f['add']:,}",
+        cells = [f"{r['robot']} ({r['dof']})", _pipeline(r), f"{f['mult']:,} / {f['add']:,}",
                  f"{r['seconds']:.1f} s", f"{r['peak_mb']:.0f} MB"]
         if "gcc_seconds" in r:
             cells += [f"{r['c_bytes'] / 1e3:.0f} kB",
@@ -192,8 +201,8 @@ def plot(rows: list[dict], path: Path) -> None:
 
     ok = [r for r in rows if "error" not in r]
     fig, axes = plt.subplots(1, 3, figsize=(13, 4))
-    for pipeline in sorted({r["pipeline"] for r in ok}):
-        rs = sorted((r for r in ok if r["pipeline"] == pipeline), key=lambda r: r["dof"])
+    for pipeline in sorted({_pipeline(r) for r in ok}):
+        rs = sorted((r for r in ok if _pipeline(r) == pipeline), key=lambda r: r["dof"])
         dof = [r["dof"] for r in rs]
         for ax, key, label in ((axes[0], lambda r: r["final"]["mult"] + r["final"]["add"], "final mult + add"),
                                (axes[1], lambda r: r["seconds"], "seconds"),
@@ -216,6 +225,8 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--robots", nargs="+", default=DEFAULT, choices=sorted([*ROBOTS, *RANDOM]))
     p.add_argument("--pipelines", nargs="+", default=["scale"])
+    p.add_argument("--forms", nargs="+", default=["closed"],
+                   help="the forms of H, C and h^G to build (closed, closed-links; default closed)")
     p.add_argument("--memory", type=float, default=2.5, help="memory cap of each run, GB (default 2.5)")
     p.add_argument("--timeout", type=float, default=900, help="seconds per run (default 900)")
     p.add_argument("--verify", type=int, default=3, metavar="N", help="configurations checked against Pinocchio")
@@ -227,9 +238,10 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     rows = []
     for name in args.robots:
-        for pipeline in args.pipelines:
-            row = run_one(name, pipeline, args)
-            rows.append(row)
+        for form in args.forms:
+            for pipeline in args.pipelines:
+                row = run_one(name, pipeline, args, form)
+                rows.append(row)
             print(markdown([row]).splitlines()[-1], file=sys.stderr, flush=True)
     print(markdown(rows))
     if args.json:

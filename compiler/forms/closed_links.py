@@ -117,8 +117,14 @@ class LinkChristoffel:
         if y == z:
             return self.half_p(x, y, z)
         if (x, y, z) not in self.a:
-            terms = mdot(self.X[x, z], self.U[y, z]) + mdot(self.X[y, z], self.U[x, z]) if x != y else \
-                [(2 * c, f) for c, f in mdot(self.X[x, z], self.U[x, z])]
+            if x != y:
+                terms = mdot(self.X[x, z], self.U[y, z]) + mdot(self.X[y, z], self.U[x, z])
+            else:  # (S_x × S_z) · IC_z S_x, without ½ S_x × S_z's ½ and a factor 2
+                Sx, Sz = self.S[x, z], self.S[z, z]
+                motion = (cross(Sx[0], Sz[0]), plus(cross(Sx[0], Sz[1]), cross(Sx[1], Sz[0])))
+                Uf, Un = self.U[x, z]
+                terms = [(c, [*f, u]) for part, force in ((motion[0], Un), (motion[1], Uf))
+                         for comp, u in zip(part, force) if u is not None for c, f in comp]
             self.a[x, y, z] = self.lf.formula(f"Ka_{x + 1}_{y + 1}_{z + 1}", terms) if terms else None
         return self.a[x, y, z]
 
