@@ -19,10 +19,11 @@ multiples of 2π/256 and short Taylor polynomials for the remainder (|r| ≤ π/
 inline under gcc (gcc -O2 otherwise calls it, and every xmm register is spilled around each call),
 with its libm path for large angles in a cold out-of-line function; benches/bench_codegen.py prints
 it against glibc (where gcc turns each sin/cos pair into one ``sincos`` call). The angles of a
-function (each q_i or a sum of angles, so all computable at once) go two by two to
-``cg_sincos2``: the same operations in the two lanes of SSE2 registers, so the same results to the
-bit (one angle after the other with ``-DCALCGRAPH_NO_SIMD`` or without SSE2); an odd one goes to
-``cg_sincos``. They come first in each function, before any store (:meth:`CPrinter.schedule`).
+function (each q_i or a sum of angles, so all computable at once) go four by four to
+``cg_sincos4`` (the four lanes of AVX registers where the compiler targets AVX2, else two
+``cg_sincos2``), the rest two by two to ``cg_sincos2``: the same operations in the two lanes of SSE2
+registers, so the same results to the bit (one angle after the other with ``-DCALCGRAPH_NO_SIMD``
+or without SSE2); an odd one goes to ``cg_sincos``. They come first in each function, before any store (:meth:`CPrinter.schedule`).
 It agrees with libm to 2.3e-16 (tests/test_backends.py). Angles beyond ±1e5 go to libm (both
 angles of a ``cg_sincos2`` take the scalar way if either is beyond), and so does every angle when
 the file is compiled with ``-DCALCGRAPH_LIBM_TRIG``.
@@ -186,6 +187,69 @@ CG_INLINE static inline void cg_sincos2(double x0, double x1, double *s0, double
 """
 
 
+@functools.cache
+def _trig4_helper(table: int = TABLE) -> str:
+    """The C source of ``cg_sincos4`` (after :func:`_trig2_helper`)."""
+    k = _constants(table)
+    vs, vc = (k[v].replace("_mm_", "_mm256_") for v in ("vspoly", "vcpoly"))
+    return f"""\
+#if defined(__AVX2__) && !defined(CALCGRAPH_NO_SIMD) && !defined(CALCGRAPH_LIBM_TRIG)
+/* cg_sincos of four angles at once, in the four lanes of AVX registers: the same operations as
+   cg_sincos, so the same results to the bit. If any angle is beyond 1e5 (or NaN), the four go to
+   two cg_sincos2. */
+CG_INLINE static inline void cg_sincos4(double x0, double x1, double x2, double x3, double *s0, double *c0,
+                                        double *s1, double *c1, double *s2, double *c2, double *s3, double *c3)
+{{
+    const __m256d x = _mm256_set_pd(x3, x2, x1, x0);
+    if (_mm256_movemask_pd(_mm256_cmp_pd(_mm256_andnot_pd(_mm256_set1_pd(-0.0), x), _mm256_set1_pd(1.0e5), _CMP_LT_OQ)) == 15) {{
+        const __m256d big = _mm256_set1_pd(0x1.8p52);
+        const __m256d kb = _mm256_add_pd(_mm256_mul_pd(x, _mm256_set1_pd({k["inv"]})), big);
+        const __m256d k = _mm256_sub_pd(kb, big);
+        const __m256d r = _mm256_sub_pd(_mm256_sub_pd(x, _mm256_mul_pd(k, _mm256_set1_pd({k["hi"]}))),
+                                        _mm256_mul_pd(k, _mm256_set1_pd({k["lo"]})));
+        const __m256d z = _mm256_mul_pd(r, r);
+        const __m256i ki = _mm256_castpd_si256(kb);
+        const __m128i lo = _mm256_castsi256_si128(ki), hi = _mm256_extracti128_si256(ki, 1);
+        const unsigned int i0 = (unsigned int)_mm_cvtsi128_si32(lo) & {k["mask"]};
+        const unsigned int i1 = (unsigned int)_mm_extract_epi32(lo, 2) & {k["mask"]};
+        const unsigned int i2 = (unsigned int)_mm_cvtsi128_si32(hi) & {k["mask"]};
+        const unsigned int i3 = (unsigned int)_mm_extract_epi32(hi, 2) & {k["mask"]};
+        /* lanes 0, 2 and 1, 3: the rows {{sin, cos}} of angles 0 and 2, and of 1 and 3 */
+        const __m256d t02 = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(cg_table[i0])), _mm_loadu_pd(cg_table[i2]), 1);
+        const __m256d t13 = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(cg_table[i1])), _mm_loadu_pd(cg_table[i3]), 1);
+        const __m256d ts = _mm256_unpacklo_pd(t02, t13);
+        const __m256d tc = _mm256_unpackhi_pd(t02, t13);
+        const __m256d sr = _mm256_add_pd(r, _mm256_mul_pd(_mm256_mul_pd(r, z), {vs}));
+        const __m256d cm = _mm256_mul_pd(z, {vc});
+        const __m256d s = _mm256_add_pd(ts, _mm256_add_pd(_mm256_mul_pd(ts, cm), _mm256_mul_pd(tc, sr)));
+        const __m256d c = _mm256_add_pd(tc, _mm256_sub_pd(_mm256_mul_pd(tc, cm), _mm256_mul_pd(ts, sr)));
+        const __m128d s01 = _mm256_castpd256_pd128(s), s23 = _mm256_extractf128_pd(s, 1);
+        const __m128d c01 = _mm256_castpd256_pd128(c), c23 = _mm256_extractf128_pd(c, 1);
+        _mm_store_sd(s0, s01);
+        _mm_storeh_pd(s1, s01);
+        _mm_store_sd(s2, s23);
+        _mm_storeh_pd(s3, s23);
+        _mm_store_sd(c0, c01);
+        _mm_storeh_pd(c1, c01);
+        _mm_store_sd(c2, c23);
+        _mm_storeh_pd(c3, c23);
+    }} else {{
+        cg_sincos2(x0, x1, s0, c0, s1, c1);
+        cg_sincos2(x2, x3, s2, c2, s3, c3);
+    }}
+}}
+#else
+/* without AVX2, or with -DCALCGRAPH_NO_SIMD or -DCALCGRAPH_LIBM_TRIG: two angles after two */
+CG_INLINE static inline void cg_sincos4(double x0, double x1, double x2, double x3, double *s0, double *c0,
+                                        double *s1, double *c1, double *s2, double *c2, double *s3, double *c3)
+{{
+    cg_sincos2(x0, x1, s0, c0, s1, c1);
+    cg_sincos2(x2, x3, s2, c2, s3, c3);
+}}
+#endif
+"""
+
+
 _SINGLE = """\
 CG_INLINE static inline double cg_{f}(double x)
 {{
@@ -215,6 +279,12 @@ CG_INLINE static inline void cg_store2(double *p, double a, double b)
 _INCLUDE_SIMD = """\
 #if defined(__SSE2__) && !defined(CALCGRAPH_NO_SIMD)
 #include <emmintrin.h>
+#endif
+"""
+
+_INCLUDE_AVX = """\
+#if defined(__AVX2__) && !defined(CALCGRAPH_NO_SIMD) && !defined(CALCGRAPH_LIBM_TRIG)
+#include <immintrin.h>
 #endif
 """
 
@@ -268,7 +338,7 @@ class CPrinter(CodePrinter):
     """C99: ``const double`` temporaries, row-major output arrays, restrict pointers."""
 
     reserved: ClassVar[frozenset[str]] = C99_KEYWORDS | MATH_H | frozenset(
-        "q qd qdd sigma k theta H C hG g tau Cmat B Y Yb cg_sincos cg_sincos_libm cg_sincos2 cg_sincos2_libm cg_sin "
+        "q qd qdd sigma k theta H C hG g tau Cmat B Y Yb cg_sincos cg_sincos_libm cg_sincos2 cg_sincos2_libm cg_sincos4 cg_sin "
         "cg_cos cg_table cg_store2 cg_w CG_INLINE CG_COLD CG_PART CG_RESTRICT CALCGRAPH_LIBM_TRIG "
         "CALCGRAPH_NO_SIMD".split())
     reserved_prefixes: ClassVar[tuple[str, ...]] = ("cg_", "CG_", "CALCGRAPH_")
@@ -460,6 +530,18 @@ class CPrinter(CodePrinter):
         return Statement((f"double {sa}, {ca}, {sb}, {cb};", f"cg_sincos2({xa}, {xb}, &{sa}, &{ca}, &{sb}, &{cb});"),
                          (a[1], a[2], b[1], b[2]), (a[0], b[0]), trig=True, sincos=(a, b))
 
+    def sincos4(self, *angles: tuple[str, str, str]) -> Statement:
+        """One ``cg_sincos4`` for four (angle, sine, cosine)."""
+        names = [[self.symbol(c) for c in t] for t in angles]
+        xs = ", ".join(x for x, _, _ in names)
+        outs = [v for _, s_, c in names for v in (s_, c)]
+        return Statement((f"double {', '.join(outs)};", f"cg_sincos4({xs}, {', '.join('&' + v for v in outs)});"),
+                         tuple(v for t in angles for v in t[1:]), tuple(t[0] for t in angles), trig=True,
+                         sincos=tuple(angles))
+
+    QUAD: ClassVar[bool] = True
+    """Whether the sines and cosines of four angles come from one ``cg_sincos4`` (four AVX lanes,
+    or two ``cg_sincos2`` without AVX2), before the rest go two by two."""
     PAIR: ClassVar[bool] = True
     """Whether the sines and cosines of two angles come from one ``cg_sincos2`` (two SSE2 lanes)."""
     HOIST: ClassVar[bool] = True
@@ -475,7 +557,12 @@ class CPrinter(CodePrinter):
         stmts = list(deps.statements)
         pairable = [i for i in order if len(stmts[i].sincos) == 1
                     and not any(stmts[d].trig for d in deps.closure(deps.reads[i]))]
-        for a, b in zip(pairable[::2], pairable[1::2]):
+        quads = len(pairable) // 4 * 4 if self.QUAD else 0
+        for a, b, c, d in zip(*(pairable[i:quads:4] for i in range(4))):
+            stmts[a] = self.sincos4(*(stmts[i].sincos[0] for i in (a, b, c, d)))
+            stmts[b] = stmts[c] = stmts[d] = Statement(())
+        rest = pairable[quads:]
+        for a, b in zip(rest[::2], rest[1::2]):
             stmts[a] = self.sincos2(stmts[a].sincos[0], stmts[b].sincos[0])
             stmts[b] = Statement(())
         return stmts
@@ -624,8 +711,10 @@ def c_source(plan: "list[tuple[CPrinter, str]]") -> str:
         helpers.append(_STORE2)
     if "cg_sin" in code or "cg_cos" in code:
         helpers.append(_trig_helper())
-        if "cg_sincos2(" in code:
+        if "cg_sincos2(" in code or "cg_sincos4(" in code:
             helpers.append(_trig2_helper())
+        if "cg_sincos4(" in code:
+            helpers.append(_trig4_helper())
         if "cg_sin(" in code:
             helpers.append(_SINGLE.format(f="sin", v="s"))
         if "cg_cos(" in code:
@@ -634,7 +723,8 @@ def c_source(plan: "list[tuple[CPrinter, str]]") -> str:
             *_described(plan),
             " * Costs are as compiler.counting counts; -DCALCGRAPH_LIBM_TRIG takes sin and cos from libm. */",
             f'#include "{first.name}.h"', "", "#include <float.h>", "#include <math.h>",
-            *([_INCLUDE_SIMD] if "cg_store2" in code or "cg_sincos2(" in code else [""])]
+            *([_INCLUDE_SIMD] if "cg_store2" in code or "cg_sincos" in code else [""]),
+            *([_INCLUDE_AVX] if "cg_sincos4(" in code else [])]
     return "\n".join(head) + ("\n".join(helpers) + "\n" if helpers else "") + code
 
 

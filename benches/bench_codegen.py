@@ -381,15 +381,16 @@ def _without_c_stores(source: str, name: str) -> str:
 
 
 def _without_trig(source: str) -> str:
-    """Diagnosis only (wrong results): cg_sincos that computes nothing, and cg_sincos2 as two of
-    them (its SSE2 version left out)."""
+    """Diagnosis only (wrong results): cg_sincos that computes nothing, and cg_sincos2 and
+    cg_sincos4 as two of the smaller ones (their SSE2 and AVX versions left out)."""
     start = source.index("CG_INLINE static inline void cg_sincos", source.index("static const double cg_table"))
     end = source.index("#endif /* CALCGRAPH_LIBM_TRIG */", start)
     source = (source[:start] + "CG_INLINE static inline void cg_sincos(double x, double *s, double *c)"
               " { *s = x; *c = 1.0 - x; }\n" + source[end:])
     simd = "#if defined(__SSE2__) && !defined(CALCGRAPH_NO_SIMD) && !defined(CALCGRAPH_LIBM_TRIG)\nCG_COLD"
-    assert source.count(simd) <= 1
-    return source.replace(simd, "#if 0\nCG_COLD")
+    avx = "#if defined(__AVX2__) && !defined(CALCGRAPH_NO_SIMD) && !defined(CALCGRAPH_LIBM_TRIG)\n/* cg_sincos of four"
+    assert source.count(simd) <= 1 and source.count(avx) <= 1
+    return source.replace(simd, "#if 0\nCG_COLD").replace(avx, "#if 0\n/* cg_sincos of four")
 
 
 def _named(template: str, name: str) -> str:

@@ -196,7 +196,7 @@ _TYPES = {"double", "const", "casadi_real", "casadi_int", "int", "restrict"}
 def c_operations(source: str, function: str) -> dict[str, int]:
     """The operations of one C function's statements, by the paper's rules: each binary * is a
     mult, each binary + or − an add (unary signs are free), sin and cos calls are counted apart
-    (``cg_sincos`` is one of each, ``cg_sincos2`` two of each). Helpers are not counted (they are
+    (``cg_sincos`` is one of each, ``cg_sincos2`` two of each, ``cg_sincos4`` four). Helpers are not counted (they are
     separate functions); the inline sine and cosine are counted as the calls they stand for."""
     start = re.search(rf"\b{re.escape(function)}\s*\([^)]*\)\s*{{", source)
     if start is None:
@@ -206,8 +206,8 @@ def c_operations(source: str, function: str) -> dict[str, int]:
     for st in body.split(";"):
         prev = None
         for tok in _TOKEN.findall(st):
-            if tok in ("cg_sincos", "cg_sincos2"):
-                k = 2 if tok == "cg_sincos2" else 1
+            if tok in ("cg_sincos", "cg_sincos2", "cg_sincos4"):
+                k = {"cg_sincos": 1, "cg_sincos2": 2, "cg_sincos4": 4}[tok]
                 counts["sin"] += k
                 counts["cos"] += k
             elif tok in ("sin", "cg_sin"):

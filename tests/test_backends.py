@@ -18,7 +18,7 @@ import pytest
 
 from calcgraph.backends._code import Dependencies, Statement, lines_of, module_name
 from calcgraph.backends.base import needed
-from calcgraph.backends.c import _PREAMBLE, TABLE, CPrinter, _trig2_helper, _trig_helper, emit_c
+from calcgraph.backends.c import _PREAMBLE, TABLE, CPrinter, _trig2_helper, _trig4_helper, _trig_helper, emit_c
 from calcgraph.backends.numpy_batch import NumpyPrinter, emit_numpy
 from calcgraph.backends.python import PythonPrinter, emit_python
 from calcgraph.backends.text import print_text
@@ -145,7 +145,7 @@ def c_function(source: str, name: str) -> list[str]:
 
 def c_operators(statements: list[str]) -> OpCount:
     """Operators in C statements: binary * + -, sine and cosine calls (cg_sincos is one of each,
-    cg_sincos2 two of each: the sines and cosines of two angles); unary signs, declarations, loads
+    cg_sincos2 two of each, cg_sincos4 four); unary signs, declarations, loads
     and stores are free. Only the functions' statements are counted, never the helpers' bodies."""
     mult = add = sin = cos = 0
     for st in statements:
@@ -156,6 +156,10 @@ def c_operators(statements: list[str]) -> OpCount:
         if st.startswith("cg_sincos2("):  # cg_sincos2(x0, x1, &S0, &C0, &S1, &C1): the angles are plain names
             assert re.fullmatch(r"cg_sincos2\(\w+, \w+(, &\w+){4}\)", st), st
             sin, cos = sin + 2, cos + 2
+            continue
+        if st.startswith("cg_sincos4("):  # four angles, then their eight sines and cosines
+            assert re.fullmatch(r"cg_sincos4\(\w+(, \w+){3}(, &\w+){8}\)", st), st
+            sin, cos = sin + 4, cos + 4
             continue
         if st.startswith("cg_sincos("):
             assert re.fullmatch(r"cg_sincos\(\w+(, &\w+){2}\)", st), st
@@ -523,15 +527,38 @@ void cg_test(long n, const double *x, double *s2, double *c2, double *s1, double
     for (i = 0; i < n; i++)
         cg_sincos(x[i], &s1[i], &c1[i]);
 }
+/* four by four through cg_sincos4 (n a multiple of 4) */
+void cg_test4(long n, const double *x, double *s, double *c)
+{
+    long i;
+    for (i = 0; i + 3 < n; i += 4)
+        cg_sincos4(x[i], x[i + 1], x[i + 2], x[i + 3], &s[i], &c[i], &s[i + 1], &c[i + 1],
+                   &s[i + 2], &c[i + 2], &s[i + 3], &c[i + 3]);
+}
 """
 
 
-@pytest.mark.parametrize("defines", [(), ("-DCALCGRAPH_NO_SIMD",)])
+def _cpu_has(flag: str) -> bool:
+    """Whether this (Linux) machine's CPU has ``flag`` (e.g. avx2), from /proc/cpuinfo."""
+    try:
+        text = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        return False
+    return any(flag in line.split() for line in text.splitlines() if line.startswith("flags"))
+
+
+AVX2 = [("-mavx2",)] if _cpu_has("avx2") else []
+"""The build with cg_sincos4's AVX lanes, where this machine can run it."""
+
+
+@pytest.mark.parametrize("defines", [(), ("-DCALCGRAPH_NO_SIMD",), *AVX2])
 def test_sincos2_agrees_with_libm_and_cg_sincos(tmp_path, defines):
-    """cg_sincos2 (SSE2 lanes, or one angle after the other) over 2*10^5 random angles in
-    [-1e5, 1e5] and [-4, 4] and near the table's nodes, and pairs with one lane beyond 1e5 (or NaN,
-    or infinite): libm to 2.3e-16, and cg_sincos to the bit."""
-    src = SINCOS2_HARNESS.replace("HELPERS", _PREAMBLE + _trig_helper() + _trig2_helper())
+    """cg_sincos2 (SSE2 lanes, or one angle after the other) and cg_sincos4 (AVX lanes with
+    -mavx2, else two cg_sincos2) over 2*10^5 random angles in [-1e5, 1e5] and [-4, 4] and near the
+    table's nodes, and groups with one lane beyond 1e5 (or NaN, or infinite): libm to 2.3e-16, and
+    cg_sincos to the bit."""
+    src = SINCOS2_HARNESS.replace("HELPERS", _PREAMBLE + _trig_helper() + _trig2_helper() + _trig4_helper())
+    src = src.replace("#include <emmintrin.h>", "#include <emmintrin.h>\n#endif\n#if defined(__AVX2__)\n#include <immintrin.h>")
     (tmp_path / "h.c").write_text(src)
     lib = tmp_path / ("h" + "".join(d.lower() for d in defines) + ".so")
     r = subprocess.run([*GCC, *defines, "-shared", "-fPIC", str(tmp_path / "h.c"), "-o", str(lib), "-lm"],
@@ -549,6 +576,10 @@ def test_sincos2_agrees_with_libm_and_cg_sincos(tmp_path, defines):
     test(ctypes.c_long(len(x)), p(x), *(p(a) for a in out))
     s2, c2, s1, c1 = out
     assert np.array_equal(s2, s1, equal_nan=True) and np.array_equal(c2, c1, equal_nan=True)
+    m = len(x) // 4 * 4
+    s4, c4 = np.full(m, np.nan), np.full(m, np.nan)
+    ctypes.CDLL(str(lib)).cg_test4(ctypes.c_long(m), p(x), p(s4), p(c4))
+    assert np.array_equal(s4, s1[:m], equal_nan=True) and np.array_equal(c4, c1[:m], equal_nan=True)
     finite = np.isfinite(x)
     assert np.isnan(s2[~finite]).all() and np.isnan(c2[~finite]).all()
     libm_s = np.array([math.sin(v) for v in x[finite]])
@@ -586,26 +617,27 @@ outputs H_1_1, H_1_2, H_2_2, H_3_3, H_1_3, C_1_2_3, hG_3
 """
 
 
-def test_angles_go_two_by_two(tmp_path):
-    """Five angles (three coordinates and two sums): two cg_sincos2 and one cg_sincos in each
+def test_angles_go_four_by_four(tmp_path):
+    """Five angles (three coordinates and two sums): one cg_sincos4 and one cg_sincos in each
     function, before any store, with the graph's operator count; compiled with and without
-    -DCALCGRAPH_NO_SIMD and -DCALCGRAPH_LIBM_TRIG, against the evaluator to 1e-10, with angles
-    beyond 1e5 in one lane of a pair only (the SIMD and plain builds agree to the bit)."""
+    -DCALCGRAPH_NO_SIMD and -DCALCGRAPH_LIBM_TRIG, and with -mavx2 where the CPU has it (the four
+    AVX lanes), against the evaluator to 1e-10, with angles beyond 1e5 in one lane only (the SIMD
+    and plain builds agree to the bit)."""
     g = parse_graph(ANGLES)
     g.name = "angles"
     files = emit_c(g)
     source = files["angles.c"]
     for function, outputs in (("model", None), ("inertia", g.match(["H_*"]))):
         body = c_function(source, f"angles_{function}")
-        pairs = [s for s in body if s.startswith("cg_sincos2(")]
+        pairs = [s for s in body if s.startswith("cg_sincos4(")]
         singles = [s for s in body if s.startswith("cg_sincos(")]
-        assert len(pairs) == 2 and len(singles) == 1, body
+        assert len(pairs) == 1 and len(singles) == 1 and "cg_sincos2(" not in "".join(body), body
         first_store = next(i for i, s in enumerate(body) if "cg_store2(" in s or re.match(r"\w+\[\d+\] = ", s))
         assert all(body.index(s) < first_store for s in pairs + singles)
         expected = count(g) if outputs is None else count(g, needed(g, outputs))
         assert c_operators(body) == expected
     tau = c_function(source, "angles_tau")
-    assert len([s for s in tau if s.startswith("cg_sincos2(")]) == 2
+    assert len([s for s in tau if s.startswith("cg_sincos4(")]) == 1
     rng = np.random.default_rng(17)
     Q = [rng.uniform(-np.pi, np.pi, (12, 3)), rng.uniform(-1e3, 1e3, (4, 3))]
     for k in range(3):  # one coordinate beyond 1e5: one lane of a pair, and the sums it enters
@@ -619,7 +651,7 @@ def test_angles_go_two_by_two(tmp_path):
     Qd, Qdd = rng.normal(0, 2, Q.shape), rng.normal(0, 2, Q.shape)
     results = {}
     for defines in ((), ("-DCALCGRAPH_NO_SIMD",), ("-DCALCGRAPH_LIBM_TRIG",),
-                    ("-DCALCGRAPH_NO_SIMD", "-DCALCGRAPH_LIBM_TRIG")):
+                    ("-DCALCGRAPH_NO_SIMD", "-DCALCGRAPH_LIBM_TRIG"), *AVX2):
         cm = CModel(compile_c(files, tmp_path, *defines), "angles", 3)
         got = results[defines] = [(cm.model(q), cm.inertia(q), cm.tau(q, qd, qdd)) for q, qd, qdd in zip(Q, Qd, Qdd)]
         for t, ((H, C, hG), Hi, P) in enumerate(got):
@@ -628,9 +660,10 @@ def test_angles_go_two_by_two(tmp_path):
             compare(Hi, ref["H"][t], 1e-10, f"{defines} inertia at {Q[t]}")
             expected = ref["H"][t] @ Qdd[t] + np.einsum("ikl,k,l->i", ref["C"][t], Qd[t], Qd[t]) + ref["hG"][t]
             compare(P, expected, 1e-10 * max(1.0, np.abs(expected).max()), f"{defines} tau at {Q[t]}")
-    for a, b in zip(results[()], results[("-DCALCGRAPH_NO_SIMD",)]):
-        for x, y in zip(a[0] + (a[1], a[2]), b[0] + (b[1], b[2])):
-            assert np.array_equal(x, y)
+    for simd in ((), *AVX2):
+        for a, b in zip(results[simd], results[("-DCALCGRAPH_NO_SIMD",)]):
+            for x, y in zip(a[0] + (a[1], a[2]), b[0] + (b[1], b[2])):
+                assert np.array_equal(x, y)
 
 
 # ------------------------------------------------------------------------------------ against Pinocchio
