@@ -17,6 +17,7 @@ Passes never measure themselves: op counts, timing and verification are instrume
 
 from __future__ import annotations
 
+import math
 import re
 import time
 import tomllib
@@ -172,14 +173,15 @@ def _coerce(value: Any, hint: Any, pname: str, key: str, where: str) -> Any:
         if isinstance(value, bool):
             return value
         raise bad("true or false")
+    # a pass's numeric options are counts, limits, costs and seeds: never negative, always finite
     if hint is int:
-        if isinstance(value, int) and not isinstance(value, bool):
+        if isinstance(value, int) and not isinstance(value, bool) and value >= 0:
             return value
-        raise bad("an integer")
+        raise bad("an integer ≥ 0")
     if hint is float:
-        if isinstance(value, (int, float)) and not isinstance(value, bool):
+        if isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) and value >= 0:
             return float(value)
-        raise bad("a number")
+        raise bad("a finite number ≥ 0")
     if hint is str:
         if isinstance(value, str):
             return value

@@ -47,12 +47,24 @@ def _wrong(hint: object) -> list[object]:
     if hint is bool:
         return [1, "yes", 0.5]
     if hint is int:
-        return [True, 1.5, "3"]
+        return [True, 1.5, "3", -1]
     if hint is float:
-        return [True, "1.5"]
+        return [True, "1.5", -0.5, float("nan"), float("inf")]
     if hint is str:
         return [1, True]
     return ["nonsense", 1, True]  # a Literal
+
+
+@pytest.mark.parametrize("spec", ["expand{max-terms=-1}", "expand{max-growth=-2.5}", "trig{max-rounds=-3}",
+                                  "factor{seed=-1}"])
+def test_a_negative_count_or_limit_is_refused_when_parsed(paper_path, capsys, spec):
+    """A pass's numeric options are counts, limits, costs and seeds: a negative one exits 2 before
+    any stage runs, naming the option (``expand{max-terms=-1}`` used to run, expanding nothing)."""
+    assert main(["build", str(paper_path), "--pipeline", "zero-one," + spec]) == 2
+    out, err = capsys.readouterr()
+    key = spec.split("{")[1].split("=")[0]
+    assert f"option '{key}' of pass '{spec.split('{')[0]}' expects" in err and "≥ 0" in err and out == ""
+    assert "Traceback" not in err
 
 
 def test_every_option_of_every_pass_is_checked_for_its_type():
