@@ -85,6 +85,10 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from .cli import one_form
 
     form = one_form(args.form)
+    if args.max < 1:
+        raise InputError(f"expected a positive number of orderings, got {args.max}", file="--max")
+    if args.jobs < 0:
+        raise InputError(f"expected a number of workers >= 0 (0: one per core), got {args.jobs}", file="--jobs")
     if is_model_file(args.mechanism):  # bad input stops here, before any worker starts
         name = model_name(load_model(args.mechanism))
     else:

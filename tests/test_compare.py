@@ -64,6 +64,10 @@ def test_compare_refuses_bad_caps(paper_path, capsys):
     assert "--memory" in capsys.readouterr().err
     assert main(["compare", str(paper_path), "--pipelines", "zero-one", "--timeout", "-1"]) == 2
     assert "--timeout" in capsys.readouterr().err
+    for option, value in (("--max", "0"), ("--max", "-3"), ("--jobs", "-2")):
+        assert main(["compare", str(paper_path), "--pipelines", "zero-one", "--permute", option, value]) == 2
+        out, err = capsys.readouterr()
+        assert option in err and value in err and out == ""
 
 
 def test_a_row_process_that_dies_is_an_error_row_that_says_why():
