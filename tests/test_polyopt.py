@@ -243,3 +243,36 @@ def test_random_polynomial_sets(data, method, seed):
     check_program(prog, outputs, variables)
     m, a = O.cost(prog)
     assert m + a <= naive_total(outputs, variables)
+
+
+def _live_pairs(fx):
+    """The double-cube table of an extraction in progress, without its dead pairs: key -> {pair:
+    (coefficient, co-factor, coefficient key, cost)}."""
+    from calcgraph.passes.polyopt.fast_extract import _D
+
+    for key in [k for k in fx.occ if k[0] == _D]:
+        fx._purge(key)
+    return {k: {ok: v[:4] for ok, v in tab.items()} for k, tab in fx.occ.items() if k[0] == _D}
+
+
+@pytest.mark.parametrize("kinds", ["DLK", "D"])
+def test_fast_extract_pair_table_stays_what_rebuilding_it_gives(kinds):
+    """The pairs of removed terms stay in the table, dead, until their divisor is looked at: after
+    every step of a run, the live pairs are exactly those of a table built afresh from the
+    expressions as they stand."""
+    from synthetic_polys import make_synthetic
+    from calcgraph.passes.polyopt.fast_extract import _FX
+
+    outputs, variables = make_synthetic(30, seed=2)
+    fx = _FX(O.System.from_outputs(outputs, variables), add_bias=2, kinds=kinds)
+    for step in range(40):
+        fx._refresh()
+        key = fx._pop()
+        if key is None:
+            break
+        fx._apply(key)
+        if step % 8 == 0:
+            S = fx.S.copy()
+            S.frozen = set(fx.S.frozen) | (set(S.defs) - set(fx.exprs))
+            assert _live_pairs(fx) == _live_pairs(_FX(S, add_bias=2, kinds=kinds))
+    assert step > 8

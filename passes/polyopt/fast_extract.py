@@ -13,7 +13,7 @@ from fractions import Fraction
 
 from calcgraph.compiler import budget
 
-from .system import ONE, System, _int_weights, m_div, m_gcd, m_mul
+from .system import ONE, System, _int_weights, m_div, m_mul
 
 _D, _L, _K = 0, 1, 2   # candidate kinds (ints: str hashes are randomised)
 
@@ -48,7 +48,11 @@ class _FX:
         self.stale = set()
         self.heap = []
         self.count = 0
-        self.tpairs = {}   # (expr, mono) -> {other mono: (key, occ key)}
+        # expr -> {mono: (coef, when it was added, numerator, denominator, coef is +-1,
+        # (|numerator|, denominator))}: a pair of terms records when both were added, and is dead
+        # once either was removed (_purge)
+        self.tinfo = defaultdict(dict)
+        self.gen = 0
         self.tcubes = {}   # (expr, mono) -> cube keys
         for e, expr in self.exprs.items():
             items = list(expr.items())
@@ -62,38 +66,6 @@ class _FX:
                 self._add_term(e, m, c)
 
     # -- table maintenance -------------------------------------------------
-    def _pair(self, e, m1, c1, m2, c2):
-        """Register the pair of terms (m1, c1), (m2, c2) of expression e;
-        returns (key, occurrence key)."""
-        g = m_gcd(m1, m2)
-        if g:
-            d1 = m_div(m1, g)
-            d2 = m_div(m2, g)
-        else:
-            d1, d2 = m1, m2
-        if d2 < d1:
-            d1, d2, m1, m2, c1, c2 = d2, d1, m2, m1, c2, c1
-        n1, q1 = c1.numerator, c1.denominator
-        rn, rd = c2.numerator * q1, c2.denominator * n1
-        if rd < 0:
-            rn, rd = -rn, -rd
-        gg = math.gcd(rn, rd)
-        if gg != 1:
-            rn //= gg
-            rd //= gg
-        key = (_D, d1, d2, (rn, rd))
-        l1 = len(m1)
-        l2 = len(m2)
-        bc = 0
-        if l1:
-            bc += l1 - (1 if c1 == 1 or c1 == -1 else 0)
-        if l2:
-            bc += l2 - (1 if c2 == 1 or c2 == -1 else 0)
-        okey = (e, m1, m2)
-        self.occ[key][okey] = (c1, g, (abs(n1), q1), bc)
-        self.dirty.add(key)
-        return key, okey
-
     def _unregister(self, key, okey):
         tab = self.occ[key]
         del tab[okey]
@@ -141,28 +113,88 @@ class _FX:
         return out
 
     def _remove_term(self, e, m):
-        expr = self.exprs[e]
-        c = expr.pop(m)
-        tp = self.tpairs
-        for m2, (key, okey) in tp.pop((e, m)).items():
-            self._unregister(key, okey)
-            del tp[(e, m2)][m]
+        """Remove term m of e. Its pairs stay in the table, dead (:meth:`_purge` drops them when
+        their divisor is next looked at): removing them here would cost a pass over e."""
+        c = self.exprs[e].pop(m)
         okey = (e, m)
+        del self.tinfo[e][m]
         for key in self.tcubes.pop(okey):
             self._unregister(key, okey)
         return c
 
     def _add_term(self, e, m, c):
+        """Add term (m, c) to expression e and register its pairs with every other term of e
+        (the pair table is most of the pass's work: its loop is written out) and its cubes."""
         expr = self.exprs[e]
         assert m not in expr
-        mine = {}
+        self.gen += 1
+        mygen = self.gen
+        info = self.tinfo[e]
+        bn, bq = c.numerator, c.denominator
+        b_unit = bq == 1 and (bn == 1 or bn == -1)
+        bck = (abs(bn), bq)
         if "D" in self.kinds:
-            tp = self.tpairs
-            for m2, c2 in expr.items():
-                rec = self._pair(e, m2, c2, m, c)
-                mine[m2] = rec
-                tp[(e, m2)][m] = rec
-        self.tpairs[(e, m)] = mine
+            occ = self.occ
+            dirty_add = self.dirty.add
+            b = m
+            lb = len(b)
+            for a, (ca, agen, an, aq, au, ack) in info.items():
+                # one merge of the sorted monomials a (the older term) and b: g = gcd, a/g, b/g
+                la = len(a)
+                i = j = 0
+                g = []
+                da = []
+                db = []
+                while i < la and j < lb:
+                    x = a[i]
+                    y = b[j]
+                    if x == y:
+                        g.append(x)
+                        i += 1
+                        j += 1
+                    elif x < y:
+                        da.append(x)
+                        i += 1
+                    else:
+                        db.append(y)
+                        j += 1
+                if i < la:
+                    da.extend(a[i:])
+                if j < lb:
+                    db.extend(b[j:])
+                g = tuple(g)
+                da = tuple(da)
+                db = tuple(db)
+                if db < da:  # the pair as (m1, c1), (m2, c2) with d1 <= d2
+                    d1, d2, m1, m2, n1, q1, n2, q2 = db, da, b, a, bn, bq, an, aq
+                    u1, u2, l1, l2 = b_unit, au, lb, la
+                    c1, ck1 = c, bck
+                    g1, g2 = mygen, agen
+                else:
+                    d1, d2, m1, m2, n1, q1, n2, q2 = da, db, a, b, an, aq, bn, bq
+                    u1, u2, l1, l2 = au, b_unit, la, lb
+                    c1, ck1 = ca, ack
+                    g1, g2 = agen, mygen
+                rn, rd = n2 * q1, q2 * n1
+                if rd < 0:
+                    rn, rd = -rn, -rd
+                gg = math.gcd(rn, rd)
+                if gg != 1:
+                    rn //= gg
+                    rd //= gg
+                key = (_D, d1, d2, (rn, rd))
+                bc = 0
+                if l1:
+                    bc += l1 - (1 if u1 else 0)
+                if l2:
+                    bc += l2 - (1 if u2 else 0)
+                okey = (e, m1, m2)
+                tab = occ[key]
+                if okey in tab:  # a dead pair of the same terms: the new one goes last
+                    del tab[okey]
+                tab[okey] = (c1, g, ck1, bc, g1, g2)
+                dirty_add(key)
+        info[m] = (c, mygen, bn, bq, b_unit, bck)
         expr[m] = c
         self.tcubes[(e, m)] = self._cubes(e, m, c)
 
@@ -173,13 +205,46 @@ class _FX:
             self._add_term(v, m, c)
         self.S.defs[v] = self.exprs[v]
 
+    def _purge(self, key):
+        """Drop the dead pairs of double cube ``key`` (a term of theirs was removed); returns
+        whether there were any. A key left without pairs leaves the table."""
+        tab = self.occ.get(key)
+        if not tab:
+            return False
+        tinfo = self.tinfo
+        dead = []
+        for ok, v in tab.items():
+            info = tinfo[ok[0]]
+            t1 = info.get(ok[1])
+            t2 = info.get(ok[2])
+            if t1 is None or t2 is None or t1[1] != v[4] or t2[1] != v[5]:
+                dead.append(ok)
+        if not dead:
+            return False
+        for ok in dead:
+            del tab[ok]
+        if not tab:
+            del self.occ[key]
+        return True
+
     # -- gains -------------------------------------------------------------
     def _plan(self, key):
         """Return (dmult, dadd, plan): exact savings of a candidate."""
+        kind = key[0]
         tab = self.occ.get(key)
+        if kind == _D and tab:
+            if len(tab) == 1:  # (the common case: _purge inlined)
+                ((e, m1, m2), v), = tab.items()
+                info = self.tinfo[e]
+                t1 = info.get(m1)
+                t2 = info.get(m2)
+                if t1 is None or t2 is None or t1[1] != v[4] or t2[1] != v[5]:
+                    del self.occ[key]
+                    return 0, 0, None
+            elif self._purge(key):
+                tab = self.occ.get(key)
         if not tab:
             return 0, 0, None
-        kind = key[0]
         if kind == _L:
             return sum(tab.values()) - 1, 0, None
         if kind == _K:
@@ -188,7 +253,7 @@ class _FX:
         exprs = self.exprs
         if len(tab) == 1:
             # fast path: a single occurrence (most pairs), no provider
-            ((e, mA, mB), (c, g, ck, bc)), = tab.items()
+            ((e, mA, mB), (c, g, ck, bc, _, _)), = tab.items()
             _, d1, d2, rk = key
             l1, l2 = len(d1), len(d2)
             inv = (abs(rk[1]), abs(rk[0]))
@@ -207,7 +272,7 @@ class _FX:
             return (bc - best[0], 0,
                     ([(e, mA, mB, c, g)], Fraction(sk[0], sk[1]), None))
         provider = None
-        for (e, mA, mB), (c, g, _, _) in tab.items():
+        for (e, mA, mB), (c, g, _, _, _, _) in tab.items():
             if not g and len(exprs[e]) == 2:
                 provider = (e, c)
                 if e not in self.outputs:
@@ -237,7 +302,7 @@ class _FX:
         base_after = 0
         counts = defaultdict(int)
         pe = provider[0] if provider is not None else -1
-        for (e, mA, mB), (c, g, ck, bc) in tab.items():
+        for (e, mA, mB), (c, g, ck, bc, _, _) in tab.items():
             if e == pe:
                 continue
             u = used.get(e)
@@ -316,6 +381,11 @@ class _FX:
             _, _, _, key, ver = heapq.heappop(heap)
             if ver != self.version[key]:
                 continue
+            if key[0] == _D and self._purge(key):  # it lost pairs: its gain may be lower
+                if key in self.occ:
+                    self.dirty.add(key)
+                    self._refresh()
+                continue
             if key in stale:
                 stale.discard(key)
                 self.dirty.add(key)
@@ -372,6 +442,14 @@ class _FX:
     def candidates(self, k):
         """The ``k`` best candidates (exact gains), best first."""
         self._refresh()
+        version = self.version
+        for entry in self.heap:  # double cubes that lost pairs: re-evaluate them too
+            key = entry[3]
+            if key[0] == _D and entry[4] == version[key] and self._purge(key):
+                if key in self.occ:
+                    self.dirty.add(key)
+                else:
+                    version[key] += 1
         self.dirty.update(self.stale)
         self.stale.clear()
         self._refresh()
