@@ -81,12 +81,13 @@ if "random" in spec:
 else:
     mech = load_mechanism(spec["path"])
 out["dof"] = mech.n
-t0 = time.perf_counter()
+t0, c0 = time.perf_counter(), time.process_time()
 r = build(mech, spec["pipeline"], form=spec["form"])
 out["seconds"] = time.perf_counter() - t0
+out["cpu_seconds"] = time.process_time() - c0  # steadier than the wall clock on a shared machine
 out["peak_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 out["final"] = r.report.final.as_dict()
-out["notes"] = [n for n in r.report.notes if "budget" in n or "substitute" in n]
+out["notes"] = [n for n in r.report.notes if "budget" in n or "substitute" in n or "max-ratio" in n]
 out["stages"] = [s.as_dict() for s in r.report.stages]
 if spec["verify"]:
     from reference import PinocchioReference
@@ -177,7 +178,8 @@ def markdown(rows: list[dict]) -> str:
         f = r["final"]
         c = r.get("casadi")
         cells = [f"{r['robot']} ({r['dof']})", _pipeline(r), f"{f['mult']:,} / {f['add']:,}",
-                 f"{r['seconds']:.1f} s", f"{r['peak_mb']:.0f} MB"]
+                 f"{r['seconds']:.1f} s" + (f" ({r['cpu_seconds']:.1f} s CPU)" if "cpu_seconds" in r else ""),
+                 f"{r['peak_mb']:.0f} MB"]
         if "gcc_seconds" in r:
             cells += [f"{r['c_bytes'] / 1e3:.0f} kB",
                       f"{r['gcc_seconds']:.1f} s" + (f" ({r['gcc_error'][:40]})" if "gcc_error" in r else ""),

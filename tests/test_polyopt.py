@@ -5,6 +5,7 @@ The data are calcgraph's own: the analytical expressions of the paper robot (and
 with other numbers) after the paper pipeline's expand, trig and cse stages."""
 from __future__ import annotations
 
+import importlib
 import os
 from fractions import Fraction
 
@@ -255,14 +256,17 @@ def _live_pairs(fx):
     return {k: {ok: v[:4] for ok, v in tab.items()} for k, tab in fx.occ.items() if k[0] == _D}
 
 
-@pytest.mark.parametrize("kinds", ["DLK", "D"])
-def test_fast_extract_pair_table_stays_what_rebuilding_it_gives(kinds):
-    """The pairs of removed terms stay in the table, dead, until their divisor is looked at: after
-    every step of a run, the live pairs are exactly those of a table built afresh from the
-    expressions as they stand."""
+@pytest.mark.parametrize("kinds, sweep", [("DLK", 10_000), ("D", 10_000), ("DLK", 0)])
+def test_fast_extract_pair_table_stays_what_rebuilding_it_gives(kinds, sweep, monkeypatch):
+    """The pairs of removed terms stay in the table, dead, until their divisor is looked at (or
+    until most pairs are dead: a sweep drops them all): after every step of a run, the live pairs
+    are exactly those of a table built afresh from the expressions as they stand, and the table
+    counts its dead pairs right. Sweeping or not, the program is the same."""
     from synthetic_polys import make_synthetic
-    from calcgraph.passes.polyopt.fast_extract import _FX
+    fe = importlib.import_module("calcgraph.passes.polyopt.fast_extract")  # (the package exports a function of that name)
 
+    monkeypatch.setattr(fe._FX, "SWEEP_MIN", sweep)
+    _FX = fe._FX
     outputs, variables = make_synthetic(30, seed=2)
     fx = _FX(O.System.from_outputs(outputs, variables), add_bias=2, kinds=kinds)
     for step in range(40):
@@ -275,4 +279,9 @@ def test_fast_extract_pair_table_stays_what_rebuilding_it_gives(kinds):
             S = fx.S.copy()
             S.frozen = set(fx.S.frozen) | (set(S.defs) - set(fx.exprs))
             assert _live_pairs(fx) == _live_pairs(_FX(S, add_bias=2, kinds=kinds))
+            assert fx.ndead == 0 and fx.npairs == sum(len(t) for k, t in fx.occ.items() if k[0] == fe._D)
     assert step > 8
+    swept = fe.fast_extract(O.System.from_outputs(outputs, variables), add_bias=2, kinds=kinds)
+    monkeypatch.setattr(fe._FX, "SWEEP_MIN", 10 ** 9)
+    kept = fe.fast_extract(O.System.from_outputs(outputs, variables), add_bias=2, kinds=kinds)
+    assert swept.to_program() == kept.to_program()

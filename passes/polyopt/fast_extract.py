@@ -30,6 +30,9 @@ class _FX:
     Gains are exact changes of ``wm*mult + wa*add``; candidates live in a
     lazy max-heap and are updated incrementally when terms change."""
 
+    SWEEP_MIN = 10_000
+    """Dead pairs below which :meth:`_sweep` does not run."""
+
     def __init__(self, S: System, *, wm=1, wa=1, add_bias=1, rng=None,
                  kinds="DLK", noise=0.0):
         self.S = S
@@ -53,6 +56,8 @@ class _FX:
         # once either was removed (_purge)
         self.tinfo = defaultdict(dict)
         self.gen = 0
+        self.npairs = 0  # entries of the double cubes' table, and how many of them are dead: when
+        self.ndead = 0   # most are, _sweep drops them all (memory stays within twice the live pairs)
         self.tcubes = {}   # (expr, mono) -> cube keys
         for e, expr in self.exprs.items():
             items = list(expr.items())
@@ -117,7 +122,10 @@ class _FX:
         their divisor is next looked at): removing them here would cost a pass over e."""
         c = self.exprs[e].pop(m)
         okey = (e, m)
-        del self.tinfo[e][m]
+        info = self.tinfo[e]
+        del info[m]
+        if "D" in self.kinds:
+            self.ndead += len(info)  # its pairs with the other terms
         for key in self.tcubes.pop(okey):
             self._unregister(key, okey)
         return c
@@ -138,6 +146,7 @@ class _FX:
             dirty_add = self.dirty.add
             b = m
             lb = len(b)
+            self.npairs += len(info)
             for a, (ca, agen, an, aq, au, ack) in info.items():
                 # one merge of the sorted monomials a (the older term) and b: g = gcd, a/g, b/g
                 la = len(a)
@@ -192,6 +201,8 @@ class _FX:
                 tab = occ[key]
                 if okey in tab:  # a dead pair of the same terms: the new one goes last
                     del tab[okey]
+                    self.npairs -= 1
+                    self.ndead -= 1
                 tab[okey] = (c1, g, ck1, bc, g1, g2)
                 dirty_add(key)
         info[m] = (c, mygen, bn, bq, b_unit, bck)
@@ -223,9 +234,22 @@ class _FX:
             return False
         for ok in dead:
             del tab[ok]
+        self.npairs -= len(dead)
+        self.ndead -= len(dead)
         if not tab:
             del self.occ[key]
         return True
+
+    def _sweep(self):
+        """Drop every dead pair. A divisor that lost pairs is re-evaluated when it next reaches
+        the top of the heap (as one whose pairs were removed one by one would be)."""
+        for key in [k for k in self.occ if k[0] == _D]:
+            if self._purge(key) and key not in self.dirty:
+                if key in self.occ:
+                    self.stale.add(key)
+                else:
+                    self.version[key] += 1
+                    self.stale.discard(key)
 
     # -- gains -------------------------------------------------------------
     def _plan(self, key):
@@ -240,6 +264,8 @@ class _FX:
                 t2 = info.get(m2)
                 if t1 is None or t2 is None or t1[1] != v[4] or t2[1] != v[5]:
                     del self.occ[key]
+                    self.npairs -= 1
+                    self.ndead -= 1
                     return 0, 0, None
             elif self._purge(key):
                 tab = self.occ.get(key)
@@ -344,6 +370,8 @@ class _FX:
         return before - best[0], n - 1, (sel, Fraction(sk[0], sk[1]), None)
 
     def _refresh(self):
+        if self.ndead > self.SWEEP_MIN and 2 * self.ndead > self.npairs:
+            self._sweep()
         rng = self.rng
         om, oa = self.wm, self.wa
         lazy = self.lazy
