@@ -9,8 +9,9 @@ joint a's motion axis, (e_a, 0) for a revolute and (0, e_a) for a prismatic join
 composite spatial inertia of c's subtree about O_c (``Mc_c``, ``hc_c``, ``Ic_c``: f = Mc v + ω × hc,
 n = Ic ω + hc × v); F_c = IC_c S_c the column force of :func:`.inertia.carried_columns`
 (``Ff_c_b``, ``Fn_c_b``: in the frame of each ancestor b). The motion cross product is
-(ω, v) × (ω', v') = (ω × ω', ω × v' + v × ω'), and S_a moves with every joint above it:
-∂S_a/∂q_b = S_b × S_a for b ⪯ a, ∂IC_c/∂q_b = S_b ×* IC_b − IC_b S_b × for c ⪯ b.
+(ω, v) × (ω', v') = (ω × ω', ω × v' + v × ω'), ×* its dual on forces, and S_a moves with every
+joint above it: ∂S_a/∂q_b = S_b × S_a for b ⪯ a; ∂IC_c/∂q_b = S_b ×* IC_c − IC_c S_b × for b ⪯ c
+(the whole subtree turns) and S_b ×* IC_b − IC_b S_b × for c ≺ b (only b's subtree does).
 
 With a ⪯ c (a above or at c on its branch), H_ac = S_a · F_c, and
 
