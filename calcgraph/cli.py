@@ -12,7 +12,6 @@ import json
 import math
 import re
 import signal
-import sqlite3
 import sys
 import threading
 import warnings
@@ -103,21 +102,13 @@ def cmd_build(args: argparse.Namespace) -> int:
 def parameter_values(pairs: Sequence[str], files: Sequence[str], graph) -> dict[str, float]:
     """The values of the model's symbols from ``--params FILE.toml`` (``name = number`` lines; the
     files first, in order) and ``--param NAME=VALUE`` (last, so that they override)."""
-    import tomllib
-
     from calcgraph.compiler.evaluate import free_parameters
+    from calcgraph.compiler.tomlfile import read_toml
     from calcgraph.compiler.mechanism import IDENTIFIER
 
     given: dict[str, tuple[float, str]] = {}
     for file in files:
-        try:
-            data = tomllib.loads(Path(file).read_text(encoding="utf-8"))
-        except FileNotFoundError:
-            raise InputError("no such file", file=file, key="--params") from None
-        except (OSError, UnicodeDecodeError):
-            raise InputError("cannot read it as a text file", file=file, key="--params") from None
-        except (tomllib.TOMLDecodeError, RecursionError) as exc:
-            raise InputError(f"not valid TOML: {exc}", file=file, key="--params") from None
+        data = read_toml(file, "a parameter file", key="--params")
         for name, value in data.items():
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise InputError(f"expected a number, got {type(value).__name__}", file=file, key=name)

@@ -266,9 +266,9 @@ class CalculatingGraph:
 
     def add_formula(self, code: str, addends: Sequence[Addend]) -> Variable:
         """A type-3 variable computed by the formula ``addends`` (eq. (12))."""
-        var = self._add(Variable(code, VarType.FORMULA))
+        self._add(Variable(code, VarType.FORMULA))
         self.set_formula(code, addends)
-        return self[code]
+        return self[code]  # set_formula stores a new Variable
 
     def set_formula(self, code: str, addends: Sequence[Addend]) -> None:
         """Replace the formula of a type-3 variable and its multiply connections."""

@@ -44,7 +44,6 @@ import enum
 import math
 import re
 import reprlib
-import tomllib
 import warnings
 from decimal import Decimal
 from fractions import Fraction
@@ -54,7 +53,8 @@ from typing import TYPE_CHECKING, Any, Callable, Iterator, Sequence, Union
 import attrs
 
 from .errors import InputError, InputWarning
-from .numbers import IDENTITY, ZERO, Mat3, Vec3, exact, format_exact, rotation_from_rpy
+from .tomlfile import read_toml
+from .numbers import IDENTITY, ZERO, Mat3, Vec3, exact, rotation_from_rpy
 
 if TYPE_CHECKING:
     from .graph import CalculatingGraph
@@ -451,21 +451,8 @@ def load_mechanism(path: str | Path) -> Mechanism:
         from .urdf import load_urdf
 
         return load_urdf(path)
-    file = str(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"), parse_float=Decimal)
-        return mechanism_from_dict(data, file)
-    except RecursionError:  # tomllib parses nested arrays recursively
-        raise InputError("nested too deeply (arrays or tables within each other hundreds of "
-                         "levels deep)", file=file) from None
-    except FileNotFoundError:
-        raise InputError("no such file", file=file) from None
-    except IsADirectoryError:
-        raise InputError("is a directory, not a mechanism file", file=file) from None
-    except UnicodeDecodeError:
-        raise InputError("not a text file", file=file) from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"not valid TOML: {exc}", file=file) from None
+    data = read_toml(path, "a mechanism file", parse_float=Decimal)
+    return mechanism_from_dict(data, str(path))
 
 
 def mechanism_from_dict(data: dict[str, Any], file: str = "<mechanism>") -> Mechanism:

@@ -20,7 +20,6 @@ from __future__ import annotations
 import math
 import re
 import time
-import tomllib
 import typing
 from pathlib import Path
 from typing import Any, ClassVar, Iterable, Sequence, Union
@@ -32,6 +31,7 @@ from .budget import Budget, BudgetExceeded, Meter
 from .counting import count
 from .errors import InputError
 from .graph import CalculatingGraph
+from .tomlfile import parse_toml, read_text
 
 _NAME = re.compile(r"^[a-z][a-z0-9]*(-[a-z0-9]+)*$")
 
@@ -352,27 +352,13 @@ def pipeline_from_toml(path: str | Path) -> Pipeline:
     ``[[pass]]`` tables: ``name`` plus the pass's options, or a group with ``repeat = N`` or
     ``fixpoint = N`` and its own ``[[pass.pass]]`` list."""
     path = Path(path)
-    file = str(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError("no such file", file=file) from None
-    except (UnicodeDecodeError, IsADirectoryError):
-        raise InputError("not a text file", file=file) from None
-    except OSError as exc:
-        raise InputError(f"cannot read: {exc.strerror}", file=file) from None
-    return pipeline_text_from_toml(text, file)
+    return pipeline_text_from_toml(read_text(path, "a pipeline file"), str(path))
 
 
 def pipeline_text_from_toml(text: str, file: str) -> Pipeline:
     """A pipeline from the text of a pipeline file (see :func:`pipeline_from_toml`); ``file``
     names it in errors."""
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"not valid TOML: {exc}", file=file) from None
-    except RecursionError:
-        raise InputError("nested too deeply", file=file) from None
+    data = parse_toml(text, file)
     unknown = set(data) - {"pipeline", "pass", "description", "name", "budget"}
     if unknown:
         raise InputError("unknown key", file=file, key=sorted(unknown)[0])

@@ -42,7 +42,6 @@ import hashlib
 import itertools
 import json
 import os
-import tomllib
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -51,6 +50,7 @@ import attrs
 from calcgraph.compiler.errors import CalcgraphError, InputError
 from calcgraph.compiler.pipeline import (Group, Pipeline, make_pass, parse_pipeline, pipeline_from_toml,
                                          pipeline_text_from_toml)
+from calcgraph.compiler.tomlfile import read_toml
 
 from .. import rows as capped
 
@@ -116,20 +116,7 @@ def load_study(path: str | Path) -> Study:
     pipeline parses), so that a bad study stops before anything runs."""
     path = Path(path)
     file = str(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError("no such study file", file=file) from None
-    except IsADirectoryError:
-        raise InputError("is a directory, not a study file", file=file) from None
-    except UnicodeDecodeError:
-        raise InputError("not a text file", file=file) from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"not valid TOML: {exc}", file=file) from None
-    except RecursionError:
-        raise InputError("nested too deeply", file=file) from None
-    except OSError as exc:
-        raise InputError(f"cannot read: {exc.strerror}", file=file) from None
+    data = read_toml(path, "a study file")
     return study_from_dict(data, file, path.resolve().parent)
 
 
