@@ -35,7 +35,6 @@ the header can be included from C++.
 from __future__ import annotations
 
 import functools
-import math
 from typing import ClassVar
 
 from calcgraph.compiler.errors import GraphError
@@ -723,7 +722,7 @@ def c_source(plan: "list[tuple[CPrinter, str]]") -> str:
             *_described(plan),
             " * Costs are as compiler.counting counts; -DCALCGRAPH_LIBM_TRIG takes sin and cos from libm. */",
             f'#include "{first.name}.h"', "", "#include <float.h>", "#include <math.h>",
-            *([_INCLUDE_SIMD] if "cg_store2" in code or "cg_sincos" in code else [""]),
+            *([_INCLUDE_SIMD] if "cg_store2" in code or "cg_sincos2(" in code or "cg_sincos4(" in code else [""]),
             *([_INCLUDE_AVX] if "cg_sincos4(" in code else [])]
     return "\n".join(head) + ("\n".join(helpers) + "\n" if helpers else "") + code
 

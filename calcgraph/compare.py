@@ -87,8 +87,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     form = one_form(args.form)
     if args.max < 1:
         raise InputError(f"expected a positive number of orderings, got {args.max}", file="--max")
-    if args.jobs < 0:
-        raise InputError(f"expected a number of workers >= 0 (0: one per core), got {args.jobs}", file="--jobs")
+    capped.check_workers(args.jobs)
     if is_model_file(args.mechanism):  # bad input stops here, before any worker starts
         name = model_name(load_model(args.mechanism))
     else:

@@ -69,6 +69,13 @@ def parse_seconds(value: object, where: str = "--timeout", key: str | None = Non
     return float(value)
 
 
+def check_workers(jobs: int, where: str = "--jobs") -> int:
+    """A number of worker processes: 0 (one per core) or more."""
+    if jobs < 0:
+        raise InputError(f"expected a number of workers >= 0 (0: one per core), got {jobs}", file=where)
+    return jobs
+
+
 def format_size(n: float) -> str:
     for unit, size in (("GB", 10**9), ("MB", 10**6), ("kB", 10**3)):
         if n >= size:

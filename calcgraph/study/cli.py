@@ -13,10 +13,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     from .run import check_output, run_study
     from .spec import load_study
 
-    if args.jobs < 0:
-        from calcgraph.compiler.errors import InputError
+    from calcgraph.rows import check_workers
 
-        raise InputError(f"expected a number of workers >= 0, got {args.jobs}", file="--jobs")
+    check_workers(args.jobs)
     study = load_study(args.study)  # every check before anything is created or changed
     check_output(Path(args.output), study)
     executor = make_executor(args.executor, args.jobs, args.connect_timeout)
