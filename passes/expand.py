@@ -45,6 +45,44 @@ def expansion_targets(graph: CalculatingGraph) -> list[str]:
     return [c for c in codes if graph[c].type == VarType.FORMULA]
 
 
+def expansion_sizes(graph: CalculatingGraph, max_terms: int) -> dict[str, int | None] | None:
+    """The number of terms of the expansion of every computed quantity the outputs need, as
+    ``expand`` would form it (None: more than ``max_terms``; 0: a constant). Measured bottom-up,
+    each expansion freed once every quantity that needs it has been measured. None if the budget
+    was spent before the measuring ended."""
+    measure = Expand(max_terms=max_terms)
+    outputs = [c for c in graph.outputs if graph[c].type == VarType.FORMULA]
+    closure, basic = measure._closure(graph, outputs)
+    ring = Ring.get(tuple(sorted(basic)))
+    order = graph.in_level_order(closure)
+    users_left: dict[str, int] = dict.fromkeys(order, 0)
+    factors = {}
+    for c in order:
+        factors[c] = {f for a in graph[c].formula for f, _ in a.factors} if c not in graph.analytic else set()
+        for f in factors[c]:
+            if f in users_left:
+                users_left[f] += 1
+    memo: dict[str, Poly | None] = {}
+    sizes: dict[str, int | None] = {}
+    held = 0  # terms held in memo (the term budget)
+    for code in order:
+        poly = STOPPED if budget.spent() else measure._expand_one(graph, code, ring, memo)
+        if poly is STOPPED:
+            return None
+        memo[code] = poly
+        sizes[code] = None if poly is TOO_BIG else 0 if poly.is_constant() else len(poly)
+        held += sizes[code] or 0
+        for f in factors[code]:
+            if f in users_left:
+                users_left[f] -= 1
+                if users_left[f] == 0:
+                    gone = memo.pop(f, None)
+                    held -= len(gone) if gone else 0
+        if not budget.fits(held):
+            return None
+    return sizes
+
+
 @attrs.frozen
 class Expand(Pass):
     """Expand the starting set (or the outputs) into analytical expressions in basic quantities."""

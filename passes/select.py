@@ -7,15 +7,26 @@ rest of the graph. A starting set that breaks it is refused, with a message that
 offending quantity; with ``close`` those quantities join the starting set instead. The later
 passes (``expand`` …) then work on the starting set, and ``substitute`` puts the reduced subgraph
 back.
+
+With ``start=auto`` the starting set is chosen by measuring instead of by name: every computed
+quantity is expanded, bottom-up, as ``expand`` would, up to ``max-terms`` terms (and the budget),
+and the starting set is the *frontier* of what fits: the quantities whose expansion has at most
+``max-terms`` terms but that an output is, or that a quantity too big to expand needs. The
+condition holds by construction (a quantity that fits and is needed only by quantities that fit is
+inside the subgraph of one of them). A pipeline stages it with growing budgets: a small one takes
+the rotations and axes of the links (small polynomials in the sines and cosines of a few joints),
+a larger one the vectors and the per-link quantities built on them, the largest the outputs.
 """
 
 from __future__ import annotations
 
 import attrs
 
+from calcgraph.compiler import budget
 from calcgraph.compiler.errors import PassError
 from calcgraph.compiler.graph import CalculatingGraph, Selection, VarType
 from calcgraph.compiler.pipeline import Pass, PassResult
+from calcgraph.passes.expand import expansion_sizes
 
 
 def subgraph_of(graph: CalculatingGraph, starting_set: list[str]) -> set[str]:
@@ -41,6 +52,19 @@ def violations(graph: CalculatingGraph, starting_set: list[str], members: set[st
     return found
 
 
+def measured_frontier(graph: CalculatingGraph, max_terms: int) -> list[str] | None:
+    """The quantities whose expansion has at most ``max_terms`` terms and that are outputs or are
+    needed by a quantity whose expansion has more; None if the budget was spent while measuring.
+    A constant counts as fitting: its expansion is the number (the paper's cos² + sin² = 1)."""
+    sizes = expansion_sizes(graph, max_terms)
+    if sizes is None:
+        return None
+    outputs = set(graph.outputs)
+    live = graph.live()
+    return sorted(c for c, n in sizes.items() if n is not None and (
+        c in outputs or any(u in sizes and sizes[u] is None for u in graph.users(c) if u in live)))
+
+
 def check_condition(graph: CalculatingGraph, starting_set: list[str], members: set[str]) -> None:
     """Refuse a starting set whose subgraph has an inner quantity needed outside it."""
     for code, user in violations(graph, starting_set, members)[:1]:
@@ -60,6 +84,7 @@ class Select(Pass):
     name = "select"
     start: str = "*"
     close: bool = False
+    max_terms: int = 300
 
     def patterns(self) -> list[str]:
         return [p.strip() for p in self.start.split(",") if p.strip()]
@@ -68,6 +93,8 @@ class Select(Pass):
         patterns = self.patterns()
         if not patterns:
             raise PassError("select: the starting set is empty")
+        if patterns == ["auto"]:
+            return self._auto(graph)
         live = graph.live()
         starting = [c for c in graph.match(patterns) if c in live]
         if not starting:  # (zero-one may have folded them all: the Q and e of a planar arm)
@@ -91,3 +118,20 @@ class Select(Pass):
         check_condition(graph, starting, members)
         graph.selection = Selection(tuple(starting), frozenset(members), before=graph.copy())
         return PassResult(changed=len(starting), notes=tuple(notes))
+
+    def _auto(self, graph: CalculatingGraph) -> PassResult:
+        starting = measured_frontier(graph, self.max_terms)
+        if not starting:
+            graph.selection = Selection((), frozenset())
+            if starting is None:
+                why = budget.stop_note() or ("select: the term budget was spent while measuring",)
+            else:
+                why = (f"select: no quantity's expansion fits in {self.max_terms} terms: the "
+                       "subgraph is empty",)
+            return PassResult(notes=why)
+        members = subgraph_of(graph, starting)
+        check_condition(graph, starting, members)
+        graph.selection = Selection(tuple(starting), frozenset(members), before=graph.copy())
+        return PassResult(changed=len(starting), notes=(
+            f"select: {len(starting)} quantities whose expansions fit in {self.max_terms} terms "
+            f"(e.g. {starting[0]}) are the starting set",))

@@ -289,3 +289,25 @@ def test_trig_makes_a_new_angle_the_positive_way_round():
     far = trig._move(g, state, a, b, -1, choose=True)  # q1+q2 − q3
     new = [x for x in far.angles if x.recipe]
     assert [x.combo for x in new] == [((0, 1), (1, 1), (2, -1))] and new[0].var == "ZQ_1_2_m3"
+
+
+# ------------------------------------------------------------------- measured starting sets
+def test_auto_pipeline_does_no_worse_than_paper_on_the_paper_robot(paper_path):
+    """``auto`` (three select{start=auto} stages) against the paper's own route: no more mult and
+    no more add on the paper's robot, and the starting sets were measured, not named."""
+    auto = build(paper_path, "auto")
+    paper = count(build(paper_path, "paper").graph)
+    final = count(auto.graph)
+    assert final.mult <= paper.mult and final.add <= paper.add
+    assert any("whose expansions fit in 30 terms" in n for n in auto.report.notes)
+
+
+def test_auto_pipeline_on_a_urdf_robot_equals_pinocchio(root):
+    """The UR5 (not the paper's robot) through ``auto``, verified after every pass and against
+    Pinocchio's own URDF parser."""
+    from reference import assert_matches_pinocchio_urdf
+
+    path = root / "tests/fixtures/ur5.urdf"
+    result = build(path, "auto", verify=True)
+    assert count(result.graph).mult < count(build(path, "zero-one").graph).mult / 10
+    assert_matches_pinocchio_urdf(path, result.graph, result.mechanism, samples=20)

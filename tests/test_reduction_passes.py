@@ -2,6 +2,7 @@
 
 import pytest
 from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from calcgraph.compiler.errors import PassError
 from calcgraph.compiler.pipeline import PassManager, parse_pipeline
@@ -238,3 +239,49 @@ def test_factor_max_ratio_forms_in_full_a_subgraph_within_the_ratio():
     assert any("formed in full" in n for n in rep.notes)
     run(plain, 'select{start="X"},expand,factor')
     assert total(g) == total(plain) and exact_outputs(g) == before
+
+
+# ------------------------------------------------------------------- select{start=auto}
+def test_select_auto_takes_the_frontier_of_what_fits():
+    """A (3 terms) and B = A² (6) fit in 8 terms, D = B² + A (15) does not: both A and B are
+    needed by D, so both are the starting set; with 20 terms D fits and is the starting set."""
+    g = parse_graph(BUDGET_GRAPH + "outputs D")
+    rep = run_reported(g, "select{start=auto,max-terms=8}")
+    assert g.selection.starting_set == ("A", "B")
+    assert any("2 quantities whose expansions fit in 8 terms" in n for n in rep.notes)
+    g = parse_graph(BUDGET_GRAPH + "outputs D")
+    run_reported(g, "select{start=auto,max-terms=20}")
+    assert g.selection.starting_set == ("D",)
+
+
+def test_select_auto_with_nothing_that_fits_is_the_empty_subgraph():
+    g = parse_graph(BUDGET_GRAPH + "outputs D")
+    rep = run_reported(g, "select{start=auto,max-terms=2},expand,substitute")
+    assert not g.analytic and any("no quantity's expansion fits in 2 terms" in n for n in rep.notes)
+
+
+def test_select_auto_counts_a_constant_as_fitting():
+    """W = C² + S² is the number 1 once expanded; it is needed by the big Y, so it is in the
+    starting set with the rotation entries it needs (else the condition would break)."""
+    g = parse_graph("""
+        q_1 = coordinate(1)
+        S_1 = sin(q_1)
+        C_1 = cos(q_1)
+        W = C_1*C_1 + S_1*S_1
+        A = S_1 + C_1 + 1
+        B = A*A
+        Y = B*B*W + A*W
+        outputs Y
+    """)
+    run_reported(g, "select{start=auto,max-terms=8}")
+    assert "W" in g.selection.starting_set
+
+
+@settings(max_examples=60, deadline=None)
+@given(g=random_graphs(max_formulas=12), terms=st.sampled_from([1, 3, 10, 40, 300]))
+def test_select_auto_keeps_the_condition_and_the_outputs(g, terms):
+    """On any graph and budget the automatic starting set meets the paper's condition (select
+    would refuse it otherwise), and a stage on it keeps every output exactly."""
+    before = exact_outputs(g)
+    run(g, f"zero-one,select{{start=auto,max-terms={terms}}},expand,trig,cse,factor,substitute")
+    assert exact_outputs(g) == before
