@@ -161,6 +161,8 @@ def build(mech: Mechanism | str | Path, pipeline: Pipeline | str | None = None, 
         pipeline = default_pipeline(form)
     if not isinstance(pipeline, Pipeline):
         pipeline = resolve_pipeline(pipeline)
+    if form is None and pipeline.form is not None and not is_model_file(mech):
+        form = pipeline.form  # the form the pipeline's file says it is made for (scale: closed-links)
     ins: list[object] = []
     if verify:
         ins += [Invariants(), Verify()]

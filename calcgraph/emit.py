@@ -179,6 +179,16 @@ def without_reaction(graph: CalculatingGraph) -> CalculatingGraph:
     return graph
 
 
+def pipeline_form(values: list[str] | None) -> str | None:
+    """The form that the one pipeline of ``--pipeline`` (given for every form) says it is made
+    for, if it says one: what ``emit`` builds when ``--form`` is not given."""
+    if not values or len(values) != 1 or values[0].partition("=")[0] in FORMS:
+        return None
+    from .api import resolve_pipeline
+
+    return resolve_pipeline(values[0]).form
+
+
 def build_forms(mechanism, forms: list[str], pipelines: dict[str, str | None], args) -> list[CalculatingGraph]:
     """The graph of each form, each reduced by its pipeline."""
     graphs = []
@@ -196,7 +206,7 @@ def cmd_emit(args: argparse.Namespace) -> int:
         raise InputError("the output directory does not exist", file=str(out))
     if not out.is_dir():
         raise InputError("is not a directory", file=str(out))
-    forms = forms_of(args.form)
+    forms = forms_of(args.form if args.form is not None else pipeline_form(args.pipeline))
     pipelines = pipelines_of(args.pipeline, forms)
     functions = None
     if args.functions is not None:

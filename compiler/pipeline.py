@@ -219,11 +219,13 @@ Item = Union[Pass, Group]
 
 @attrs.frozen
 class Pipeline:
-    """An ordered list of passes and groups, and the budget its file gives (None: the default,
-    :data:`compiler.budget.DEFAULT`)."""
+    """An ordered list of passes and groups, the budget its file gives (None: the default,
+    :data:`compiler.budget.DEFAULT`), and the model form its file says it is made for (None:
+    any; a mechanism built without a form given gets that one)."""
 
     items: tuple[Item, ...]
     budget: Budget | None = None
+    form: str | None = None
 
     def __str__(self) -> str:
         return ",".join(map(str, self.items))
@@ -359,19 +361,26 @@ def pipeline_text_from_toml(text: str, file: str) -> Pipeline:
     """A pipeline from the text of a pipeline file (see :func:`pipeline_from_toml`); ``file``
     names it in errors."""
     data = parse_toml(text, file)
-    unknown = set(data) - {"pipeline", "pass", "description", "name", "budget"}
+    unknown = set(data) - {"pipeline", "pass", "description", "name", "budget", "form"}
     if unknown:
         raise InputError("unknown key", file=file, key=sorted(unknown)[0])
     budget = Budget.from_table(data["budget"], file) if "budget" in data else None
+    form = data.get("form")
+    if form is not None:
+        from .forms import FORMS
+
+        if not isinstance(form, str) or form not in FORMS:
+            raise InputError(f"expected the name of a model form ({', '.join(FORMS)}), got {form!r}",
+                             file=file, key="form")
     if "pipeline" in data and "pass" in data:
         raise InputError("give either 'pipeline' or [[pass]] tables, not both", file=file, key="pipeline")
     if "pipeline" in data:
         if not isinstance(data["pipeline"], str):
             raise InputError("expected a one-line pipeline spec", file=file, key="pipeline")
-        return attrs.evolve(parse_pipeline(data["pipeline"], file), budget=budget)
+        return attrs.evolve(parse_pipeline(data["pipeline"], file), budget=budget, form=form)
     if "pass" not in data:
         raise InputError("missing key: a pipeline file needs 'pipeline' or [[pass]] tables", file=file, key="pass")
-    return Pipeline(_toml_items(data["pass"], file, "pass"), budget)
+    return Pipeline(_toml_items(data["pass"], file, "pass"), budget, form)
 
 
 def _toml_items(tables: Any, file: str, where: str) -> tuple[Item, ...]:

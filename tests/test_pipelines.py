@@ -311,3 +311,39 @@ def test_auto_pipeline_on_a_urdf_robot_equals_pinocchio(root):
     result = build(path, "auto", verify=True)
     assert count(result.graph).mult < count(build(path, "zero-one").graph).mult / 10
     assert_matches_pinocchio_urdf(path, result.graph, result.mechanism, samples=20)
+
+
+# ------------------------------------------------------------------- a pipeline's own form
+def test_scale_is_made_for_closed_links_and_equals_pinocchio(root):
+    """``scale`` names its form: a build without --form gets closed-links, an explicit --form
+    wins; the model equals Pinocchio's on a skew-axis arm the paper never saw (the Panda)."""
+    from calcgraph.compiler.forms import form_of
+    from reference import assert_matches_pinocchio_urdf
+
+    path = root / "tests/fixtures/panda_arm.urdf"
+    result = build(path, "scale", verify=True)
+    assert form_of(result.graph) == "closed-links"
+    assert count(result.graph).mult <= count(build(path, "recursive", form="closed-links").graph).mult
+    assert_matches_pinocchio_urdf(path, result.graph, result.mechanism, samples=10)
+    ur5 = root / "tests/fixtures/ur5.urdf"
+    assert form_of(build(ur5, "scale", form="closed").graph) == "closed"
+
+
+def test_emit_with_a_pipeline_that_names_its_form_builds_that_form(root, tmp_path):
+    out = tmp_path / "out"
+    out.mkdir()
+    assert main(["emit", str(root / "tests/fixtures/ur5.urdf"), "--pipeline", "scale", "--target", "c",
+                 "-o", str(out)]) == 0
+    assert "closed-links" in (out / "ur5.c").read_text()
+
+
+@pytest.mark.parametrize("value, message", [('"links"', "expected the name of a model form"),
+                                            ("3", "expected the name of a model form")])
+def test_a_pipeline_file_with_a_bad_form_exits_2(paper_path, tmp_path, capsys, value, message):
+    bad = tmp_path / "p.toml"
+    bad.write_text(f'form = {value}\npipeline = "zero-one"\n')
+    before = bad.read_text()
+    assert main(["build", str(paper_path), "--pipeline", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "p.toml" in err and "form" in err and "Traceback" not in err
+    assert bad.read_text() == before
