@@ -12,10 +12,12 @@ at random configurations (``--verify N``), emit the C and compile it with ``gcc 
     python benches/bench_scale.py --pipelines scale large --compile --verify 3
     python benches/bench_scale.py --robots xarm7 z1 --pipelines scale --casadi
     python benches/bench_scale.py --json docs/scale.json --plot docs/scale.png
+    python benches/bench_scale.py --rows run1.json run2.json --json docs/scale.json --plot docs/scale.png
     python benches/bench_scale.py --robots panda xarm7 --forms closed closed-links --pipelines recursive scale
 
-``--forms`` forms each model by each form given (default: closed; a form other than closed gives the
-same H, C and h^G, as closed-links does), every form with every pipeline, the rows marked by form.
+``--forms`` forms each model by each form given (default: the form the pipeline names, closed-links
+for ``scale``, else closed; a form other than closed gives the same H, C and h^G, as closed-links
+does), every form with every pipeline, the rows marked by form.
 
 Robot files are read from example-robot-data where it is installed (the bench extra); robots it
 does not have, or that calcgraph refuses, are rows that say so.
@@ -83,6 +85,8 @@ else:
 out["dof"] = mech.n
 t0, c0 = time.perf_counter(), time.process_time()
 r = build(mech, spec["pipeline"], form=spec["form"])
+from calcgraph.compiler.forms import form_of
+out["form"] = form_of(r.graph)  # the pipeline's own form where none was given
 out["seconds"] = time.perf_counter() - t0
 out["cpu_seconds"] = time.process_time() - c0  # steadier than the wall clock on a shared machine
 out["peak_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
@@ -132,7 +136,7 @@ print(json.dumps(out))
 """
 
 
-def run_one(name: str, pipeline: str, args: argparse.Namespace, form: str = "closed") -> dict:
+def run_one(name: str, pipeline: str, args: argparse.Namespace, form: str | None = None) -> dict:
     spec: dict = {"pipeline": pipeline, "form": form, "verify": args.verify, "compile": args.compile,
                   "compile_timeout": args.compile_timeout, "casadi": args.casadi}
     if name in RANDOM:
@@ -163,7 +167,7 @@ def run_one(name: str, pipeline: str, args: argparse.Namespace, form: str = "clo
 
 
 def _pipeline(r: dict) -> str:
-    form = r.get("form", "closed")
+    form = r.get("form") or "closed"
     return r["pipeline"] if form == "closed" else f"{r['pipeline']} (--form {form})"
 
 
@@ -223,12 +227,30 @@ def plot(rows: list[dict], path: Path) -> None:
     fig.savefig(path, dpi=110)
 
 
+def show(args: argparse.Namespace) -> int:
+    """``--rows``: the table (and plot, and merged JSON) of earlier runs' rows."""
+    rows: list[dict] = []
+    for path in args.rows:
+        new = json.loads(path.read_text())
+        again = {(r["robot"], r["pipeline"]) for r in new}
+        rows = [r for r in rows if (r["robot"], r["pipeline"]) not in again] + new
+    order = list(dict.fromkeys([*DEFAULT, *ROBOTS, *RANDOM]))  # the table's usual order of robots
+    rows.sort(key=lambda r: order.index(r["robot"]) if r["robot"] in order else len(order))
+    print(markdown(rows))
+    if args.json:
+        args.json.write_text(json.dumps(rows, indent=1))
+    if args.plot:
+        plot(rows, args.plot)
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--robots", nargs="+", default=DEFAULT, choices=sorted([*ROBOTS, *RANDOM]))
     p.add_argument("--pipelines", nargs="+", default=["scale"])
-    p.add_argument("--forms", nargs="+", default=["closed"],
-                   help="the forms of H, C and h^G to build (closed, closed-links; default closed)")
+    p.add_argument("--forms", nargs="+", default=[None],
+                   help="the forms of H, C and h^G to build (closed, closed-links; default: the "
+                   "pipeline's own, closed-links for scale, else closed)")
     p.add_argument("--memory", type=float, default=2.5, help="memory cap of each run, GB (default 2.5)")
     p.add_argument("--timeout", type=float, default=900, help="seconds per run (default 900)")
     p.add_argument("--verify", type=int, default=3, metavar="N", help="configurations checked against Pinocchio")
@@ -237,7 +259,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--casadi", action="store_true", help="count CasADi's simplify + cse (slow on big robots)")
     p.add_argument("--json", type=Path, help="also write the rows as JSON")
     p.add_argument("--plot", type=Path, help="plot ops, time and memory against DOF into this PNG")
+    p.add_argument("--rows", nargs="+", type=Path, metavar="FILE.json",
+                   help="print (and plot) the rows of earlier --json runs instead of running; the rows of a "
+                   "later file replace those of the same robot and pipeline in earlier ones")
     args = p.parse_args(argv)
+    if args.rows:
+        return show(args)
     rows = []
     for name in args.robots:
         for form in args.forms:
