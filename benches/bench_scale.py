@@ -227,6 +227,16 @@ def plot(rows: list[dict], path: Path) -> None:
     fig.savefig(path, dpi=110)
 
 
+def output(rows: list[dict], args: argparse.Namespace) -> int:
+    """Print the table of ``rows``, and write the JSON and the plot that ``args`` asks for."""
+    print(markdown(rows))
+    if args.json:
+        args.json.write_text(json.dumps(rows, indent=1))
+    if args.plot:
+        plot(rows, args.plot)
+    return 0
+
+
 def show(args: argparse.Namespace) -> int:
     """``--rows``: the table (and plot, and merged JSON) of earlier runs' rows."""
     rows: list[dict] = []
@@ -236,12 +246,7 @@ def show(args: argparse.Namespace) -> int:
         rows = [r for r in rows if (r["robot"], r["pipeline"]) not in again] + new
     order = list(dict.fromkeys([*DEFAULT, *ROBOTS, *RANDOM]))  # the table's usual order of robots
     rows.sort(key=lambda r: order.index(r["robot"]) if r["robot"] in order else len(order))
-    print(markdown(rows))
-    if args.json:
-        args.json.write_text(json.dumps(rows, indent=1))
-    if args.plot:
-        plot(rows, args.plot)
-    return 0
+    return output(rows, args)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -272,12 +277,7 @@ def main(argv: list[str] | None = None) -> int:
                 row = run_one(name, pipeline, args, form)
                 rows.append(row)
             print(markdown([row]).splitlines()[-1], file=sys.stderr, flush=True)
-    print(markdown(rows))
-    if args.json:
-        args.json.write_text(json.dumps(rows, indent=1))
-    if args.plot:
-        plot(rows, args.plot)
-    return 0
+    return output(rows, args)
 
 
 if __name__ == "__main__":
