@@ -133,5 +133,5 @@ class Select(Pass):
         check_condition(graph, starting, members)
         graph.selection = Selection(tuple(starting), frozenset(members), before=graph.copy())
         return PassResult(changed=len(starting), notes=(
-            f"select: {len(starting)} quantities whose expansions fit in {self.max_terms} terms "
+            f"select: {len(starting)} {'quantity whose expansion fits' if len(starting) == 1 else 'quantities whose expansions fit'} in {self.max_terms} terms "
             f"(e.g. {starting[0]}) are the starting set",))
