@@ -95,6 +95,9 @@ class Select(Pass):
             raise PassError("select: the starting set is empty")
         if patterns == ["auto"]:
             return self._auto(graph)
+        if self.max_terms != attrs.fields(Select).max_terms.default:
+            raise PassError("select: max-terms is an option of start=auto; a starting set by name "
+                            f"('{self.start}') takes no term budget")
         live = graph.live()
         starting = [c for c in graph.match(patterns) if c in live]
         if not starting:  # (zero-one may have folded them all: the Q and e of a planar arm)
@@ -132,6 +135,8 @@ class Select(Pass):
         members = subgraph_of(graph, starting)
         check_condition(graph, starting, members)
         graph.selection = Selection(tuple(starting), frozenset(members), before=graph.copy())
+        what = ("quantity whose expansion fits", "is") if len(starting) == 1 else \
+            ("quantities whose expansions fit", "are")
         return PassResult(changed=len(starting), notes=(
-            f"select: {len(starting)} {'quantity whose expansion fits' if len(starting) == 1 else 'quantities whose expansions fit'} in {self.max_terms} terms "
-            f"(e.g. {starting[0]}) are the starting set",))
+            f"select: {len(starting)} {what[0]} in {self.max_terms} terms (e.g. {starting[0]}) "
+            f"{what[1]} the starting set",))

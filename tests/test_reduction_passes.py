@@ -285,3 +285,9 @@ def test_select_auto_keeps_the_condition_and_the_outputs(g, terms):
     before = exact_outputs(g)
     run(g, f"zero-one,select{{start=auto,max-terms={terms}}},expand,trig,cse,factor,substitute")
     assert exact_outputs(g) == before
+
+
+def test_select_refuses_a_term_budget_with_a_starting_set_by_name():
+    g = parse_graph(BUDGET_GRAPH + "outputs D")
+    with pytest.raises(PassError, match="max-terms is an option of start=auto"):
+        run(g, 'select{start="A",max-terms=5}')
