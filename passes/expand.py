@@ -53,34 +53,13 @@ def expansion_sizes(graph: CalculatingGraph, max_terms: int) -> dict[str, int | 
     measure = Expand(max_terms=max_terms)
     outputs = [c for c in graph.outputs if graph[c].type == VarType.FORMULA]
     closure, basic = measure._closure(graph, outputs)
-    ring = Ring.get(tuple(sorted(basic)))
-    order = graph.in_level_order(closure)
-    users_left: dict[str, int] = dict.fromkeys(order, 0)
-    factors = {}
-    for c in order:
-        factors[c] = {f for a in graph[c].formula for f, _ in a.factors} if c not in graph.analytic else set()
-        for f in factors[c]:
-            if f in users_left:
-                users_left[f] += 1
-    memo: dict[str, Poly | None] = {}
     sizes: dict[str, int | None] = {}
-    held = 0  # terms held in memo (the term budget)
-    for code in order:
-        poly = STOPPED if budget.spent() else measure._expand_one(graph, code, ring, memo)
-        if poly is STOPPED:
-            return None
-        memo[code] = poly
+
+    def size(code: str, poly: Poly | None) -> None:
         sizes[code] = None if poly is TOO_BIG else 0 if poly.is_constant() else len(poly)
-        held += sizes[code] or 0
-        for f in factors[code]:
-            if f in users_left:
-                users_left[f] -= 1
-                if users_left[f] == 0:
-                    gone = memo.pop(f, None)
-                    held -= len(gone) if gone else 0
-        if not budget.fits(held):
-            return None
-    return sizes
+
+    _, stop = measure._bottom_up(graph, closure, basic, set(), each=size)
+    return None if stop else sizes
 
 
 @attrs.frozen
@@ -114,39 +93,9 @@ class Expand(Pass):
         if not targets:
             return PassResult()
         closure, basic = self._closure(graph, targets)
-        ring = Ring.get(tuple(sorted(basic)))
-        order = graph.in_level_order(closure)
-        factors = {c: ({f for a in graph[c].formula for f, _ in a.factors} if c not in graph.analytic else set())
-                   for c in order}
-        users_left = {c: 0 for c in order}
-        for c in order:
-            for f in factors[c]:
-                if f in users_left:
-                    users_left[f] += 1
         target_set = set(targets)
-        memo: dict[str, Poly | None] = {}
         keep: set[str] = set()  # factors of quantities too big to expand: the fallback frontier
-        held = 0  # terms held in memo (the term budget)
-        stop: tuple[str, ...] = ()
-        for code in order:
-            poly = STOPPED if budget.spent() else self._expand_one(graph, code, ring, memo)
-            if poly is STOPPED:
-                stop = budget.stop_note()
-                break
-            memo[code] = poly
-            if poly is TOO_BIG:
-                keep.update(f for f in factors[code] if f in memo and memo[f] is not TOO_BIG)
-            else:
-                held += len(poly)
-            for f in factors[code]:  # free what nothing else will need
-                if f in users_left:
-                    users_left[f] -= 1
-                    if users_left[f] == 0 and f not in target_set and f not in keep:
-                        gone = memo.pop(f, None)
-                        held -= len(gone) if gone else 0
-            if not budget.fits(held):
-                stop = (budget.terms_note(held, "the expansions"),)
-                break
+        memo, stop = self._bottom_up(graph, closure, basic, target_set, keep=keep)
         expanded = {c for c in targets if memo.get(c, TOO_BIG) is not TOO_BIG}
         if stop:  # keep the quantities expanded so far; the others keep their formulas
             return self._install(graph, memo, expanded, stop)
@@ -173,6 +122,47 @@ class Expand(Pass):
                          f"(e.g. {sorted(fallback)[0]}); falling back to a subgraph strategy: "
                          f"{len(frontier)} sub-quantities beneath them are expanded instead")
         return self._install(graph, memo, expanded, tuple(notes))
+
+    def _bottom_up(self, graph: CalculatingGraph, closure: list[str], basic: set[str], pinned: set[str],
+                   keep: set[str] | None = None, each=None) -> tuple[dict[str, Poly | None], tuple[str, ...]]:
+        """Expand the quantities of ``closure`` in level order into a memo, over the basic
+        quantities ``basic``. An expansion is freed once every quantity of the closure that needs
+        it is done, unless it is ``pinned`` or in ``keep``; with ``keep``, the expanded factors of
+        a quantity too big to expand join it (the fallback frontier). ``each(code, poly)`` sees
+        every result as it is formed. Returns the memo and, if the budget (time, memory or terms)
+        ran out, its note: the memo then holds what was expanded so far."""
+        ring = Ring.get(tuple(sorted(basic)))
+        order = graph.in_level_order(closure)
+        factors = {c: ({f for a in graph[c].formula for f, _ in a.factors} if c not in graph.analytic else set())
+                   for c in order}
+        users_left = dict.fromkeys(order, 0)
+        for c in order:
+            for f in factors[c]:
+                if f in users_left:
+                    users_left[f] += 1
+        memo: dict[str, Poly | None] = {}
+        held = 0  # terms held in memo (the term budget)
+        for code in order:
+            poly = STOPPED if budget.spent() else self._expand_one(graph, code, ring, memo)
+            if poly is STOPPED:
+                return memo, budget.stop_note()
+            memo[code] = poly
+            if each is not None:
+                each(code, poly)
+            if poly is TOO_BIG:
+                if keep is not None:
+                    keep.update(f for f in factors[code] if f in memo and memo[f] is not TOO_BIG)
+            else:
+                held += len(poly)
+            for f in factors[code]:  # free what nothing else will need
+                if f in users_left:
+                    users_left[f] -= 1
+                    if users_left[f] == 0 and f not in pinned and (keep is None or f not in keep):
+                        gone = memo.pop(f, None)
+                        held -= len(gone) if gone else 0
+            if not budget.fits(held):
+                return memo, (budget.terms_note(held, "the expansions"),)
+        return memo, ()
 
     @staticmethod
     def _install(graph: CalculatingGraph, memo: dict[str, Poly | None], expanded: set[str],

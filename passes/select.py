@@ -118,6 +118,12 @@ class Select(Pass):
             if added:
                 notes.append(f"select: {len(added)} quantities needed outside the subgraph joined "
                              f"the starting set (e.g. {added[0]})")
+        return self._selected(graph, starting, members, notes)
+
+    @staticmethod
+    def _selected(graph: CalculatingGraph, starting: list[str], members: set[str],
+                  notes: list[str]) -> PassResult:
+        """Select the subgraph ``members`` of ``starting``, which must meet the condition."""
         check_condition(graph, starting, members)
         graph.selection = Selection(tuple(starting), frozenset(members), before=graph.copy())
         return PassResult(changed=len(starting), notes=tuple(notes))
@@ -132,11 +138,8 @@ class Select(Pass):
                 why = (f"select: no quantity's expansion fits in {self.max_terms} terms: the "
                        "subgraph is empty",)
             return PassResult(notes=why)
-        members = subgraph_of(graph, starting)
-        check_condition(graph, starting, members)
-        graph.selection = Selection(tuple(starting), frozenset(members), before=graph.copy())
         what = ("quantity whose expansion fits", "is") if len(starting) == 1 else \
             ("quantities whose expansions fit", "are")
-        return PassResult(changed=len(starting), notes=(
+        return self._selected(graph, starting, subgraph_of(graph, starting), [
             f"select: {len(starting)} {what[0]} in {self.max_terms} terms (e.g. {starting[0]}) "
-            f"{what[1]} the starting set",))
+            f"{what[1]} the starting set"])
