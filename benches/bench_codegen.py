@@ -46,7 +46,7 @@ from calcgraph.backends.numpy_batch import emit_numpy  # noqa: E402
 from calcgraph.backends.python import emit_python  # noqa: E402
 from calcgraph.api import build  # noqa: E402
 from calcgraph.compiler.counting import count  # noqa: E402
-from calcgraph.compiler.mechanism import load_mechanism  # noqa: E402
+from calcgraph.compiler.loading import load_mechanism  # noqa: E402
 
 GCC = ["gcc", "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic"]
 

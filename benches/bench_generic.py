@@ -44,7 +44,8 @@ from calcgraph.api import build  # noqa: E402
 from calcgraph.compiler.evaluate import model_arrays, parse_output  # noqa: E402
 from calcgraph.compiler.forms import form_model  # noqa: E402
 from calcgraph.compiler.graph import Func, VarType  # noqa: E402
-from calcgraph.compiler.mechanism import BASE, Mechanism, load_mechanism  # noqa: E402
+from calcgraph.compiler.mechanism import BASE, Mechanism  # noqa: E402
+from calcgraph.compiler.loading import load_mechanism  # noqa: E402
 
 DEFAULT_MECHANISMS = [ROOT / "examples" / "paper_6dof.toml", ROOT / "tests" / "fixtures" / "panda_arm.urdf"]
 MULT_OPS = {ca.OP_MUL, ca.OP_SQ, ca.OP_TWICE}

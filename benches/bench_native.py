@@ -74,7 +74,8 @@ import pinocchio as pin  # noqa: E402
 
 from calcgraph.backends._code import module_name  # noqa: E402
 from calcgraph.compiler.identification import grouping_rules  # noqa: E402
-from calcgraph.compiler.mechanism import Mechanism, load_mechanism  # noqa: E402
+from calcgraph.compiler.mechanism import Mechanism  # noqa: E402
+from calcgraph.compiler.loading import load_mechanism  # noqa: E402
 
 import sx_dynamics  # noqa: E402
 from bench_generic import count_instructions  # noqa: E402

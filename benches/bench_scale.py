@@ -74,7 +74,7 @@ sys.path.insert(0, str(root / "tests"))
 sys.path.insert(0, str(root / "benches"))
 from calcgraph.api import build
 from calcgraph.compiler.evaluate import model_arrays
-from calcgraph.compiler.mechanism import load_mechanism
+from calcgraph.compiler.loading import load_mechanism
 out = {}
 if "random" in spec:
     from mechanisms import random_mechanism

@@ -55,7 +55,7 @@ from fractions import Fraction as F
 t0 = time.perf_counter()
 from calcgraph.api import build, named_pipelines, resolve_pipeline
 from calcgraph.compiler.graph import VarType
-from calcgraph.compiler.mechanism import load_mechanism
+from calcgraph.compiler.loading import load_mechanism
 from calcgraph.compiler.pipeline import Pipeline
 mech_path, symbolic, pipeline = sys.argv[1], sys.argv[2], sys.argv[3]
 if pipeline.endswith("+hoist"):

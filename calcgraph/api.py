@@ -15,7 +15,8 @@ from calcgraph.compiler.errors import InputError
 from calcgraph.compiler.forms import DEFAULT_FORM, form_model, form_of, get_form
 from calcgraph.compiler.graph import CalculatingGraph
 from calcgraph.compiler.instruments import Invariants, StageReport, Verify
-from calcgraph.compiler.mechanism import Mechanism, load_mechanism, make_symbolic
+from calcgraph.compiler.mechanism import Mechanism, make_symbolic
+from calcgraph.compiler.loading import load_mechanism
 from calcgraph.compiler.pipeline import (PassManager, Pipeline, parse_pipeline, pipeline_from_toml,
                                          pipeline_text_from_toml)
 

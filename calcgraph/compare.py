@@ -80,7 +80,7 @@ def format_table(mechanism: str, rows: list[dict[str, Any]]) -> str:
 
 def cmd_compare(args: argparse.Namespace) -> int:
     from calcgraph.compiler.errors import InputError
-    from calcgraph.compiler.mechanism import load_mechanism
+    from calcgraph.compiler.loading import load_mechanism
 
     from .cli import one_form
 

@@ -27,7 +27,8 @@ from pathlib import Path
 from typing import Sequence
 
 from calcgraph.compiler.errors import InputError
-from calcgraph.compiler.mechanism import BASE, Mechanism, Symbol, load_mechanism, make_symbolic
+from calcgraph.compiler.mechanism import BASE, Mechanism, Symbol, make_symbolic
+from calcgraph.compiler.loading import load_mechanism
 from calcgraph.compiler.numbers import IDENTITY, Mat3, Vec3, format_exact, rotation_from_rpy
 
 from .io import atomic_write

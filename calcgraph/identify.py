@@ -11,13 +11,14 @@ import json
 
 from calcgraph.compiler.errors import InputError
 from calcgraph.compiler.forms import form_model
-from calcgraph.compiler.forms.regressor import (check_identifiable, regressor_size, standard_parameters,
-                                                zero_columns)
+from calcgraph.compiler.forms.regressor import zero_columns
 from calcgraph.compiler.graph import CalculatingGraph
 from calcgraph.compiler.identification import (BaseParameters, combinations_on, grouping_rules,
                                                numerical_base)
-from calcgraph.compiler.mechanism import Mechanism, is_symbolic, load_mechanism
+from calcgraph.compiler.mechanism import Mechanism, is_symbolic
+from calcgraph.compiler.loading import load_mechanism
 from calcgraph.compiler.numbers import format_exact
+from calcgraph.compiler.standard import check_identifiable, regressor_size, standard_parameters
 
 from .api import is_model_file
 

@@ -51,10 +51,10 @@ import flint
 import numpy as np
 
 from .errors import InputError
-from .forms.regressor import regressor_size, standard_names
 from .graph import CalculatingGraph, Func, VarType
 from .mechanism import BASE, Mechanism, is_symbolic
 from .numbers import format_exact
+from .standard import regressor_size, standard_names
 
 Row = dict[int, Fraction]
 """A linear combination of the standard parameters: column → coefficient."""

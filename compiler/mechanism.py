@@ -45,15 +45,12 @@ import math
 import re
 import reprlib
 import warnings
-from decimal import Decimal
 from fractions import Fraction
-from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable, Iterator, Sequence, Union
 
 import attrs
 
 from .errors import InputError, InputWarning
-from .tomlfile import read_toml
 from .numbers import IDENTITY, ZERO, Mat3, Vec3, exact, rotation_from_rpy
 
 if TYPE_CHECKING:
@@ -280,7 +277,7 @@ LOOP_REQUIRED = ("end", "closes_on", "end_point", "on_point")
 UNIT_TOLERANCE = 1e-9
 
 
-class _Where:
+class Where:
     """The place in a file that an error refers to."""
 
     def __init__(self, file: str, element: str | None = None):
@@ -301,7 +298,7 @@ def _brief(value: Any) -> str:
     return _REPR.repr(value)
 
 
-def _number(where: _Where, key: str, value: Any) -> Fraction:
+def _number(where: Where, key: str, value: Any) -> Fraction:
     try:
         return exact(value)
     except TypeError:
@@ -310,7 +307,7 @@ def _number(where: _Where, key: str, value: Any) -> Fraction:
         raise where.error(str(exc), key) from None
 
 
-def symbol(where: _Where, key: str | None, name: str, code: str) -> Symbol:
+def symbol(where: Where, key: str | None, name: str, code: str) -> Symbol:
     """The symbol ``name`` written where the number of conventional code ``code`` goes: an
     identifier, and not of the shape of calcgraph's own codes unless it is ``code`` itself."""
     if not IDENTIFIER.match(name):
@@ -325,7 +322,7 @@ def symbol(where: _Where, key: str | None, name: str, code: str) -> Symbol:
     return Symbol(name, where.describe(key))
 
 
-def _scalar(where: _Where, key: str, value: Any, code: str) -> Scalar:
+def _scalar(where: Where, key: str, value: Any, code: str) -> Scalar:
     """A number, or a string naming a symbol (symbolic modelling). A string that reads as a
     decimal number (``"0.25"``) is that number."""
     if isinstance(value, str) and not _DECIMAL.match(value.strip()):
@@ -333,7 +330,7 @@ def _scalar(where: _Where, key: str, value: Any, code: str) -> Scalar:
     return _number(where, key, value)
 
 
-def _vector(where: _Where, key: str, value: Any,
+def _vector(where: Where, key: str, value: Any,
             codes: Sequence[str] | None = None) -> tuple[Scalar, Scalar, Scalar]:
     """Three numbers; with ``codes`` (their conventional codes) any of them may be a symbol."""
     if not isinstance(value, list):
@@ -345,7 +342,7 @@ def _vector(where: _Where, key: str, value: Any,
     return tuple(_scalar(where, key, v, c) for v, c in zip(value, codes))  # type: ignore[return-value]
 
 
-def _matrix(where: _Where, key: str, value: Any,
+def _matrix(where: Where, key: str, value: Any,
             codes: Sequence[Sequence[str]] | None = None) -> tuple[tuple[Scalar, ...], ...]:
     if not isinstance(value, list) or len(value) != 3 or not all(isinstance(r, list) for r in value):
         raise where.error("expected 3 rows of 3 numbers", key)
@@ -359,7 +356,7 @@ INERTIA_ABSOLUTE_TOLERANCE = 1e-15
 """Its absolute part, in kg·m², so that round-off around an all-zero tensor is accepted."""
 
 
-def inertia_tensor(where: _Where, key: str | None, value: Any,
+def inertia_tensor(where: Where, key: str | None, value: Any,
                    link: int | None = None) -> tuple[tuple[Scalar, ...], ...]:
     """3 principal moments or a full symmetric 3x3 (rows), as a 3x3 tensor. With ``link`` (its
     1-based number) an entry may be a symbol (conventional code J_link_ab). Checks the shape and
@@ -396,7 +393,7 @@ def physical_defect(m: Sequence[Sequence[Scalar]]) -> str | None:
     return None
 
 
-def check_physical(where: _Where, key: str | None, m: Sequence[Sequence[Scalar]]) -> None:
+def check_physical(where: Where, key: str | None, m: Sequence[Sequence[Scalar]]) -> None:
     """Warn (:class:`~compiler.errors.InputWarning`; an error under ``--strict``) when the
     inertia tensor ``m`` is not physical. Real robot files carry such placeholders, and the
     model can still be formed from them."""
@@ -407,7 +404,7 @@ def check_physical(where: _Where, key: str | None, m: Sequence[Sequence[Scalar]]
                       stacklevel=2)
 
 
-def validate_inertia(where: _Where, key: str | None, value: Any,
+def validate_inertia(where: Where, key: str | None, value: Any,
                      link: int | None = None) -> tuple[tuple[Scalar, ...], ...]:
     """:func:`inertia_tensor`, then :func:`check_physical`."""
     m = inertia_tensor(where, key, value, link)
@@ -415,7 +412,7 @@ def validate_inertia(where: _Where, key: str | None, value: Any,
     return m
 
 
-def _unit_axis(where: _Where, key: str, value: Any) -> Vec3:
+def _unit_axis(where: Where, key: str, value: Any) -> Vec3:
     v = _vector(where, key, value)
     norm = math.sqrt(sum(float(x) ** 2 for x in v))
     if abs(norm - 1.0) > UNIT_TOLERANCE:
@@ -424,7 +421,7 @@ def _unit_axis(where: _Where, key: str, value: Any) -> Vec3:
     return v
 
 
-def _frame_axes(where: _Where, key: str, value: Any) -> Mat3:
+def _frame_axes(where: Where, key: str, value: Any) -> Mat3:
     """Three axes as rows: orthonormal (within UNIT_TOLERANCE) and right-handed."""
     m = _matrix(where, key, value)
     for i in range(3):
@@ -444,20 +441,9 @@ def _frame_axes(where: _Where, key: str, value: Any) -> Mat3:
     return m
 
 
-def load_mechanism(path: str | Path) -> Mechanism:
-    """Read and validate a mechanism file (TOML, or URDF by its ``.urdf`` suffix)."""
-    path = Path(path)
-    if path.suffix.lower() == ".urdf":
-        from .urdf import load_urdf
-
-        return load_urdf(path)
-    data = read_toml(path, "a mechanism file", parse_float=Decimal)
-    return mechanism_from_dict(data, str(path))
-
-
 def mechanism_from_dict(data: dict[str, Any], file: str = "<mechanism>") -> Mechanism:
     """Validate the parsed TOML tables of a mechanism file and build the :class:`Mechanism`."""
-    top = _Where(file)
+    top = Where(file)
     for key in data:
         if key not in TOP_KEYS:
             raise top.error(f"unknown key (expected one of {', '.join(sorted(TOP_KEYS))})", key)
@@ -476,7 +462,7 @@ def mechanism_from_dict(data: dict[str, Any], file: str = "<mechanism>") -> Mech
     names: dict[str, int] = {}
     for i, t in enumerate(tables):
         label = t.get("name") if isinstance(t.get("name"), str) else None
-        where = _Where(file, f"joint '{label}'" if label else f"joint #{i + 1}")
+        where = Where(file, f"joint '{label}'" if label else f"joint #{i + 1}")
         for key in t:
             if key not in JOINT_KEYS:
                 raise where.error(f"unknown key (expected one of {', '.join(sorted(JOINT_KEYS))})", key)
@@ -533,7 +519,7 @@ def mechanism_from_dict(data: dict[str, Any], file: str = "<mechanism>") -> Mech
     return mech
 
 
-def _link(where: _Where, key: str, value: Any, mech: Mechanism, allow_base: bool) -> int:
+def _link(where: Where, key: str, value: Any, mech: Mechanism, allow_base: bool) -> int:
     if not isinstance(value, str):
         raise where.error(f"expected a link (joint) name or 'base', got {_brief(value)}", key)
     if value == "base":
@@ -554,7 +540,7 @@ def _loops(tables: Any, mech: Mechanism, file: str) -> tuple[LoopClosure, ...]:
                          file=file, element="loop #2", key="loop")
     loops = []
     for i, t in enumerate(tables):
-        where = _Where(file, f"loop #{i + 1}")
+        where = Where(file, f"loop #{i + 1}")
         for key in t:
             if key not in LOOP_KEYS:
                 raise where.error(f"unknown key (expected one of {', '.join(sorted(LOOP_KEYS))})", key)

@@ -43,7 +43,7 @@ import attrs
 
 from .errors import InputError, InputWarning
 from .mechanism import (BASE, DEFAULT_GRAVITY, UNIT_TOLERANCE, Joint, JointType, Mechanism,
-                        _Where, check_physical, inertia_tensor)
+                        Where, check_physical, inertia_tensor)
 from .numbers import IDENTITY, ZERO, Mat3, Vec3, exact, matmul, matvec, rotation_from_rpy, transpose
 
 MOVABLE = {"revolute": JointType.REVOLUTE, "continuous": JointType.REVOLUTE,
@@ -147,7 +147,7 @@ class UrdfModel:
 # reading elements
 
 
-def _numbers(where: _Where, key: str, text: str | None, count: int, default: Vec3 | None = None) -> Vec3:
+def _numbers(where: Where, key: str, text: str | None, count: int, default: Vec3 | None = None) -> Vec3:
     if text is None:
         if default is None:
             raise where.error("missing attribute", key)
@@ -164,7 +164,7 @@ def _numbers(where: _Where, key: str, text: str | None, count: int, default: Vec
     return tuple(out)  # type: ignore[return-value]
 
 
-def _number(where: _Where, key: str, text: str | None) -> Fraction:
+def _number(where: Where, key: str, text: str | None) -> Fraction:
     return _numbers(where, key, text, 1)[0]
 
 
@@ -173,7 +173,7 @@ def _origin(file: str, owner: str, element: ET.Element) -> tuple[Vec3, Vec3]:
     origin = element.find("origin")
     if origin is None:
         return ORIGIN, ORIGIN
-    where = _Where(file, f"{owner} <origin>")
+    where = Where(file, f"{owner} <origin>")
     return (_numbers(where, "rpy", origin.get("rpy"), 3, ORIGIN),
             _numbers(where, "xyz", origin.get("xyz"), 3, ORIGIN))
 
@@ -188,14 +188,14 @@ def _inertial(file: str, link: ET.Element, name: str) -> MassPart:
     mass_el = inertial.find("mass")
     if mass_el is None:
         raise InputError("missing <mass>", file=file, element=owner)
-    mass = _number(_Where(file, f"{owner} <mass>"), "value", mass_el.get("value"))
+    mass = _number(Where(file, f"{owner} <mass>"), "value", mass_el.get("value"))
     if mass < 0:
         raise InputError(f"mass must not be negative, got {float(mass):g}", file=file,
                          element=f"{owner} <mass>", key="value")
     inertia_el = inertial.find("inertia")
     if inertia_el is None:
         raise InputError("missing <inertia>", file=file, element=owner)
-    where = _Where(file, f"{owner} <inertia>")
+    where = Where(file, f"{owner} <inertia>")
     v = {k: _number(where, k, inertia_el.get(k)) for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")}
     rows = [[v["ixx"], v["ixy"], v["ixz"]], [v["ixy"], v["iyy"], v["iyz"]], [v["ixz"], v["iyz"], v["izz"]]]
     tensor = inertia_tensor(where, None, rows)
@@ -235,14 +235,14 @@ def _joint(file: str, element: ET.Element, index: int) -> UrdfJoint:
     axis = None
     if kind in MOVABLE:
         axis_el = element.find("axis")
-        where = _Where(file, f"{label} <axis>")
+        where = Where(file, f"{label} <axis>")
         axis = (_numbers(where, "xyz", axis_el.get("xyz"), 3) if axis_el is not None
                 else (Fraction(1), ZERO, ZERO))  # URDF's default axis
         axis = unit_axis(where, axis)
     return UrdfJoint(name, kind, links[0], links[1], rpy, xyz, axis)
 
 
-def unit_axis(where: _Where, axis: Vec3) -> Vec3:
+def unit_axis(where: Where, axis: Vec3) -> Vec3:
     """The axis itself when it is exactly unit; else an exactly unit rational vector within about
     1e-24 of its direction. Pinocchio normalises every URDF axis, so calcgraph does too; an axis
     whose length is off 1 by more than the unit tolerance (real files write 0.9999998) is a warning
@@ -403,7 +403,7 @@ def read_urdf(path: str | Path) -> UrdfModel:
 
     for b, ps in parts.items():  # the base's links cannot affect the model: not checked
         for name, part in ps if b != BASE else ():
-            check_physical(_Where(file, f"link '{name}' <inertial> <inertia>"), None, part.inertia)
+            check_physical(Where(file, f"link '{name}' <inertial> <inertia>"), None, part.inertia)
     bodies = {b: combine([p for _, p in ps]) for b, ps in parts.items()}
     mech_joints = []
     for i, b in enumerate(built):
@@ -422,6 +422,6 @@ def read_urdf(path: str | Path) -> UrdfModel:
 
 
 def load_urdf(path: str | Path) -> Mechanism:
-    """Read a URDF file as a :class:`Mechanism` (``compiler.mechanism.load_mechanism`` calls this
+    """Read a URDF file as a :class:`Mechanism` (``compiler.loading.load_mechanism`` calls this
     for ``.urdf`` paths)."""
     return read_urdf(path).mechanism

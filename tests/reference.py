@@ -226,7 +226,7 @@ def robots() -> dict:
     """The robots every form is checked on, each a function giving (mechanism, its Pinocchio
     reference): the paper robot, random chains and trees with prismatic joints and rotated frames,
     and the UR5, Panda and Solo 12 URDFs (Pinocchio's own parser)."""
-    from calcgraph.compiler.mechanism import load_mechanism
+    from calcgraph.compiler.loading import load_mechanism
     from calcgraph.compiler.random_mechanisms import random_mechanism
 
     here = Path(__file__).resolve().parent

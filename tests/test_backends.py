@@ -26,7 +26,7 @@ from calcgraph.api import build
 from calcgraph.compiler.counting import OpCount, count
 from calcgraph.compiler.errors import GraphError
 from calcgraph.compiler.evaluate import model_arrays
-from calcgraph.compiler.mechanism import load_mechanism
+from calcgraph.compiler.loading import load_mechanism
 from calcgraph.compiler.textio import parse_graph
 from mechanisms import random_mechanism
 from reference import PinocchioReference

@@ -15,10 +15,11 @@ import pytest
 
 from calcgraph.cli import main
 from calcgraph.compiler.evaluate import model_arrays
-from calcgraph.compiler.forms.regressor import standard_parameters
+from calcgraph.compiler.standard import standard_parameters
 from calcgraph.compiler.identification import (SampleTooSmall, combinations_on, grouping_rules,
                                                numerical_base, qr_pivoted)
-from calcgraph.compiler.mechanism import load_mechanism, mechanism_from_dict
+from calcgraph.compiler.mechanism import mechanism_from_dict
+from calcgraph.compiler.loading import load_mechanism
 from calcgraph.identify import regressor_graph
 from mechanisms import random_mechanism
 from reference import PinocchioReference, PinocchioUrdfReference

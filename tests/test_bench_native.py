@@ -25,7 +25,7 @@ from calcgraph.backends.base import needed  # noqa: E402
 from calcgraph.backends.c import emit_c  # noqa: E402
 from calcgraph.compiler.counting import count  # noqa: E402
 from calcgraph.compiler.identification import grouping_rules  # noqa: E402
-from calcgraph.compiler.mechanism import load_mechanism  # noqa: E402
+from calcgraph.compiler.loading import load_mechanism  # noqa: E402
 from mechanisms import random_mechanism  # noqa: E402
 from reference import PinocchioReference  # noqa: E402
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from calcgraph.cli import main
-from calcgraph.compiler.mechanism import load_mechanism
+from calcgraph.compiler.loading import load_mechanism
 from reference import PinocchioReference
 
 

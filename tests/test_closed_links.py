@@ -14,7 +14,7 @@ from calcgraph.cli import main
 from calcgraph.compiler.errors import InputError
 from calcgraph.compiler.evaluate import model_arrays
 from calcgraph.compiler.forms import form_model, form_of
-from calcgraph.compiler.mechanism import load_mechanism
+from calcgraph.compiler.loading import load_mechanism
 from calcgraph.emit import emit_files, plan
 from calcgraph.passes.zero_one import ZeroOne
 from reference import random_states, robots

@@ -24,7 +24,8 @@ from calcgraph.compiler.forms.closing import loop_sets
 from calcgraph.compiler.errors import InputError
 from calcgraph.compiler.evaluate import Evaluator, model_arrays
 from calcgraph.compiler.forms import form_model
-from calcgraph.compiler.mechanism import BASE, LoopClosure, load_mechanism, loop_chain
+from calcgraph.compiler.mechanism import BASE, LoopClosure, loop_chain
+from calcgraph.compiler.loading import load_mechanism
 from calcgraph.compiler.numbers import rotation_from_quaternion
 from mechanisms import random_mechanism, vector
 from reference import PinocchioReference, assert_matches_pinocchio

@@ -3,7 +3,7 @@
 import pytest
 
 from calcgraph.compiler.forms import form_model
-from calcgraph.compiler.mechanism import load_mechanism
+from calcgraph.compiler.loading import load_mechanism
 from calcgraph.compiler.pipeline import PassManager, parse_pipeline
 from mechanisms import random_mechanism
 from reference import assert_matches_pinocchio

@@ -18,7 +18,7 @@ from calcgraph.compiler.evaluate import Evaluator, model_arrays
 from calcgraph.compiler.forms import FORMS, form_model, form_of, get_form
 from calcgraph.compiler.graph import Func
 from calcgraph.compiler.instruments import Invariants, Verify, random_inputs
-from calcgraph.compiler.mechanism import load_mechanism
+from calcgraph.compiler.loading import load_mechanism
 from calcgraph.compiler.pipeline import PassManager, parse_pipeline
 from calcgraph.compiler.textio import dump_graph, parse_graph
 from calcgraph.passes.zero_one import ZeroOne

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from calcgraph.cli import main
-from calcgraph.compiler.mechanism import load_mechanism
+from calcgraph.compiler.loading import load_mechanism
 from reference import PinocchioReference
 
 Q = [0.3, -1.2, 0.7, 2.0, -0.4, 1.1]

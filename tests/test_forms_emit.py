@@ -15,7 +15,7 @@ from calcgraph.api import build
 from calcgraph.backends._code import CodePrinter
 from calcgraph.cli import main
 from calcgraph.compiler.forms import form_of
-from calcgraph.compiler.mechanism import load_mechanism
+from calcgraph.compiler.loading import load_mechanism
 from calcgraph.emit import emit_files, plan, without_reaction
 from reference import robots
 from test_backends import c_function, c_operators, compile_c, import_target

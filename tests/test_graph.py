@@ -10,7 +10,7 @@ from calcgraph.compiler import store
 from calcgraph.compiler.errors import GraphError
 from calcgraph.compiler.forms import form_model
 from calcgraph.compiler.graph import Addend, CalculatingGraph, VarType
-from calcgraph.compiler.mechanism import load_mechanism
+from calcgraph.compiler.loading import load_mechanism
 from calcgraph.compiler.poly import poly_from_factors
 from calcgraph.compiler.textio import dump_graph, parse_graph
 from graphs import assert_same_outputs, outputs_at, random_graphs

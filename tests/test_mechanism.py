@@ -6,7 +6,8 @@ import pytest
 
 from calcgraph.cli import main
 from calcgraph.compiler.errors import InputError
-from calcgraph.compiler.mechanism import BASE, JointType, load_mechanism, mechanism_from_dict
+from calcgraph.compiler.mechanism import BASE, JointType, mechanism_from_dict
+from calcgraph.compiler.loading import load_mechanism
 
 GOOD = """
 name = "two"

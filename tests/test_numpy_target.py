@@ -11,7 +11,7 @@ from calcgraph.backends.numpy_batch import emit_numpy
 from calcgraph.api import build
 from calcgraph.compiler.counting import count
 from calcgraph.compiler.evaluate import model_arrays
-from calcgraph.compiler.mechanism import load_mechanism
+from calcgraph.compiler.loading import load_mechanism
 from conftest import ROOT
 from mechanisms import random_mechanism
 from test_backends import import_target

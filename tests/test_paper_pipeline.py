@@ -10,7 +10,7 @@ import pytest
 from calcgraph.api import build
 from calcgraph.compiler.evaluate import model_arrays
 from calcgraph.compiler.forms import form_model
-from calcgraph.compiler.mechanism import load_mechanism
+from calcgraph.compiler.loading import load_mechanism
 from calcgraph.compiler.pipeline import PassManager, parse_pipeline
 from mechanisms import rational
 from reference import assert_matches_pinocchio

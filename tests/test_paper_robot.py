@@ -8,7 +8,7 @@ import pytest
 from calcgraph.cli import main
 from calcgraph.compiler.evaluate import model_arrays
 from calcgraph.compiler.forms import form_model
-from calcgraph.compiler.mechanism import load_mechanism
+from calcgraph.compiler.loading import load_mechanism
 from calcgraph.compiler.pipeline import PassManager, parse_pipeline
 from appendix import appendix_outputs, table_i_coordinates
 

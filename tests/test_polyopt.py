@@ -22,7 +22,7 @@ _CACHE: dict = {}
 
 
 def _mechanism(name):
-    from calcgraph.compiler.mechanism import load_mechanism
+    from calcgraph.compiler.loading import load_mechanism
     from conftest import ROOT
 
     paper = load_mechanism(ROOT / "examples" / "paper_6dof.toml")

@@ -20,7 +20,7 @@ from calcgraph.api import build
 from calcgraph.cli import main
 from calcgraph.compiler.errors import InputError, InputWarning
 from calcgraph.compiler.evaluate import model_arrays
-from calcgraph.compiler.mechanism import load_mechanism
+from calcgraph.compiler.loading import load_mechanism
 from calcgraph.compiler.urdf import load_urdf
 from reference import PinocchioReference, PinocchioUrdf
 

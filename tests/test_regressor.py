@@ -19,9 +19,11 @@ from calcgraph.compiler.derivatives import gradient
 from calcgraph.compiler.errors import InputError
 from calcgraph.compiler.evaluate import model_arrays
 from calcgraph.compiler.forms import form_model
-from calcgraph.compiler.forms.regressor import standard_names, standard_parameters, zero_columns
+from calcgraph.compiler.forms.regressor import zero_columns
+from calcgraph.compiler.standard import standard_names, standard_parameters
 from calcgraph.compiler.graph import VarType
-from calcgraph.compiler.mechanism import load_mechanism, mechanism_from_dict
+from calcgraph.compiler.mechanism import mechanism_from_dict
+from calcgraph.compiler.loading import load_mechanism
 from calcgraph.passes.zero_one import ZeroOne
 from mechanisms import random_mechanism
 from reference import PinocchioReference, PinocchioUrdfReference, random_states, robots

@@ -17,8 +17,8 @@ from calcgraph.cli import main
 from calcgraph.compiler.errors import InputError
 from calcgraph.compiler.evaluate import Evaluator, model_arrays
 from calcgraph.compiler.graph import VarType
-from calcgraph.compiler.mechanism import (Symbol, load_mechanism, make_symbolic, mechanism_from_dict,
-                                          with_values)
+from calcgraph.compiler.mechanism import Symbol, make_symbolic, mechanism_from_dict, with_values
+from calcgraph.compiler.loading import load_mechanism
 from mechanisms import random_mechanism
 from reference import PinocchioReference
 

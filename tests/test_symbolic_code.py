@@ -17,7 +17,8 @@ from calcgraph.api import build
 from calcgraph.backends.c import emit_c
 from calcgraph.backends.numpy_batch import emit_numpy
 from calcgraph.backends.python import emit_python
-from calcgraph.compiler.mechanism import load_mechanism, make_symbolic, with_values
+from calcgraph.compiler.mechanism import make_symbolic, with_values
+from calcgraph.compiler.loading import load_mechanism
 from reference import PinocchioReference
 from test_backends import c_function, c_operators, compile_c, import_target
 

@@ -15,7 +15,8 @@ from calcgraph.cli import main
 from calcgraph.convert import convert_text
 from calcgraph.compiler.errors import InputError
 from calcgraph.compiler.evaluate import model_arrays
-from calcgraph.compiler.mechanism import BASE, JointType, load_mechanism
+from calcgraph.compiler.mechanism import BASE, JointType
+from calcgraph.compiler.loading import load_mechanism
 from calcgraph.compiler.numbers import IDENTITY
 from calcgraph.compiler.urdf import MassPart, combine, load_urdf, rational_unit, read_urdf
 from reference import PinocchioUrdf, assert_matches_pinocchio_urdf

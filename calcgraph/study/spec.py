@@ -193,7 +193,7 @@ def _check_keys(table: Mapping[str, Any], known: tuple[str, ...], err) -> None:
 
 
 def _mechanism(t: Mapping[str, Any], file: str, element: str, base: Path) -> list[_Mechanism]:
-    from calcgraph.compiler.mechanism import load_mechanism
+    from calcgraph.compiler.loading import load_mechanism
     from calcgraph.compiler.random_mechanisms import check_random_spec, random_mechanism_from_spec
 
     err = _where(file, element)

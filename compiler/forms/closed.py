@@ -34,27 +34,13 @@ where the rotational terms need revolute joints and the first term of C^i_kl a r
 from __future__ import annotations
 
 from fractions import Fraction
-from typing import Iterable, Sequence
+from typing import Iterable
 
-from ..graph import Addend, CalculatingGraph, Func
+from ..graph import CalculatingGraph, Func
 from ..mechanism import (BASE, Mechanism, Scalar, add_parameter, from_parent_code, gravity_code,
                          inertia_code, mass_code, to_joint_code)
-from . import register
-
-Term = tuple[Fraction | int, Sequence[str]]
-
-_CROSS = ((1, 2), (2, 0), (0, 1))  # (a × b)_c = a_y b_z − a_z b_y, ...
-
-
-def _addend(coef: Fraction | int, factors: Iterable[str]) -> Addend:
-    """An addend from a list of factors in which a repeated factor becomes a square."""
-    counts: dict[str, int] = {}
-    for f in factors:
-        counts[f] = counts.get(f, 0) + 1
-    if any(e > 2 for e in counts.values()):
-        raise ValueError(f"a factor occurs more than twice in {list(factors)}")
-    return Addend(Fraction(coef), tuple(counts.items()))
-
+from .registry import register
+from .vectors import CROSS, Term, formula
 
 class _Former:
     """Builds the starting calculating graph of one mechanism."""
@@ -67,8 +53,7 @@ class _Former:
 
     # -- helpers ---------------------------------------------------------------------------------
     def formula(self, code: str, terms: Iterable[Term]) -> str:
-        self.g.add_formula(code, [_addend(c, f) for c, f in terms])
-        return code
+        return formula(self.g, code, terms)
 
     def param(self, code: str, value: Scalar) -> str:
         """The mechanism number ``value``, conventional code ``code``, as a type-1 variable; the
@@ -195,7 +180,7 @@ class _Former:
                     continue
                 r = [f"r_{j}_{i}_{k}" for k in (1, 2, 3)]
                 e = [f"e_{i}_{k}" for k in (1, 2, 3)]
-                for c, (y, z) in enumerate(_CROSS, start=1):  # a = r × e
+                for c, (y, z) in enumerate(CROSS, start=1):  # a = r × e
                     self.formula(f"a_{j}_{i}_{c}", [(1, [r[y], e[z]]), (-1, [r[z], e[y]])])
             for k0 in self.paths[j - 1]:
                 k = k0 + 1
@@ -207,7 +192,7 @@ class _Former:
                     if not self.m.joints[l0].revolute:
                         continue
                     el = [f"e_{l}_{c}" for c in (1, 2, 3)]
-                    for c, (y, z) in enumerate(_CROSS, start=1):  # b = e_l × a_jk
+                    for c, (y, z) in enumerate(CROSS, start=1):  # b = e_l × a_jk
                         self.formula(f"b_{j}_{l}_{k}_{c}", [(1, [el[y], ajk[z]]), (-1, [el[z], ajk[y]])])
 
     def link_frames(self) -> None:
@@ -224,7 +209,7 @@ class _Former:
                 for b in rev[pa + 1:]:
                     wa = [f"w_{j}_{a}_{c}" for c in (1, 2, 3)]
                     wb = [f"w_{j}_{b}_{c}" for c in (1, 2, 3)]
-                    for c, (y, z) in enumerate(_CROSS, start=1):
+                    for c, (y, z) in enumerate(CROSS, start=1):
                         self.formula(f"x_{j}_{a}_{b}_{c}", [(1, [wa[y], wb[z]]), (-1, [wa[z], wb[y]])])
             for k in (1, 2, 3):
                 self.formula(f"G_{j}_{k}", [(1, [self.m_(j), self.g_(k)])])

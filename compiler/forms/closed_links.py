@@ -46,10 +46,11 @@ from fractions import Fraction
 from ..errors import InputError
 from ..graph import CalculatingGraph
 from ..mechanism import BASE, Mechanism
-from . import register
+from .registry import register
 from .gravity import gravity_outputs
 from .inertia import carried_columns, composites, inertia_outputs
-from .links import LinkFrames, Terms, Vec, cross, dot, matvec, plus, terms_of, times
+from .links import LinkFrames
+from .vectors import Terms, Vec, cross, dot, matvec, plus, terms_of, times
 
 HALF = Fraction(1, 2)
 Motion = tuple[Vec, Vec]

@@ -41,7 +41,7 @@ from __future__ import annotations
 
 from typing import Iterable
 
-from .closed import _CROSS, Term, _addend
+from .vectors import CROSS, Term, cross, formula, matvec, plus, terms_of
 from ..graph import CalculatingGraph
 from ..mechanism import BASE, LoopClosure, Mechanism, loop_chain
 
@@ -65,8 +65,7 @@ class _Closer:
         self.g, self.m, self.loop = graph, mech, loop
 
     def formula(self, code: str, terms: Iterable[Term]) -> str:
-        self.g.add_formula(code, [_addend(c, f) for c, f in terms])
-        return code
+        return formula(self.g, code, terms)
 
     def params(self) -> None:
         lp = self.loop
@@ -106,7 +105,7 @@ class _Closer:
                 self.formula(f"rQ_{i}_{k}", [(1, [f"r_{link}_{i}_{k}"]), (-1, [f"{d}_{k}"])])
             r = [f"rQ_{i}_{k}" for k in (1, 2, 3)]
             e = [f"e_{i}_{k}" for k in (1, 2, 3)]
-            for c, (y, z) in enumerate(_CROSS, start=1):
+            for c, (y, z) in enumerate(CROSS, start=1):
                 self.formula(f"vQ_{i}_{c}", [(1, [r[y], e[z]]), (-1, [r[z], e[y]])])
 
     def outputs(self, chain: list[tuple[int, int]]) -> list[str]:
@@ -168,7 +167,6 @@ def reaction_wrenches(lf) -> dict[int, tuple[list, list]]:
     (:func:`compiler.mechanism.loop_chain`): up from o to the links both sides share, then down to
     m; codes ``ZF``/``ZM`` in o's frame and ``ZF_i``/``ZM_i`` in frame i on the way."""
     from ..graph import Func
-    from .links import cross, matvec, plus, terms_of
 
     out: dict[int, tuple[list, list]] = {}
 

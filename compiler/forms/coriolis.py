@@ -34,8 +34,9 @@ from fractions import Fraction
 
 from ..graph import CalculatingGraph
 from ..mechanism import BASE, Mechanism
-from . import register
-from .links import LinkFrames, Terms, Vec, cross, dot, matvec, plus, terms_of, times
+from .registry import register
+from .links import LinkFrames
+from .vectors import Terms, Vec, cross, dot, matvec, plus, terms_of, times
 from .tau import Rnea
 
 HALF = Fraction(1, 2)

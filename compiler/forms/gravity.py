@@ -17,8 +17,9 @@ from __future__ import annotations
 
 from ..graph import CalculatingGraph
 from ..mechanism import BASE, Mechanism
-from . import register
-from .links import LinkFrames, Vec, cross, dot, plus, terms_of, times
+from .registry import register
+from .links import LinkFrames
+from .vectors import Vec, cross, dot, plus, terms_of, times
 
 
 def first_moments(lf: LinkFrames) -> tuple[list[str], list[Vec]]:

@@ -21,8 +21,9 @@ from __future__ import annotations
 
 from ..graph import CalculatingGraph
 from ..mechanism import BASE, Mechanism
-from . import register
-from .links import LinkFrames, Terms, Vec, cross, dot, matvec, plus, terms_of, times
+from .registry import register
+from .links import LinkFrames
+from .vectors import Terms, Vec, cross, dot, matvec, plus, terms_of, times
 
 
 def composites(lf: LinkFrames) -> tuple[list[str], list[Vec], list[list[str]]]:

@@ -39,51 +39,8 @@ from typing import Iterable, Sequence
 from ..graph import CalculatingGraph, Func
 from ..mechanism import (BASE, Mechanism, from_parent_code, gravity_code, inertia_code, is_symbolic,
                          mass_code, to_joint_code)
-from .closed import _CROSS, Term, _addend
 from .parameters import Parameters
-
-Vec = list  # three component codes, None for a component that is zero by construction
-Terms = list  # the addends of one formula, as (coefficient, factors)
-
-
-def cross(a: Sequence[str | None], b: Sequence[str | None], coef: Fraction | int = 1) -> list[Terms]:
-    """The terms of coef·(a × b)."""
-    out: list[Terms] = []
-    for y, z in _CROSS:
-        t: Terms = []
-        if a[y] is not None and b[z] is not None:
-            t.append((coef, [a[y], b[z]]))
-        if a[z] is not None and b[y] is not None:
-            t.append((-coef, [a[z], b[y]]))
-        out.append(t)
-    return out
-
-
-def matvec(M: Sequence[Sequence[str | None]], v: Sequence[str | None]) -> list[Terms]:
-    """The terms of M·v."""
-    return [[(1, [M[k][l], v[l]]) for l in range(3) if M[k][l] is not None and v[l] is not None]
-            for k in range(3)]
-
-
-def dot(a: Sequence[str | None], b: Sequence[str | None], coef: Fraction | int = 1) -> Terms:
-    return [(coef, [x, y]) for x, y in zip(a, b) if x is not None and y is not None]
-
-
-def times(factors: Iterable[str], comps: Sequence[Terms]) -> list[Terms]:
-    """Each term of ``comps`` multiplied by the variables ``factors``."""
-    fs = list(factors)
-    return [[(c, [*fs, *f]) for c, f in t] for t in comps]
-
-
-def plus(*parts: Sequence[Terms]) -> list[Terms]:
-    """Componentwise sums of term vectors."""
-    return [[t for p in parts for t in p[k]] for k in range(3)]
-
-
-def terms_of(v: Sequence[str | None], coef: Fraction | int = 1) -> list[Terms]:
-    """A vector of codes as terms."""
-    return [[(coef, [x])] if x is not None else [] for x in v]
-
+from .vectors import Term, Terms, Vec, formula, matvec, plus, terms_of, times
 
 class LinkFrames:
     """Builds the shared part of a recursive form's graph: inputs, parameters, the joint
@@ -108,8 +65,7 @@ class LinkFrames:
 
     # -- building ----------------------------------------------------------------------------------
     def formula(self, code: str, terms: Iterable[Term]) -> str:
-        self.g.add_formula(code, [_addend(c, f) for c, f in terms])
-        return code
+        return formula(self.g, code, terms)
 
     def vector(self, prefix: str, comps: Sequence[Terms], keep: bool = False) -> Vec:
         """``prefix_1..3`` from the terms of each component; a component without terms is None

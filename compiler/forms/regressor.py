@@ -18,7 +18,7 @@ Link i's frame is joint i's frame: for a URDF robot, the URDF joint frame, which
 Pinocchio's joint i, with the masses of links fixed to link i merged into it as
 ``pinocchio.buildModelFromUrdf`` merges them; for a mechanism file, the frame at joint i parallel
 to the parent's at q = 0 (turned by ``rpy``), with the CoM at −r_ii. The mechanism's own masses and
-inertias do not enter Y; :func:`standard_parameters` gives their θ, so that Y θ = τ.
+inertias do not enter Y; :func:`compiler.standard.standard_parameters` gives their θ, so that Y θ = τ.
 
 ``meta["standard"]`` names the columns; ``meta["arrays"]`` declares the arrays Y and Yb
 (:func:`compiler.evaluate.declared_arrays`), Yb being the columns of the base parameters that
@@ -29,61 +29,18 @@ and ``NAME_base_regressor``.
 
 from __future__ import annotations
 
-from fractions import Fraction
 
 import attrs
 
 from ..derivatives import gradient
 from ..errors import GraphError, InputError
 from ..graph import CalculatingGraph, VarType
+from ..identification import grouping_rules
 from ..mechanism import Mechanism, Symbol, is_symbolic, mass_code
-from . import register
+from ..standard import INERTIA_ENTRIES, check_identifiable, regressor_size, standard_names
+from .registry import register
 from .links import LinkFrames
 from .tau import Rnea
-
-STANDARD = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
-"""One link's standard parameters, in Pinocchio's order (``Inertia.toDynamicParameters``)."""
-
-INERTIA_ENTRIES = ((0, 0), (0, 1), (1, 1), (0, 2), (1, 2), (2, 2))
-"""The (k, l) of I_O behind Ixx, Ixy, Iyy, Ixz, Iyz, Izz."""
-
-
-def standard_names(n: int) -> list[str]:
-    """The names of the 10n standard parameters in the order of Y's columns: m_1, mx_1, ..., Izz_n."""
-    return [f"{p}_{i}" for i in range(1, n + 1) for p in STANDARD]
-
-
-def standard_parameters(mech: Mechanism) -> list[Fraction]:
-    """θ of a mechanism, exactly: per link m, h = m·c (c = −r_ii, the CoM in the link frame) and
-    I_O = J + m(|c|²·1 − c cᵀ) (Steiner), in the order of :func:`standard_names`."""
-    theta: list[Fraction] = []
-    for jt in mech.joints:
-        if is_symbolic((jt.mass, jt.to_joint, jt.inertia)):
-            raise InputError(f"joint '{jt.name}': the standard parameters need numbers, not symbols",
-                             file=mech.source or mech.name)
-        m = Fraction(jt.mass)
-        c = [-Fraction(x) for x in jt.to_joint]
-        cc = sum(x * x for x in c)
-        IO = [[Fraction(jt.inertia[k][l]) + m * ((cc if k == l else 0) - c[k] * c[l]) for l in range(3)]
-              for k in range(3)]
-        theta += [m, *(m * x for x in c), *(IO[k][l] for k, l in INERTIA_ENTRIES)]
-    return theta
-
-
-def check_identifiable(mech: Mechanism) -> None:
-    """A mechanism that identification can take: an open chain or tree whose links carry inertial
-    parameters (not every mass and inertia 0, as in a URDF without ``<inertial>``)."""
-    where = mech.source or mech.name
-    if mech.loops:
-        raise InputError("the regressor and the base parameters are those of an open chain or a "
-                         "tree; this mechanism closes a chain ([[loop]]): remove the loop to take "
-                         "its equivalent open chain", file=where, key="loop")
-    if all(not is_symbolic((jt.mass, jt.inertia)) and jt.mass == 0
-           and all(x == 0 for row in jt.inertia for x in row) for jt in mech.joints):
-        raise InputError("no inertial parameters: every link has zero mass and inertia (a URDF "
-                         "without <inertial> elements?); identification needs the links' masses, "
-                         "at least rough ones", file=where)
-
 
 def _standard_frames(mech: Mechanism) -> LinkFrames:
     """The link frames of ``mech`` with θ as symbols: m_i by the mechanism's own mass code, the
@@ -137,20 +94,12 @@ def form_regressor(mech: Mechanism) -> CalculatingGraph:
     graph.meta.update(theta=free, standard=theta)
     arrays = {"Y": {"shape": [n, p], "entries": list(graph.outputs)}}
     if not is_symbolic([jt.axis for jt in mech.joints]) and not free:
-        from ..identification import grouping_rules
-
         base = grouping_rules(mech)
         columns = list(base.columns)
         graph.meta["base"] = {"columns": columns, "names": base.names()}
         arrays["Yb"] = {"shape": [n, len(columns)], "entries": [output_code(i, j) for i in range(n) for j in columns]}
     graph.meta["arrays"] = arrays
     return graph
-
-
-def regressor_size(graph: CalculatingGraph) -> tuple[int, int]:
-    """(n, 10n) of a regressor graph."""
-    n, p = graph.meta["arrays"]["Y"]["shape"]  # type: ignore[index]
-    return int(n), int(p)
 
 
 def zero_columns(graph: CalculatingGraph) -> list[str]:

@@ -33,8 +33,9 @@ from __future__ import annotations
 
 from ..graph import CalculatingGraph
 from ..mechanism import BASE, Mechanism
-from . import register
-from .links import LinkFrames, Terms, Vec, cross, dot, matvec, plus, terms_of, times
+from .registry import register
+from .links import LinkFrames
+from .vectors import Terms, Vec, cross, dot, matvec, plus, terms_of, times
 
 
 class Rnea:

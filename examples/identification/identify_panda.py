@@ -79,9 +79,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--plot", type=Path, help="draw the estimates against the truth into this PNG")
     args = p.parse_args(argv)
 
-    from calcgraph.compiler.forms.regressor import standard_parameters
+    from calcgraph.compiler.standard import standard_parameters
     from calcgraph.compiler.identification import grouping_rules
-    from calcgraph.compiler.mechanism import load_mechanism
+    from calcgraph.compiler.loading import load_mechanism
 
     mech = load_mechanism(URDF)
     base = grouping_rules(mech)
