@@ -103,9 +103,9 @@ class Polarised:
                 accp[i0] = ap
                 acc_t = lf.down(i0, ap)
                 if lf.rev[i0]:
-                    al_t = plus(al_t, times([f"qd_{i}"], cross(u[i0], e, HALF)))
+                    al_t = plus(al_t, times([lf.qd[i0]], cross(u[i0], e, HALF)))
                 else:
-                    acc_t = plus(acc_t, times([f"qd_{i}"], cross(u[i0], e)))
+                    acc_t = plus(acc_t, times([lf.qd[i0]], cross(u[i0], e)))
             al[i0] = lf.vector(f"Kal_{k}_{i}", al_t)
             acc[i0] = lf.vector(f"Kac_{k}_{i}", acc_t)
             SD[i0] = self.sym(i, w, u[i0])

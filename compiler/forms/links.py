@@ -104,17 +104,26 @@ class LinkFrames:
                    for k in range(3) for l in range(3))
 
     def _inputs(self, velocity: bool, acceleration: bool) -> None:
-        g = self.g
-        for i in range(1, self.n + 1):
-            g.add_coordinate(f"q_{i}", i - 1)
-            if self.turning[i - 1]:
-                g.add_trig(Func.SIN, f"q_{i}", f"SQ_{i}")
-                g.add_trig(Func.COS, f"q_{i}", f"CQ_{i}")
-        for i in range(1, self.n + 1):
+        """The inputs of each joint: ``q[i0]``, ``qd[i0]``, ``qdd[i0]`` (codes), and ``sin[i0]``,
+        ``cos[i0]`` of a joint whose frame turns (None otherwise). Forms use these lists, never
+        the codes written out."""
+        g, n = self.g, self.n
+        self.q = [f"q_{i}" for i in range(1, n + 1)]
+        self.qd = [f"qd_{i}" for i in range(1, n + 1)]
+        self.qdd = [f"qdd_{i}" for i in range(1, n + 1)]
+        self.sin: list[str | None] = [None] * n
+        self.cos: list[str | None] = [None] * n
+        for i0 in range(n):
+            g.add_coordinate(self.q[i0], i0)
+            if self.turning[i0]:
+                self.sin[i0], self.cos[i0] = f"SQ_{i0 + 1}", f"CQ_{i0 + 1}"
+                g.add_trig(Func.SIN, self.q[i0], self.sin[i0])
+                g.add_trig(Func.COS, self.q[i0], self.cos[i0])
+        for i0 in range(n):
             if velocity:
-                g.add_input(f"qd_{i}", Func.VELOCITY, i - 1)
+                g.add_input(self.qd[i0], Func.VELOCITY, i0)
             if acceleration:
-                g.add_input(f"qdd_{i}", Func.ACCELERATION, i - 1)
+                g.add_input(self.qdd[i0], Func.ACCELERATION, i0)
 
     def _numbers(self) -> None:
         P = self.params
@@ -136,7 +145,7 @@ class LinkFrames:
             i = i0 + 1
             e, A0 = self.el[i0], self.A0[i0]
             if self.turning[i0]:
-                s, c = f"SQ_{i}", f"CQ_{i}"
+                s, c = self.sin[i0], self.cos[i0]
                 rot = [[""] * 3 for _ in range(3)]
                 for k in range(3):
                     for l in range(3):
@@ -156,7 +165,7 @@ class LinkFrames:
             d = self.vector(f"d0_{i}", d0)
             if not self.rev[i0]:
                 ea = self.vector(f"ea_{i}", matvec(A0, e))
-                d = self.vector(f"P_{i}", plus(terms_of(d), times([f"q_{i}"], terms_of(ea))))
+                d = self.vector(f"P_{i}", plus(terms_of(d), times([self.q[i0]], terms_of(ea))))
             self.d.append(d)
 
     def _inertials(self) -> None:

@@ -67,10 +67,10 @@ class Rnea:
             wp = lf.vector(f"wp_{i}", lf.down(i0, w_p))
             dwp = lf.vector(f"dwp_{i}", lf.down(i0, dw_p))
             if lf.rev[i0]:
-                w = lf.vector(f"w_{i}", plus(terms_of(wp), times([f"qd_{i}"], terms_of(e))))
-                dw_terms = plus(terms_of(dwp), times([f"qd_{i}"], cross(wp, e)))
+                w = lf.vector(f"w_{i}", plus(terms_of(wp), times([lf.qd[i0]], terms_of(e))))
+                dw_terms = plus(terms_of(dwp), times([lf.qd[i0]], cross(wp, e)))
                 if self.acceleration:
-                    dw_terms = plus(dw_terms, times([f"qdd_{i}"], terms_of(e)))
+                    dw_terms = plus(dw_terms, times([lf.qdd[i0]], terms_of(e)))
                 dw = lf.vector(f"dw_{i}", dw_terms)
             else:
                 w, dw = wp, dwp
@@ -82,9 +82,9 @@ class Rnea:
             self.ap[i0] = ap
             a_terms = lf.down(i0, ap)
             if not lf.rev[i0]:
-                a_terms = plus(a_terms, times([f"qd_{i}"], cross(w, e, 2)))
+                a_terms = plus(a_terms, times([lf.qd[i0]], cross(w, e, 2)))
                 if self.acceleration:
-                    a_terms = plus(a_terms, times([f"qdd_{i}"], terms_of(e)))
+                    a_terms = plus(a_terms, times([lf.qdd[i0]], terms_of(e)))
             self.a[i0] = lf.vector(f"a_{i}", a_terms)
 
     def u_matrix(self, i: int, w: Vec, dw: Vec) -> list[list[str | None]]:
