@@ -72,11 +72,12 @@ def read_origin(text: str) -> str | None:
 
 SHAPES: dict[str, tuple[str | int, ...]] = {
     "H": ("n", "n"), "C": ("n", "n", "n"), "hG": ("n",), "B": ("n", 6), "tau": ("n",), "c": ("n",),
-    "Cmat": ("n", "n")}
+    "Cmat": ("n", "n"), "qdd": ("n",), "Minv": ("n", "n")}
 """The arrays a program fills, by kind of output (``n`` the degrees of freedom): H, the Christoffel
-symbols C, h^G and B of the closed form; τ, c and the Coriolis matrix of the recursive forms."""
+symbols C, h^G and B of the closed form; τ, c and the Coriolis matrix of the recursive forms; q̈
+of forward dynamics and H⁻¹."""
 
-SYMMETRIC: dict[str, tuple[int, ...]] = {"H": (1, 0), "C": (0, 2, 1)}
+SYMMETRIC: dict[str, tuple[int, ...]] = {"H": (1, 0), "C": (0, 2, 1), "Minv": (1, 0)}
 """The kinds whose outputs hold one of two symmetric halves, and the permutation to the other."""
 
 _SIDE = frozenset({"A", "At", "Bu", "Bt", "Cq"})
@@ -116,8 +117,8 @@ class Layout:
                 continue
             shape = cls.shape_of(parsed[0], n) if parsed is not None else ()
             if parsed is None or len(parsed[1]) != len(shape):
-                raise GraphError(f"output '{code}' is not an entry H_i_k, C_i_k_l, hG_i, B_i_j, tau_i, c_i or "
-                                 "Cmat_i_k; only the text target prints other outputs")
+                raise GraphError(f"output '{code}' is not an entry H_i_k, C_i_k_l, hG_i, B_i_j, tau_i, c_i, "
+                                 "Cmat_i_k, qdd_i or Minv_i_k; only the text target prints other outputs")
             kind, idx = parsed
             if not all(0 <= x < m for x, m in zip(idx, shape)):
                 raise GraphError(f"output '{code}' is outside the {'x'.join(map(str, shape))} "
@@ -186,6 +187,8 @@ FUNCTIONS: dict[str, Function] = {f.name: f for f in (
              "the joint torque regressor Y (n x 10n), tau = Y theta, theta the standard inertial parameters"),
     Function("base_regressor", ("q", "qd", "qdd"), ("Yb",),
              "the base regressor Yb (n x b), tau = Yb theta_b, theta_b the base parameters"),
+    Function("fd", ("q", "qd", "tau"), ("qdd",), "forward dynamics qdd = H^-1 (tau - qd^T C qd - h^G)"),
+    Function("minv", ("q",), ("Minv",), "the inverse Minv = H^-1 of the inertia matrix"),
 )}
 """Every function a program target may emit, in the order it emits them."""
 
@@ -366,6 +369,8 @@ class CodePrinter(Printer):
     def symbol(self, code: str) -> str:
         return self.names[code]
 
+    one: ClassVar[str] = "1.0"
+
     def number(self, x: Fraction) -> str:
         return repr(float(x))
 
@@ -415,6 +420,8 @@ class CodePrinter(Printer):
                 both = pair if pair[0] is not None and pair[1] is not None else None
                 out.append(Statement(tuple(lines), tuple(c for c in pair if c is not None), st.reads,
                                      trig=True, sincos=((st.arg, *both),) if both else ()))  # type: ignore[arg-type]
+            elif st.kind == "recip":  # one division (x = 0 gives inf or NaN, which propagate)
+                out.append(Statement((self.assign(ident, self.reciprocal(st.arg)),), (st.code,), st.reads))  # type: ignore[arg-type]
             else:
                 out.append(Statement((self.assign(ident, self.sum(self.ordered(st.addends))),),
                                      (st.code,), st.reads))

@@ -3,7 +3,7 @@
 :func:`program` lists the live variables in level order as steps. A printer turns each step into
 one line: every computed variable becomes one temporary, and an expression costs exactly what the
 graph counts (see :mod:`compiler.counting`): X² is printed as one multiplication, a coefficient of
-±1 as a sign, and a negative addend as a subtraction.
+±1 as a sign, a negative addend as a subtraction, and a reciprocal as one division 1/x.
 """
 
 from __future__ import annotations
@@ -21,8 +21,8 @@ from calcgraph.compiler.poly import Poly
 @attrs.frozen
 class Step:
     """One live variable: ``kind`` is "input" (entry ``index`` of the input array ``array``: q, qd,
-    qdd or sigma), "value" (a constant or a parameter), "sin"/"cos" (of ``arg``) or "formula"
-    (``addends``)."""
+    qdd, tau or sigma), "value" (a constant or a parameter), "sin"/"cos" (of ``arg``), "recip"
+    (1/``arg``) or "formula" (``addends``)."""
 
     code: str
     kind: str
@@ -35,7 +35,7 @@ class Step:
 
     @property
     def reads(self) -> tuple[str, ...]:
-        """The codes this step is computed from: its angle, or the factors of its addends."""
+        """The codes this step is computed from: its angle (divisor), or the factors of its addends."""
         if self.arg is not None:
             return (self.arg,)
         return tuple(dict.fromkeys(f for a in self.addends for f, _ in a.factors))
@@ -75,6 +75,8 @@ def program(graph: CalculatingGraph, outputs: Iterable[str] | None = None,
             steps.append(Step(code, "input", index=var.index, array=var.func.value))
         elif var.func in (Func.SIN, Func.COS):
             steps.append(Step(code, var.func.value, arg=var.arg))
+        elif var.is_reciprocal:
+            steps.append(Step(code, "recip", arg=var.arg))
         elif var.type in (VarType.CONSTANT, VarType.PARAMETER):
             steps.append(Step(code, "value", value=var.value))
         else:
@@ -86,6 +88,8 @@ class Printer:
     """Base printer: turns steps into lines. Targets differ by class data and a few methods."""
 
     mul: ClassVar[str] = "*"
+    one: ClassVar[str] = "1"
+    """The numerator of a reciprocal (``1.0`` in the program targets, a double division)."""
     square: ClassVar[str | None] = None  # e.g. "^2"; None prints X*X
     statement_end: ClassVar[str] = ""
 
@@ -94,6 +98,10 @@ class Printer:
 
     def number(self, x: Fraction) -> str:
         return format_exact(x)
+
+    def reciprocal(self, code: str) -> str:
+        """1/x: one division."""
+        return f"{self.one} / {self.symbol(code)}"
 
     def factor(self, code: str, exp: int) -> str:
         s = self.symbol(code)

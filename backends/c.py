@@ -337,7 +337,7 @@ class CPrinter(CodePrinter):
     """C99: ``const double`` temporaries, row-major output arrays, restrict pointers."""
 
     reserved: ClassVar[frozenset[str]] = C99_KEYWORDS | MATH_H | frozenset(
-        "q qd qdd sigma k theta H C hG g tau Cmat B Y Yb cg_sincos cg_sincos_libm cg_sincos2 cg_sincos2_libm cg_sincos4 cg_sin "
+        "q qd qdd sigma k theta H C hG g tau Cmat B Y Yb Minv cg_sincos cg_sincos_libm cg_sincos2 cg_sincos2_libm cg_sincos4 cg_sin "
         "cg_cos cg_table cg_store2 cg_w CG_INLINE CG_COLD CG_PART CG_RESTRICT CALCGRAPH_LIBM_TRIG "
         "CALCGRAPH_NO_SIMD".split())
     reserved_prefixes: ClassVar[tuple[str, ...]] = ("cg_", "CG_", "CALCGRAPH_")
@@ -376,9 +376,9 @@ class CPrinter(CodePrinter):
     ARGS: ClassVar[dict[str, tuple[str, ...]]] = {
         "model": ("q", "H", "C", "hG"), "inertia": ("q", "H"), "tau": ("q", "qd", "qdd", "tau"),
         "gravity": ("q", "g"), "coriolis": ("q", "qd", "Cmat"), "closure": ("q", "B"),
-        "regressor": ("q", "qd", "qdd", "Y"), "base_regressor": ("q", "qd", "qdd", "Yb")}
-    """The arrays each function takes: the inputs q, qd, qdd (read) and the arrays it fills."""
-    INPUTS: ClassVar[frozenset[str]] = frozenset({"q", "qd", "qdd", "theta"})
+        "regressor": ("q", "qd", "qdd", "Y"), "base_regressor": ("q", "qd", "qdd", "Yb"),
+        "fd": ("q", "qd", "tau", "qdd"), "minv": ("q", "Minv")}
+    """The arrays each function takes: its inputs (read: q, qd, qdd, tau) and the arrays it fills."""
     PARAMS: ClassVar[dict[tuple[str, str], str]] = {("gravity", "hG"): "g"}
     """The argument that an array goes to where it is not named after the array (NAME_gravity(q, g))."""
 
@@ -393,12 +393,12 @@ class CPrinter(CodePrinter):
         args = self.ARGS[function]
         if self.block is None:
             return args
-        cut = sum(1 for a in args if a in self.INPUTS)
+        cut = len(FUNCTIONS[function].inputs)
         return args[:cut] + ("k",) + args[cut:]
 
     def parameters(self, function: str, restrict: bool = False) -> list[str]:
         r = "CG_RESTRICT " if restrict else ""
-        read = self.INPUTS | ({"k"} if function != "params" else set())
+        read = {"theta"} if function == "params" else {*FUNCTIONS[function].inputs, "k"}
         return [f"const double *{r}{a}" if a in read else f"double *{r}{a}" for a in self.args(function)]
 
     def signature(self, function: str) -> str:
@@ -670,6 +670,16 @@ def _described(plan: "list[tuple[CPrinter, str]]") -> list[str]:
     return out
 
 
+def _divisions(plan: "list[tuple[CPrinter, str]]") -> list[str]:
+    """What a function that divides does at a state where a divisor is 0: a comment line."""
+    dividing = [f"{p.name}_{f}" for p, f in plan if f != "params" and p.cost(f).div]
+    if not dividing:
+        return []
+    return [f" * {', '.join(dividing)} divide{'s' if len(dividing) == 1 else ''} by pivots (the articulated "
+            "inertias about the joints' axes, positive for a real mechanism): where one is 0 or not a "
+            "number, the results are infinite or NaN; nothing is checked."]
+
+
 def _symbolic(plan: "list[tuple[CPrinter, str]]") -> "CPrinter | None":
     """The printer of the one symbolic graph of ``plan`` (its θ and k), if any."""
     found = {id(p): p for p, _ in plan if p.block is not None}
@@ -687,9 +697,11 @@ def c_header(plan: "list[tuple[CPrinter, str]]") -> str:
              " * P = H q'' + q'^T C q' + h^G" + (" + B Sigma" if closed else "")
              + "; arrays are row-major, 0-based: H[i*n+k], C[(i*n+k)*n+l] = C^(i+1)_(k+1)(l+1)"
              + ", hG[i], tau[i], Cmat[i*n+k]" + (", B[i*6+j]" if closed else "")
+             + (", qdd[i]" if any(f == "fd" for _, f in plan) else "")
+             + (", Minv[i*n+k]" if any(f == "minv" for _, f in plan) else "")
              + "".join(f", {a}[i*{p.shape(a)[1]}+j]" for p, f in plan for a in p.ARRAYS.get(f, ())
                        if a in p.layout.declared) + ".",
-             *_described(plan), " */",
+             *_described(plan), *_divisions(plan), " */",
              f"#ifndef {first.guard}", f"#define {first.guard}", "",
              f"#define {first.dof_macro} {first.n}", *(sym.theta_header() if sym else []), "",
              "#ifdef __cplusplus", 'extern "C" {', "#endif", ""]

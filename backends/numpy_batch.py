@@ -39,7 +39,8 @@ class NumpyPrinter(PythonPrinter):
     args: ClassVar[dict[str, str]] = {"model": "Q, out=None", "inertia": "Q, out=None",
                                       "gravity": "Q, out=None", "closure": "Q, out=None",
                                       "tau": "Q, Qd, Qdd, out=None", "coriolis": "Q, Qd, out=None",
-                                      "regressor": "Q, Qd, Qdd, out=None", "base_regressor": "Q, Qd, Qdd, out=None"}
+                                      "regressor": "Q, Qd, Qdd, out=None", "base_regressor": "Q, Qd, Qdd, out=None",
+                                      "fd": "Q, Qd, Tau, out=None", "minv": "Q, out=None"}
     docs: ClassVar[dict[str, str]] = {
         "model": "H (N, n, n), C (N, n, n, n) with C[j, i, k, l] = C^i_kl, and h^G (N, n) at the "
                  "configurations Q (N, n).",
@@ -52,11 +53,15 @@ class NumpyPrinter(PythonPrinter):
                      "tau = Y theta, theta each link's m, mx, my, mz, Ixx, Ixy, Iyy, Ixz, Iyz, Izz about its joint.",
         "base_regressor": "The base regressors Yb (N, n, b) at the rows of Q, Qd = q' and Qdd = q'': "
                           "tau = Yb theta_b, theta_b the base parameters (calcgraph base-params).",
+        "fd": "Forward dynamics q'' (N, n) at the rows of Q, Qd = q' and Tau, the joint forces. It divides "
+              "by pivots: where one is 0 the row is infinite or NaN (numpy warns).",
+        "minv": "H^-1 (N, n, n) at the configurations Q (N, n). It divides by pivots: where one is 0 the "
+                "matrix is infinite or NaN (numpy warns).",
     }
     docs = {k: v + "\n\n    out: what an earlier call returned for as many configurations, to be filled "
             "again in place.\n    " for k, v in docs.items()}
     # the scaffolding names start with "_", which no temporary does; these are the rest
-    reserved: ClassVar[frozenset[str]] = PythonPrinter.reserved | frozenset({"CHUNK", "Q", "Qd", "Qdd"})
+    reserved: ClassVar[frozenset[str]] = PythonPrinter.reserved | frozenset({"CHUNK", "Q", "Qd", "Qdd", "Tau"})
 
     def __init__(self, graph: CalculatingGraph, name: str | None = None, chunk: int = CHUNK):
         super().__init__(graph, name)
@@ -110,7 +115,7 @@ class NumpyPrinter(PythonPrinter):
         """The rows of ``array`` that :meth:`stores` never writes (its entries equal to 0)."""
         return tuple(i for i, c in self.entries(array) if self.entry_value(c) == 0)
 
-    INPUT_ARGS: ClassVar[dict[str, str]] = {"q": "Q", "qd": "Qd", "qdd": "Qdd"}
+    INPUT_ARGS: ClassVar[dict[str, str]] = {"q": "Q", "qd": "Qd", "qdd": "Qdd", "tau": "Tau"}
 
     def stores(self, array: str) -> list[str]:
         """``_H[1, _s:_e] = _H[6, _s:_e] = H_1_2``: the rows of each non-zero output."""

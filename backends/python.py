@@ -28,14 +28,14 @@ class PythonPrinter(CodePrinter):
     numpy at the end."""
 
     reserved: ClassVar[frozenset[str]] = PYTHON_RESERVED | frozenset(
-        "np sin cos DOF NTHETA NK THETA_NAMES q qd qdd k theta params".split())
+        "np sin cos DOF NTHETA NK THETA_NAMES q qd qdd tau k theta params".split())
     indent: ClassVar[str] = "    "
     sin_function: ClassVar[str] = "sin"
     cos_function: ClassVar[str] = "cos"
     imports: ClassVar[tuple[str, ...]] = ("from math import cos, sin", "", "import numpy as np")
     args: ClassVar[dict[str, str]] = {"model": "q", "inertia": "q", "gravity": "q", "closure": "q",
                                       "tau": "q, qd, qdd", "coriolis": "q, qd", "regressor": "q, qd, qdd",
-                                      "base_regressor": "q, qd, qdd"}
+                                      "base_regressor": "q, qd, qdd", "fd": "q, qd, tau", "minv": "q"}
     docs: ClassVar[dict[str, str]] = {
         "model": "H (n, n), C (n, n, n) with C[i, k, l] = C^i_kl, and h^G (n,) at the configuration q.",
         "inertia": "H (n, n) at the configuration q.",
@@ -47,6 +47,11 @@ class PythonPrinter(CodePrinter):
                      "each link's m, mx, my, mz, Ixx, Ixy, Iyy, Ixz, Iyz, Izz about its joint.",
         "base_regressor": "The base regressor Yb (n, b) at q, q' = qd and q'' = qdd: tau = Yb theta_b, "
                           "theta_b the base parameters (calcgraph base-params).",
+        "fd": "Forward dynamics q'' (n,) at q, q' = qd and the joint forces tau: H q'' + q'^T C q' + h^G = tau. "
+              "It divides by pivots: where one is 0 the result is infinite or NaN (ZeroDivisionError in this "
+              "target).",
+        "minv": "H^-1 (n, n) at the configuration q. It divides by pivots: where one is 0 the result is "
+                "infinite or NaN (ZeroDivisionError in this target).",
     }
 
     def function_names(self) -> set[str]:

@@ -26,6 +26,8 @@ class TextPrinter(Printer):
                 lines.append(f"{st.code} = {self.number(st.value) if st.value is not None else '(symbol)'}")
             elif st.kind in ("sin", "cos"):
                 lines.append(f"{st.code} = {st.kind}({self.symbol(st.arg)})")
+            elif st.kind == "recip":
+                lines.append(f"{st.code} = {self.reciprocal(st.arg)}")
             else:
                 lines.append(f"{st.code} = {self.sum(self.ordered(st.addends))}")
         return "\n".join(lines) + "\n"

@@ -281,7 +281,7 @@ def save(model: Model, path: str | Path, key: str | None = None) -> Path:
 
 def report(result: BuildResult, format: str = "text") -> str:
     """What ``calcgraph build`` prints of ``result``: the stage table in the style of Table II
-    (each pass's mult, add, sin, cos and seconds, and the notes), or with ``format="json"`` the
+    (each pass's mult, add, sin, cos, div where the model divides, and seconds, and the notes), or with ``format="json"`` the
     same stages as JSON."""
     import json
 
@@ -295,7 +295,9 @@ def report(result: BuildResult, format: str = "text") -> str:
     width = max(len("stage"), *(len(s.name) for s in stages))
     sub = any(s.subgraph is not None for s in stages)
     split = any(s.per_parameter_set is not None for s in stages)
-    head = f"{'stage':<{width}}  {'mult':>7} {'add':>7} {'sin':>4} {'cos':>4} {'seconds':>8}"
+    div = any(s.count.div for s in stages)  # a div column only where the model divides
+    d_head = f" {'div':>4}" if div else ""
+    head = f"{'stage':<{width}}  {'mult':>7} {'add':>7} {'sin':>4} {'cos':>4}{d_head} {'seconds':>8}"
     if split:
         head += f"   {'per θ mult':>10} {'add':>6}"
     if sub:
@@ -306,13 +308,14 @@ def report(result: BuildResult, format: str = "text") -> str:
     lines.append(head)
     for s in stages:
         c = s.count
-        line = f"{s.name:<{width}}  {c.mult:>7} {c.add:>7} {c.sin:>4} {c.cos:>4} {s.seconds:>8.3f}"
+        d = f" {c.div:>4}" if div else ""
+        line = f"{s.name:<{width}}  {c.mult:>7} {c.add:>7} {c.sin:>4} {c.cos:>4}{d} {s.seconds:>8.3f}"
         if split:
             k = s.per_parameter_set
             line += f"   {k.mult:>10} {k.add:>6}" if k is not None else f"   {'':>10} {'':>6}"
         if s.subgraph is not None:
             line += f"   {s.subgraph.mult:>13} {s.subgraph.add:>6}"
         lines.append(line.rstrip())
-    lines.append(f"{'total':<{width}}  {'':>7} {'':>7} {'':>4} {'':>4} {result.report.seconds:>8.3f}")
+    lines.append(f"{'total':<{width}}  {'':>7} {'':>7} {'':>4} {'':>4}{' ' * len(d_head)} {result.report.seconds:>8.3f}")
     lines += [f"note: {n}" for n in result.report.notes]
     return "\n".join(lines)

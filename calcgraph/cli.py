@@ -34,7 +34,8 @@ from .io import atomic_write
 
 
 FORM_HELP = ("the model form: closed (H, C, h^G; the default), closed-links (the same in link frames), "
-             "tau, inertia, gravity, coriolis or regressor (see calcgraph.compiler.forms)")
+             "tau, inertia, gravity, coriolis, regressor, fd or fd-crba (forward dynamics q'') or minv (H^-1) "
+             "(see calcgraph.compiler.forms)")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -139,7 +140,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
     from calcgraph.compiler.forms import form_of
 
     form = one_form(args.form)
-    given = {"qd": args.qd, "qdd": args.qdd, "sigma": args.sigma}
+    given = {"qd": args.qd, "qdd": args.qdd, "tau": args.tau, "sigma": args.sigma}
     result = build(args.mechanism, args.pipeline, form=form, budget=budget_of(args), symbolic=args.symbolic)
     q = _parse_q(args.q, dof(result))
     params = parameter_values(args.param, args.params, result.graph)
@@ -231,6 +232,7 @@ def make_parser() -> argparse.ArgumentParser:
     e.add_argument("--q", required=True, help="joint coordinates Q1,...,Qn (rad or m)")
     e.add_argument("--qd", help="joint velocities, for the forms tau and coriolis")
     e.add_argument("--qdd", help="joint accelerations, for the form tau")
+    e.add_argument("--tau", help="joint forces, for the forward dynamics forms fd and fd-crba")
     e.add_argument("--sigma", help="the closing reaction R*, M* (6 numbers), for tau of a closed chain")
     e.add_argument("--form", help=FORM_HELP)
     e.add_argument("--pipeline", help=pipeline_help)
@@ -282,7 +284,7 @@ def _warn(message, category, filename, lineno, file=None, line=None) -> None:
         sys.stderr.write(warnings.formatwarning(message, category, filename, lineno, line))
 
 
-VECTOR_OPTIONS = ("--q", "--qd", "--qdd", "--sigma")
+VECTOR_OPTIONS = ("--q", "--qd", "--qdd", "--tau", "--sigma")
 """Options whose value is a list of numbers, which may start with a minus sign."""
 _NEGATIVE = re.compile(r"-(\d|\.\d|inf|nan)", re.I)
 

@@ -3,7 +3,7 @@
 Each pipeline runs in a process of its own under a memory cap and a timeout (:mod:`calcgraph.rows`),
 a few at a time; a row that raises, runs out of memory, runs over its time or dies is an error row
 with the reason, and every other row is kept. The table is sorted by the final cost,
-mult + add + sin + cos, and gives each row's pipeline spec, so that any row can be rerun with
+mult + add + sin + cos (+ div, a column of its own where a row divides), and gives each row's pipeline spec, so that any row can be rerun with
 ``calcgraph build MECH --pipeline '<spec>'``.
 """
 
@@ -60,20 +60,23 @@ def rows_sorted(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     def key(r: dict[str, Any]) -> tuple:
         if "error" in r:
             return (1, 0, r["pipeline"])
-        return (0, r["mult"] + r["add"] + r["sin"] + r["cos"], r["pipeline"])
+        return (0, r["mult"] + r["add"] + r["sin"] + r["cos"] + r.get("div", 0), r["pipeline"])
 
     return sorted(rows, key=key)
 
 
 def format_table(mechanism: str, rows: list[dict[str, Any]]) -> str:
-    lines = [f"{mechanism}: {len(rows)} pipelines, sorted by final cost (mult + add + sin + cos)",
-             f"{'#':>3} {'mult':>7} {'add':>7} {'sin':>4} {'cos':>4} {'seconds':>8}  pipeline"]
+    div = any(r.get("div") for r in rows)  # a div column only where a row divides
+    d_head, d_cost = (f" {'div':>4}", " + div") if div else ("", "")
+    lines = [f"{mechanism}: {len(rows)} pipelines, sorted by final cost (mult + add + sin + cos{d_cost})",
+             f"{'#':>3} {'mult':>7} {'add':>7} {'sin':>4} {'cos':>4}{d_head} {'seconds':>8}  pipeline"]
     for i, r in enumerate(rows, start=1):
         if "error" in r:
-            lines.append(f"{i:>3} {'':>7} {'':>7} {'':>4} {'':>4} {'':>8}  {r['pipeline']}\n"
-                         f"{'':>37}error ({r.get('error_kind', 'raised')}): {r['error']}")
+            lines.append(f"{i:>3} {'':>7} {'':>7} {'':>4} {'':>4}{' ' * len(d_head)} {'':>8}  {r['pipeline']}\n"
+                         f"{'':>{37 + len(d_head)}}error ({r.get('error_kind', 'raised')}): {r['error']}")
         else:
-            lines.append(f"{i:>3} {r['mult']:>7} {r['add']:>7} {r['sin']:>4} {r['cos']:>4} "
+            d = f" {r.get('div', 0):>4}" if div else ""
+            lines.append(f"{i:>3} {r['mult']:>7} {r['add']:>7} {r['sin']:>4} {r['cos']:>4}{d} "
                          f"{r['seconds']:>8.3f}  {r['pipeline']}")
     return "\n".join(lines)
 

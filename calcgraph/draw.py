@@ -58,6 +58,9 @@ def dot_text(graph: CalculatingGraph, max_nodes: int = DEFAULT_MAX_NODES, where:
                 label = f"{code} = {var.value}"
             elif var.is_trig:
                 style = 'shape=diamond, style=filled, fillcolor="#e6f5e6"'
+            elif var.is_reciprocal:
+                style = 'shape=diamond, style=filled, fillcolor="#f5e6e6"'
+                label = f"{code} = 1/{var.arg}"
             elif var.type is VarType.FORMULA and not var.formula and code not in graph.analytic:
                 label = f"{code} = 0"
             elif var.type is VarType.FORMULA:

@@ -61,8 +61,7 @@ TRIG_COST = 4
 
 
 def weighted(printer: CodePrinter, function: str) -> int:
-    c = printer.cost(function)
-    return c.mult + c.add + TRIG_COST * (c.sin + c.cos)
+    return printer.cost(function).weighted(TRIG_COST)
 
 
 def plan(graphs: list[CalculatingGraph], functions: list[str] | None = None, where: str = "--functions") -> Plan:

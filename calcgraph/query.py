@@ -92,7 +92,8 @@ def format_text(action: str, doc: dict[str, Any]) -> str:
     if action == "needs":
         c = doc["cost"]
         lines = [f"{doc['code']} (level {doc['level']}) needs {doc['variables']} variables; computed "
-                 f"alone it costs {c['mult']} mult, {c['add']} add, {c['sin']} sin, {c['cos']} cos"]
+                 f"alone it costs {c['mult']} mult, {c['add']} add, {c['sin']} sin, {c['cos']} cos"
+                 + (f", {c['div']} div" if c.get("div") else "")]
         for row in doc["levels"]:
             lines.append(f"level {row['level']:>3}: {' '.join(row['variables'])}")
         return "\n".join(lines)

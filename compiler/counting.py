@@ -4,7 +4,8 @@
 * A coefficient other than ±1 costs one multiplication; a pure constant addend costs none.
 * A formula of k addends costs k−1 additions (subtractions included, angle sums included).
 * Negation, copies and a coefficient of ±1 are free.
-* Sines and cosines are counted apart.
+* Sines and cosines are counted apart, and so are divisions: a reciprocal 1/x counts one ``div``
+  (and a model without one counts and prints as before divisions came).
 
 Only the variables the outputs need in the model as it stands are counted; a variable that holds an
 analytical expression is counted by it, term by term.
@@ -23,25 +24,52 @@ import attrs
 from .graph import Addend, CalculatingGraph, Func, VarType
 
 
+DIV_WEIGHT = 4
+"""A division weighs this many operations where costs are weighed against each other (as a sine
+or a cosine does: ``substitute``, and ``emit``'s choice of the cheapest form of a function)."""
+
+
 @attrs.frozen
 class OpCount:
     mult: int = 0
     add: int = 0
     sin: int = 0
     cos: int = 0
+    div: int = 0
 
     def __add__(self, other: "OpCount") -> "OpCount":
-        return OpCount(self.mult + other.mult, self.add + other.add, self.sin + other.sin, self.cos + other.cos)
+        return OpCount(self.mult + other.mult, self.add + other.add, self.sin + other.sin, self.cos + other.cos,
+                       self.div + other.div)
 
     @property
     def total(self) -> int:
         return self.mult + self.add
 
+    @property
+    def cost(self) -> int:
+        """mult + add + sin + cos + div: the one number a table of models is sorted by."""
+        return self.mult + self.add + self.sin + self.cos + self.div
+
+    def weighted(self, trig: int, div: int = DIV_WEIGHT) -> int:
+        """mult + add, with each sine and cosine weighing ``trig`` and each division ``div``."""
+        return self.mult + self.add + trig * (self.sin + self.cos) + div * self.div
+
     def as_dict(self) -> dict[str, int]:
-        return attrs.asdict(self)
+        """mult, add, sin, cos, and div where there are divisions (a model without any has the
+        keys it had before divisions came)."""
+        d = attrs.asdict(self)
+        if not self.div:
+            del d["div"]
+        return d
 
     def __str__(self) -> str:
-        return f"{self.mult} mult / {self.add} add / {self.sin} sin / {self.cos} cos"
+        text = f"{self.mult} mult / {self.add} add / {self.sin} sin / {self.cos} cos"
+        return text + (f" / {self.div} div" if self.div else "")
+
+    @classmethod
+    def of(cls, d: "dict[str, int]") -> "OpCount":
+        """The count of :meth:`as_dict` (``div`` 0 where it is not there)."""
+        return cls(d["mult"], d["add"], d["sin"], d["cos"], d.get("div", 0))
 
 
 def sum_mults(degrees: int, terms: int, scaled: int) -> int:
@@ -85,6 +113,8 @@ def variable_count(graph: CalculatingGraph, code: str) -> OpCount:
         return OpCount(sin=1)
     if var.func is Func.COS:
         return OpCount(cos=1)
+    if var.func is Func.RECIPROCAL:
+        return OpCount(div=1)
     if var.type == VarType.FORMULA:
         m, a = formula_count(var.formula)
         return OpCount(m, a)
@@ -102,12 +132,12 @@ def count(graph: CalculatingGraph, codes: Iterable[str] | None = None) -> OpCoun
 def parameter_set_variables(graph: CalculatingGraph, codes: Iterable[str] | None = None) -> set[str]:
     """The variables (among ``codes``, default all) computed once per parameter set: the
     parameters without a value, and every variable that depends on one of them and on no
-    coordinate (type 2). Variables of numbers alone are not among them: numeric-symbolic
-    modelling folds them (``zero-one``)."""
+    coordinate (type 2; a reciprocal is of what its divisor is of). Variables of numbers alone are
+    not among them: numeric-symbolic modelling folds them (``zero-one``)."""
     state: dict[str, int] = {}  # 0: numbers alone, 1: parameters (and numbers), 2: a coordinate
     for code in graph.in_level_order():
         var = graph[code]
-        if var.type == VarType.COORDINATE:
+        if var.type == VarType.COORDINATE and not var.is_reciprocal:
             state[code] = 2
         elif var.type == VarType.PARAMETER and var.value is None:
             state[code] = 1

@@ -10,7 +10,8 @@ accumulating adjoints from each output back to the variables, one sweep per outp
     ō = 1,   v̄ = Σ_u ū · ∂u/∂v   over the users u of v that the sweep reaches,
 
 where u = Σ_a K_a Π X^E (eq. (13)) gives ∂u/∂v = Σ_{a ∋ v} K_a E v^(E-1) Π_{X≠v} X^E, and a sine or
-cosine of an angle gives ∂sin q/∂q = cos q, ∂cos q/∂q = −sin q. A sweep only visits the variables
+cosine of an angle gives ∂sin q/∂q = cos q, ∂cos q/∂q = −sin q, and a reciprocal r = 1/x gives
+∂r/∂x = −r². A sweep only visits the variables
 that both depend on some x and are needed by its output, so a variable that no x reaches costs
 nothing: it enters the adjoints' formulas as a factor. Each adjoint is a new formula variable
 ``adj<k>_<code>`` (k the sweep's number), unless it is 0, a constant, or ± one variable, which it
@@ -158,6 +159,10 @@ def gradient(graph: CalculatingGraph, outputs: Sequence[str], wrt: Sequence[str]
                     other = _partner(graph, angle, Func.COS if var.func is Func.SIN else Func.SIN)
                     sign = 1 if var.func is Func.SIN else -1
                     pending[angle].append(sweep.product(sign * coef, [(other, 1), *seed]))
+                continue
+            if var.is_reciprocal:  # ∂(1/x)/∂x = −(1/x)²
+                if var.arg in pending:
+                    pending[var.arg].append(sweep.product(-coef, [(code, 2), *seed]))
                 continue
             if var.type != VarType.FORMULA:
                 continue

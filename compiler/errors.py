@@ -56,3 +56,13 @@ class PassError(CalcgraphError):
 
 class VerificationError(CalcgraphError):
     """A pass changed the value of an output (raised by the ``--verify`` instrument)."""
+
+
+class ZeroDivisor(CalcgraphError):
+    """A reciprocal 1/x whose divisor x is exactly 0 (evaluated exactly, or folded by ``zero-one``):
+    ``code`` the reciprocal, ``divisor`` x."""
+
+    def __init__(self, code: str, divisor: str):
+        super().__init__(f"the divisor '{divisor}' of the reciprocal '{code}' is exactly 0")
+        self.code = code
+        self.divisor = divisor

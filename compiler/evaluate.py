@@ -4,7 +4,11 @@ The evaluator walks the live variables in level order and computes each from the
 computed, for a whole batch of states at once (numpy arrays of shape (N,)). A variable that holds an
 analytical expression is computed from it. The inputs are the arrays of the model's kinds of input
 (:data:`compiler.graph.INPUTS`): the coordinates q, and where the model needs them the velocities
-q̇ (``qd``), the accelerations q̈ (``qdd``) and the closing reaction Σ (``sigma``).
+q̇ (``qd``), the accelerations q̈ (``qdd``), the joint forces τ (``tau``) and the closing reaction
+Σ (``sigma``). A reciprocal 1/x of x = 0 is infinite (or NaN), as IEEE division gives it, and so
+is everything computed from it; exactly, over the rationals, a zero divisor is an error that
+names the reciprocal (:func:`compiler.identification.exact_values`; ``zero-one`` folds a
+reciprocal of a known number exactly).
 """
 
 from __future__ import annotations
@@ -17,9 +21,10 @@ import numpy as np
 from .errors import InputError
 from .graph import CalculatingGraph, Func, VarType
 
-_OUTPUT = re.compile(r"^(H|Cmat|Cq|C|hG|tau|c|B|At|A|Bu|Bt)((?:_\d+)+)$")
+_OUTPUT = re.compile(r"^(H|Cmat|Cq|C|hG|tau|c|B|At|A|Bu|Bt|qdd|Minv|sigma)((?:_\d+)+)$")
 
-NAMES = {Func.COORDINATE: "q", Func.VELOCITY: "qd", Func.ACCELERATION: "qdd", Func.REACTION: "sigma"}
+NAMES = {Func.COORDINATE: "q", Func.VELOCITY: "qd", Func.ACCELERATION: "qdd", Func.TORQUE: "tau",
+         Func.REACTION: "sigma"}
 """The keyword of each kind of input (its :class:`~compiler.graph.Func` value)."""
 
 
@@ -87,6 +92,8 @@ class Evaluator:
                 self.steps.append((code, "sin", var.arg))
             elif var.func is Func.COS:
                 self.steps.append((code, "cos", var.arg))
+            elif var.is_reciprocal:
+                self.steps.append((code, "recip", var.arg))
             else:
                 addends = [(float(a.coef), a.factors) for a in var.formula]
                 self.steps.append((code, "formula", addends))
@@ -114,11 +121,16 @@ class Evaluator:
 
     def values(self, q: np.ndarray, **inputs: np.ndarray | None) -> dict[str, np.ndarray]:
         """Every live variable's value at the states ``q`` (shape (n,) or (N, n)) and, where the
-        model needs them, ``qd``, ``qdd`` (same shapes) and ``sigma`` ((6,) or (N, 6))."""
+        model needs them, ``qd``, ``qdd``, ``tau`` (same shapes) and ``sigma`` ((6,) or (N, 6))."""
         arrays = self._inputs(q, inputs)
         n_cfg = arrays["q"].shape[0]
         zeros = np.zeros(n_cfg)
         vals: dict[str, np.ndarray] = {}
+        with np.errstate(divide="ignore", invalid="ignore"):  # 1/0: inf, and inf - inf: NaN, as the code gives them
+            self._walk(vals, arrays, n_cfg, zeros)
+        return vals
+
+    def _walk(self, vals: dict[str, np.ndarray], arrays: dict[str, np.ndarray], n_cfg: int, zeros: np.ndarray) -> None:
         for code, kind, data in self.steps:
             if kind == "formula":
                 total = zeros
@@ -139,9 +151,10 @@ class Evaluator:
                 vals[code] = arr[:, index] if arr is not None else zeros
             elif kind == "sin":
                 vals[code] = np.sin(vals[data])
+            elif kind == "recip":
+                vals[code] = 1.0 / vals[data]
             else:
                 vals[code] = np.cos(vals[data])
-        return vals
 
     def outputs_at(self, q: np.ndarray, **inputs: np.ndarray | None) -> dict[str, np.ndarray]:
         vals = self.values(q, **inputs)
@@ -150,8 +163,8 @@ class Evaluator:
 
 _SHAPES = {"H": ("n", "n"), "C": ("n", "n", "n"), "hG": ("n",), "tau": ("n",), "c": ("n",),
            "Cmat": ("n", "n"), "B": ("n", 6), "A": (3, 6), "At": (3, 6), "Bu": (3, "u"), "Bt": (3, "u"),
-           "Cq": (3, 3)}
-_SYMMETRIC = {"H": (1, 0), "C": (0, 2, 1)}
+           "Cq": (3, 3), "qdd": ("n",), "Minv": ("n", "n"), "sigma": (6,)}
+_SYMMETRIC = {"H": (1, 0), "C": (0, 2, 1), "Minv": (1, 0)}
 """The kinds whose outputs hold one of two symmetric halves: the index permutation of the other."""
 
 
@@ -170,13 +183,15 @@ def declared_arrays(graph: CalculatingGraph) -> dict[str, tuple[tuple[int, ...],
 
 def model_arrays(graph: CalculatingGraph, q: np.ndarray, params: Mapping[str, float] | None = None,
                  evaluator: Evaluator | None = None, **inputs: np.ndarray | None) -> dict[str, np.ndarray]:
-    """The model's outputs as arrays at the states ``q`` (and ``qd``, ``qdd``, ``sigma`` where the
-    model needs them): first the arrays the graph declares (:func:`declared_arrays`, such as the
+    """The model's outputs as arrays at the states ``q`` (and ``qd``, ``qdd``, ``tau``, ``sigma``
+    where the model needs them): first the arrays the graph declares (:func:`declared_arrays`, such as the
     regressor's Y and Yb), then one per kind of output the graph has, in the order the outputs
     first give each kind:
 
     * H (N,n,n, symmetric), C (N,n,n,n; C[:,i,k,l] = C^(i+1)_(k+1)(l+1), both halves), hG (N,n);
     * tau (N,n), c (N,n) = q̇ᵀ C q̇, Cmat (N,n,n), the Coriolis matrix (Cmat q̇ = c);
+    * qdd (N,n), the forward dynamics q̈(q, q̇, τ) (and sigma (N,6), the closing reaction Σ, for a
+      closed chain), Minv (N,n,n, symmetric), H⁻¹;
     * for closed chains B (N,n,6) of eq. (11) and the matrices of eq. (8) (see
       :mod:`compiler.forms.closing`): A and At (Ã) (N,3,6), Bu (B) and Bt (B̃) (N,3,n-6), Cq (C)
       (N,3,3).

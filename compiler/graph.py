@@ -1,14 +1,17 @@
 """The calculating graph (section 3 of the paper).
 
 The nodes are the paper's *variables*: each has a ``code``, a ``type`` (0 constant, 1 mechanism
-parameter, 2 an input, that is a generalised coordinate, velocity, acceleration or reaction, or
-the sine/cosine of an angle, 3 computed by a formula), a ``value`` and a ``level``. A type-3 variable Y holds its formula, eqs. (12)-(13),
+parameter, 2 an input, that is a generalised coordinate, velocity, acceleration, torque or reaction, the
+sine/cosine of an angle, or the reciprocal of a variable, 3 computed by a formula), a ``value`` and a ``level``. A type-3 variable Y holds its formula, eqs. (12)-(13),
 
     Y = Σ_i K_i · Π_j X_j^E_j,   E_j ∈ {1, 2},
 
 as a tuple of :class:`Addend` objects (the paper's *expadd*). The networkx graph has one edge from
 each factor X_j to Y per addend, keyed by the addend's serial number and carrying the exponent: the
-paper's *multiply* connection. A sine or cosine has one edge, keyed ``"arg"``, from its angle.
+paper's *multiply* connection. A sine or cosine has one edge, keyed ``"arg"``, from its angle, and a
+reciprocal 1/x (the one division forward dynamics needs: pivots and articulated inertias) one from
+x, its *divisor*. A sine, cosine or reciprocal is a basic quantity of the analytical expressions
+above it: ``expand`` stops there, and the divisor's own expression is reduced on its own.
 
 Beside the formulas, a variable may hold a fully developed *analytical expression* in basic
 quantities (the paper's *anaadd*/*anavar*), a polynomial of :mod:`compiler.poly`. While it has one,
@@ -63,22 +66,33 @@ class VarType(enum.IntEnum):
 
 class Func(str, enum.Enum):
     """What a type-2 variable is: an input of the model (a generalised coordinate q_i, a velocity
-    q̇_i, an acceleration q̈_i, or a component of the closing reaction Σ of eq. (10)), or the sine
-    or cosine of an angle. The value of an input is the name of the array it is read from."""
+    q̇_i, an acceleration q̈_i, a joint force τ_i, or a component of the closing reaction Σ of
+    eq. (10)), the sine or cosine of an angle, or the reciprocal 1/x of a variable x. The value of
+    an input is the name of the array it is read from."""
 
     COORDINATE = "q"
     VELOCITY = "qd"
     ACCELERATION = "qdd"
+    TORQUE = "tau"
     REACTION = "sigma"
     SIN = "sin"
     COS = "cos"
+    RECIPROCAL = "recip"
 
     @property
     def is_input(self) -> bool:
-        return self not in (Func.SIN, Func.COS)
+        return self not in UNARY
+
+    @property
+    def is_unary(self) -> bool:
+        """A function of one variable, its argument (``arg``): sine, cosine or reciprocal."""
+        return self in UNARY
 
 
-INPUTS: tuple[Func, ...] = (Func.COORDINATE, Func.VELOCITY, Func.ACCELERATION, Func.REACTION)
+UNARY: frozenset[Func] = frozenset({Func.SIN, Func.COS, Func.RECIPROCAL})
+"""The kinds of type-2 variable that are functions of one other variable (their ``arg``)."""
+
+INPUTS: tuple[Func, ...] = (Func.COORDINATE, Func.VELOCITY, Func.ACCELERATION, Func.TORQUE, Func.REACTION)
 """The kinds of input, in the order the emitted functions take them."""
 
 
@@ -105,9 +119,10 @@ class Addend:
 class Variable:
     """A node of the calculating graph.
 
-    ``func``/``arg``/``index`` describe type-2 variables: an input (``func`` = q, qd, qdd or sigma,
-    ``index`` its joint, or its component of Σ, 0-based) or the sine/cosine of the angle variable
-    ``arg``. Only coordinates are angles: a sine or cosine is never taken of another input.
+    ``func``/``arg``/``index`` describe type-2 variables: an input (``func`` = q, qd, qdd, tau or
+    sigma, ``index`` its joint, or its component of Σ, 0-based), the sine/cosine of the angle
+    variable ``arg``, or the reciprocal of the variable ``arg``. Only coordinates are angles: a
+    sine or cosine is never taken of another input.
     """
 
     code: str
@@ -129,8 +144,12 @@ class Variable:
         return self.func in (Func.SIN, Func.COS)
 
     @property
+    def is_reciprocal(self) -> bool:
+        return self.func is Func.RECIPROCAL
+
+    @property
     def is_input(self) -> bool:
-        """An input of the model (q, q̇, q̈ or Σ), read from its array."""
+        """An input of the model (q, q̇, q̈, τ or Σ), read from its array."""
         return self.func is not None and self.func.is_input
 
 
@@ -188,7 +207,8 @@ class CalculatingGraph:
         return self._g
 
     def users(self, code: str) -> set[str]:
-        """The variables whose formula has ``code`` as a factor (or as the angle of a sine/cosine)."""
+        """The variables whose formula has ``code`` as a factor (or as the angle of a sine/cosine,
+        or as the divisor of a reciprocal)."""
         return set(self._g.successors(code))
 
     def multiply_edges(self, code: str) -> list[tuple[str, str, object, int | None]]:
@@ -219,9 +239,17 @@ class CalculatingGraph:
         present = {self[c].func for c in (self.live() if codes is None else codes) if self[c].is_input}
         return [f for f in INPUTS if f in present]
 
+    def divisors(self, codes: Iterable[str] | None = None) -> list[str]:
+        """The computed quantities (type 3) whose reciprocals the outputs (or the variables
+        ``codes``) need, sorted: beside the outputs, the ends of the expressions of the model."""
+        live = self.live(codes)
+        return sorted({v.arg for v in map(self.__getitem__, live) if v.is_reciprocal  # type: ignore[misc]
+                       and self[v.arg].type == VarType.FORMULA})
+
     def dependencies(self, code: str) -> set[str]:
         """What ``code`` is computed from in the model as it stands: the basic quantities of its
-        analytical expression if it has one, else its formula's factors (or its angle)."""
+        analytical expression if it has one, else its formula's factors (or its angle, or its
+        divisor)."""
         if code in self.analytic:
             return set(self.analytic[code].variables())
         return set(self._g.predecessors(code))
@@ -254,13 +282,21 @@ class CalculatingGraph:
     def add_trig(self, func: Func | str, arg: str, code: str) -> Variable:
         """The sine or cosine of the angle variable ``arg``."""
         func = Func(func)
-        if func.is_input:
+        if func not in (Func.SIN, Func.COS):
             raise GraphError("add_trig takes 'sin' or 'cos'")
         if arg not in self._g:
             raise GraphError(f"the angle '{arg}' of '{code}' does not exist")
         if self[arg].is_input and self[arg].func is not Func.COORDINATE:
             raise GraphError(f"'{code}': only coordinates are angles, '{arg}' is a {self[arg].func.name.lower()}")
         var = self._add(Variable(code, VarType.COORDINATE, func=func, arg=arg))
+        self._g.add_edge(arg, code, key=ARG)
+        return var
+
+    def add_reciprocal(self, arg: str, code: str) -> Variable:
+        """The reciprocal 1/``arg`` of a variable (a division: counted apart, as ``div``)."""
+        if arg not in self._g:
+            raise GraphError(f"the divisor '{arg}' of '{code}' does not exist")
+        var = self._add(Variable(code, VarType.COORDINATE, func=Func.RECIPROCAL, arg=arg))
         self._g.add_edge(arg, code, key=ARG)
         return var
 
@@ -443,11 +479,13 @@ class CalculatingGraph:
                 raise GraphError(f"'{code}' of type {int(var.type)} has a formula")
             if var.type == VarType.COORDINATE:
                 if var.func is None:
-                    raise GraphError(f"type-2 variable '{code}' is neither an input nor a sine/cosine")
+                    raise GraphError(f"type-2 variable '{code}' is neither an input, a sine/cosine nor a reciprocal")
                 if var.is_input and var.index is None:
                     raise GraphError(f"input '{code}' has no index")
                 if var.is_trig and (var.arg is None or var.arg not in g):
                     raise GraphError(f"'{code}' is the {var.func.value} of a missing angle '{var.arg}'")
+                if var.is_reciprocal and (var.arg is None or var.arg not in g):
+                    raise GraphError(f"'{code}' is the reciprocal of a missing variable '{var.arg}'")
             expected = set()
             for ser, a in enumerate(var.formula, start=1):
                 if a.coef == 0:
@@ -460,7 +498,7 @@ class CalculatingGraph:
                         raise GraphError(f"addend {ser} of '{code}' repeats factor '{factor}'")
                     seen.add(factor)
                     expected.add((factor, ser, exp))
-            if var.is_trig:
+            if var.func is not None and var.func.is_unary:
                 expected.add((var.arg, ARG, None))
             actual = {(u, k, d.get("exponent")) for u, _, k, d in g.in_edges(code, keys=True, data=True)}
             if actual != expected:

@@ -376,7 +376,7 @@ def rational_states(mech_or_graph: Mechanism | CalculatingGraph, count: int, see
     """``count`` random rational states: per revolute joint a rational point (s, c) of the unit
     circle, per prismatic joint a rational q, and rational q̇, q̈ (small numerators and
     denominators, so that exact arithmetic stays cheap). Each is {"sc": {joint: (s, c)}, "q": {...},
-    "qd": [...], "qdd": [...]}, joints 0-based."""
+    "qd": [...], "qdd": [...], "tau": [...]}, joints 0-based."""
     if isinstance(mech_or_graph, Mechanism):
         revolute = [jt.revolute for jt in mech_or_graph.joints]
     else:
@@ -393,15 +393,17 @@ def rational_states(mech_or_graph: Mechanism | CalculatingGraph, count: int, see
                 q[i] = Fraction(rng.randint(-9, 9), rng.randint(2, 9))
         qd = [Fraction(rng.randint(-9, 9), rng.randint(1, 5)) for _ in revolute]
         qdd = [Fraction(rng.randint(-9, 9), rng.randint(1, 5)) for _ in revolute]
-        out.append({"sc": sc, "q": q, "qd": qd, "qdd": qdd})
+        tau = [Fraction(rng.randint(-9, 9), rng.randint(1, 5)) for _ in revolute]
+        out.append({"sc": sc, "q": q, "qd": qd, "qdd": qdd, "tau": tau})
     return out
 
 
 def exact_values(graph: CalculatingGraph, states: Sequence[dict[str, object]]) -> list[list[flint.fmpq]]:
     """The graph's outputs at each state, exactly (python-flint rationals). The sines and cosines
     must be of coordinates (a formed graph, or one before ``trig`` makes angle sums), and every
-    parameter needs a value."""
-    from .errors import GraphError
+    parameter needs a value. A reciprocal of 0 is a :class:`~compiler.errors.ZeroDivisor` naming
+    it."""
+    from .errors import GraphError, ZeroDivisor
 
     order = graph.in_level_order(graph.live())
     steps = []
@@ -420,6 +422,8 @@ def exact_values(graph: CalculatingGraph, states: Sequence[dict[str, object]]) -
             if arg.func is not Func.COORDINATE:
                 raise GraphError(f"'{code}': exact evaluation takes sines and cosines of coordinates only")
             steps.append((code, 2, (arg.index, 0 if var.func is Func.SIN else 1)))
+        elif var.is_reciprocal:
+            steps.append((code, 4, var.arg))
         else:
             steps.append((code, 3, [(flint.fmpq(a.coef.numerator, a.coef.denominator), a.factors)
                                     for a in var.formula]))
@@ -442,6 +446,14 @@ def exact_values(graph: CalculatingGraph, states: Sequence[dict[str, object]]) -
                 index, which = data  # type: ignore[misc]
                 x = st["sc"][index][which]  # type: ignore[index]
                 vals[code] = flint.fmpq(x.numerator, x.denominator)
+            elif kind == 4:
+                x = vals[data]  # type: ignore[index]
+                if x is None:
+                    raise GraphError(f"'{code}' is the reciprocal of the angle '{data}'; exact evaluation "
+                                     "takes its sine and cosine only")
+                if x == 0:
+                    raise ZeroDivisor(code, str(data))
+                vals[code] = 1 / x
             else:
                 total = zero
                 for coef, factors in data:  # type: ignore[union-attr]

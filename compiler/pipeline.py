@@ -202,7 +202,7 @@ def _coerce(value: Any, hint: Any, pname: str, key: str, where: str) -> Any:
 @attrs.frozen
 class Group:
     """Passes run again and again: ``repeat{times=N}(...)`` N times, or ``fixpoint{max=N}(...)``
-    until a round no longer lowers the count (mult + add + sin + cos) of the model, or changes
+    until a round no longer lowers the count (mult + add + sin + cos + div) of the model, or changes
     nothing (at most N rounds)."""
 
     kind: str
@@ -414,8 +414,7 @@ def _toml_items(tables: Any, file: str, where: str) -> tuple[Item, ...]:
 
 
 def _cost(graph: CalculatingGraph) -> int:
-    c = count(graph)
-    return c.mult + c.add + c.sin + c.cos
+    return count(graph).cost
 
 
 class PassManager:

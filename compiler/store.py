@@ -3,8 +3,8 @@
 The tables follow the paper's EMOC model:
 
 * ``variable(code, type, var_val, level)``: every variable (plus ``func``/``arg``/``coord`` for
-  type-2 variables: ``func`` is q, qd, qdd or sigma for an input, whose index is ``coord``, or
-  sin/cos of the angle ``arg``); ``var_val`` is an exact rational as text, or NULL for a parameter without a
+  type-2 variables: ``func`` is q, qd, qdd, tau or sigma for an input, whose index is ``coord``,
+  sin/cos of the angle ``arg``, or recip, the reciprocal of the variable ``arg``); ``var_val`` is an exact rational as text, or NULL for a parameter without a
   value (symbolic modelling).
 * ``addends(code, ser_num, add_val, kind)``: the weak object *addends* of a variable, specialised
   by ``kind`` into *expadd* (the formulas) and *anaadd* (the analytical expressions).
@@ -31,9 +31,12 @@ from pathlib import Path
 from .graph import Addend, CalculatingGraph, Func, VarType
 from .poly import poly_from_factors
 
-SCHEMA_VERSION = 2
+SCHEMA_VERSION = 3
 """The version of the schema below. Version 1 is the same schema without a version stamp
-(calcgraph before symbolic modelling named its parameters m_i, J_i_xx, ...)."""
+(calcgraph before symbolic modelling named its parameters m_i, J_i_xx, ...); version 2 the same
+tables before reciprocals (``func`` recip) and joint forces (``func`` tau) came."""
+READABLE = (2, 3)
+"""The versions :func:`load` reads: a version-2 file holds no reciprocal, and reads as it did."""
 
 
 class SchemaError(ValueError):
@@ -143,7 +146,7 @@ def load(path: str | Path) -> CalculatingGraph:
     con = sqlite3.connect(f"file:{Path(path)}?mode=ro", uri=True)
     try:
         version = schema_version(con)
-        if version != SCHEMA_VERSION:
+        if version not in READABLE:
             relation = "older" if version < SCHEMA_VERSION else "newer"
             advice = ("form and save the model again with this calcgraph (calcgraph build ... --save)"
                       if relation == "older" else "read it with the calcgraph that wrote it, or a newer one")
@@ -171,15 +174,17 @@ def load(path: str | Path) -> CalculatingGraph:
                 g.add_formula(code, [])
             elif func is not None and Func(func).is_input:
                 g.add_input(code, func, coord)
-            elif func in (Func.SIN.value, Func.COS.value):
-                continue  # after its angle exists
+            elif func in (Func.SIN.value, Func.COS.value, Func.RECIPROCAL.value):
+                continue  # after its angle (divisor) exists
             elif t == VarType.PARAMETER:
                 g.add_parameter(code, _unq(val))
             else:
                 g.add_constant(code, _unq(val))
-        for code, t, val, func, arg, coord in rows:
+        for code, t, val, func, arg, coord in rows:  # in level order: a divisor before its reciprocal
             if func in (Func.SIN.value, Func.COS.value):
                 g.add_trig(func, arg, code)
+            elif func == Func.RECIPROCAL.value:
+                g.add_reciprocal(arg, code)
         for code, adds in formulas.items():
             g.set_formula(code, [Addend(c, f) for _, (c, f) in sorted(adds.items())])
         for code, adds in ana.items():

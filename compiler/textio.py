@@ -3,11 +3,11 @@
 One variable per line, in level order::
 
     q_1 = coordinate(1)
-    qd_1 = velocity(1)          # also acceleration(i) for q̈_i and reaction(j) for Σ_j
+    qd_1 = velocity(1)          # also acceleration(i) for q̈_i, torque(i) for τ_i, reaction(j) for Σ_j
     m_2 = parameter(5)          # parameter(?) is a parameter without a value (a symbol)
     k = constant(1/3)
     SQ_1 = sin(q_1)
-    X = 2*SQ_1*CQ_1^2 - m_2     # a formula: addends K*X1*X2^2 ...
+    iD = recip(D)               # the reciprocal 1/D of a variable    X = 2*SQ_1*CQ_1^2 - m_2     # a formula: addends K*X1*X2^2 ...
     Y := SQ_1^3 - 1/3           # an analytical expression (exponents may exceed 2)
     outputs Y, X
     selected X                  # the starting set of a selected subgraph, if any
@@ -24,7 +24,7 @@ from .errors import InputError
 from .graph import Addend, CalculatingGraph, Func, VarType
 
 INPUT_WORDS = {Func.COORDINATE: "coordinate", Func.VELOCITY: "velocity",
-               Func.ACCELERATION: "acceleration", Func.REACTION: "reaction"}
+               Func.ACCELERATION: "acceleration", Func.TORQUE: "torque", Func.REACTION: "reaction"}
 """How the text form writes each kind of input: ``word(index)``, 1-based."""
 from .numbers import format_exact
 from .poly import poly_from_factors
@@ -68,7 +68,7 @@ def dump_graph(graph: CalculatingGraph, live_only: bool = False) -> str:
             lines.append(f"{code} := {format_sum(terms)}")
         elif var.is_input:
             lines.append(f"{code} = {INPUT_WORDS[var.func]}({var.index + 1})")
-        elif var.is_trig:
+        elif var.is_trig or var.is_reciprocal:
             lines.append(f"{code} = {var.func.value}({var.arg})")
         elif var.type == VarType.PARAMETER:
             lines.append(f"{code} = parameter({'?' if var.value is None else format_exact(var.value)})")
@@ -144,7 +144,8 @@ def parse_graph(text: str, where: str = "<graph>") -> CalculatingGraph:
             analytic.append((code, parse_sum(rhs, where)))
             continue
         code, rhs = (s.strip() for s in line.split("=", 1))
-        m = re.fullmatch(r"(coordinate|velocity|acceleration|reaction|parameter|constant|sin|cos)\((.*)\)", rhs)
+        m = re.fullmatch(r"(coordinate|velocity|acceleration|torque|reaction|parameter|constant|sin|cos|recip)"
+                         r"\((.*)\)", rhs)
         if m:
             kind, arg = m.groups()
             if kind in _INPUT_OF:
@@ -155,6 +156,8 @@ def parse_graph(text: str, where: str = "<graph>") -> CalculatingGraph:
                 g.add_parameter(code, None if arg.strip() == "?" else _number(arg, where))
             elif kind == "constant":
                 g.add_constant(code, _number(arg, where))
+            elif kind == "recip":
+                g.add_reciprocal(arg.strip(), code)
             else:
                 g.add_trig(Func(kind), arg.strip(), code)
             continue

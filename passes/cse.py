@@ -5,6 +5,10 @@ factors and connected to the one kept, as ``Y = X`` (free), ``Y = −X`` (free, 
 sign) or ``Y = κ·X`` (one multiplication, identical up to a constant factor; only where that saves
 work). Expressions that are zero or constant become constants. The same is done for identical
 formulas of the calculating graph (value numbering), so the pass also works after ``monomials``.
+
+Reciprocals are shared too: 1/x and 1/y of the same divisor, or of divisors that are copies of one
+quantity up to sign (or, with ``scale``, up to a constant factor: 1/(κx) = κ⁻¹·(1/x), one
+multiplication for a division), are one reciprocal, in formulas and in analytical expressions.
 """
 
 from __future__ import annotations
@@ -15,6 +19,7 @@ import attrs
 
 from calcgraph.compiler.graph import Addend, CalculatingGraph, VarType
 from calcgraph.compiler.pipeline import Pass, PassResult
+from calcgraph.compiler.poly import Ring
 
 Key = tuple[tuple[tuple[tuple[str, int], ...], Fraction], ...]
 
@@ -99,8 +104,18 @@ class Cse(Pass):
         changed = 0
         start = set(graph.selection.starting_set) if graph.selection else set()
         keep = set(graph.outputs) | start
+        reciprocals: dict[str, tuple[str, Fraction]] = {}  # base x -> (1/(c·x), c)
+        shared: dict[str, tuple[Fraction, str]] = {}
         for code in graph.in_level_order(graph.live()):
             var = graph[code]
+            if var.is_reciprocal:
+                c, base = self._divisor(graph, var.arg, rep)  # type: ignore[arg-type]
+                first = reciprocals.setdefault(base, (code, c))
+                ratio = first[1] / c  # 1/(c·x) = (c0/c)·1/(c0·x)
+                if first[0] != code and (ratio in (1, -1) or self.scale):
+                    rep[code] = shared[code] = (ratio, first[0])  # type: ignore[assignment]
+                    changed += 1
+                continue
             if var.type != VarType.FORMULA or code in graph.analytic:
                 continue
             addends = var.formula
@@ -124,6 +139,40 @@ class Cse(Pass):
                     changed += 1
             if code not in start:
                 rep[code] = copy
+        if shared:
+            changed += self._share_in_expressions(graph, shared)
+        return changed
+
+    @staticmethod
+    def _divisor(graph: CalculatingGraph, x: str, rep: dict) -> tuple[Fraction, str]:
+        """The divisor ``x`` as c·base, through copies and formulas κ·X."""
+        c = Fraction(1)
+        while True:
+            if x in rep:
+                s, x = rep[x]
+                c *= s
+                continue
+            var = graph[x]
+            f = var.formula
+            if (var.type == VarType.FORMULA and x not in graph.analytic and len(f) == 1
+                    and len(f[0].factors) == 1 and f[0].factors[0][1] == 1):
+                c *= f[0].coef
+                x = f[0].factors[0][0]
+                continue
+            return c, x
+
+    @staticmethod
+    def _share_in_expressions(graph: CalculatingGraph, shared: dict[str, tuple[Fraction, str]]) -> int:
+        """Write the analytical expressions that hold a shared reciprocal over the one kept."""
+        changed = 0
+        for code, poly in list(graph.analytic.items()):
+            used = [r for r in poly.variables() if r in shared]
+            if not used:
+                continue
+            names = (set(poly.ring.names) - set(used)) | {shared[r][1] for r in used}
+            ring = Ring.get(tuple(sorted(names)))
+            graph.set_analytic(code, poly.compose({r: ring.gen(shared[r][1]) * shared[r][0] for r in used}, ring))
+            changed += 1
         return changed
 
     @staticmethod

@@ -1,8 +1,9 @@
 """``expand``: forming derived analytical expressions (section 2.2.2, eqs. (12)-(13)).
 
-Each quantity of the starting set (or, with no subgraph selected, each output) is written as a
-fully developed polynomial in basic quantities: the sines, cosines and coordinates, and the
-parameters that are symbols. Parameters with a value and constants fold into the coefficients
+Each quantity of the starting set (or, with no subgraph selected, each output and each divisor of
+a reciprocal) is written as a fully developed polynomial in basic quantities: the sines, cosines
+and coordinates, the reciprocals, and the parameters that are symbols. A reciprocal 1/x is never
+expanded across (it is no polynomial of x); its divisor x is an expression of its own. Parameters with a value and constants fold into the coefficients
 (numeric-symbolic modelling) unless ``keep-parameters`` is set. The polynomials are stored beside
 the formulas (the paper's *anaadd*/*anavar*), in ``graph.analytic``.
 
@@ -40,8 +41,12 @@ STOPPED = False  # the budget is spent (compiler.budget): the expansion stops wh
 
 
 def expansion_targets(graph: CalculatingGraph) -> list[str]:
-    """The starting set of the selected subgraph, else every output."""
-    codes = graph.selection.starting_set if graph.selection is not None else graph.outputs
+    """The starting set of the selected subgraph, else every output and every divisor of a
+    reciprocal (:meth:`~calcgraph.compiler.graph.CalculatingGraph.divisors`)."""
+    if graph.selection is not None:
+        codes = list(graph.selection.starting_set)
+    else:
+        codes = list(dict.fromkeys([*graph.outputs, *graph.divisors()]))
     return [c for c in codes if graph[c].type == VarType.FORMULA]
 
 
@@ -51,7 +56,7 @@ def expansion_sizes(graph: CalculatingGraph, max_terms: int) -> dict[str, int | 
     each expansion freed once every quantity that needs it has been measured. None if the budget
     was spent before the measuring ended."""
     measure = Expand(max_terms=max_terms)
-    outputs = [c for c in graph.outputs if graph[c].type == VarType.FORMULA]
+    outputs = [c for c in dict.fromkeys([*graph.outputs, *graph.divisors()]) if graph[c].type == VarType.FORMULA]
     closure, basic = measure._closure(graph, outputs)
     sizes: dict[str, int | None] = {}
 

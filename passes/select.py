@@ -59,7 +59,7 @@ def measured_frontier(graph: CalculatingGraph, max_terms: int) -> list[str] | No
     sizes = expansion_sizes(graph, max_terms)
     if sizes is None:
         return None
-    outputs = set(graph.outputs)
+    outputs = set(graph.outputs) | set(graph.divisors())  # (a divisor is the end of an expression)
     live = graph.live()
     return sorted(c for c, n in sizes.items() if n is not None and (
         c in outputs or any(u in sizes and sizes[u] is None for u in graph.users(c) if u in live)))

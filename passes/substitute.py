@@ -4,8 +4,8 @@ The quantities of the starting set now have new formulas (or analytical expressi
 the graph already refers to them by code, so substituting means forgetting the selection and
 dropping the old subgraph, which no output needs any more.
 
-If the reduced subgraph made the model dearer (mult + add + ``trig-cost``·(sin + cos)) than it
-was when the subgraph was chosen, the pass says so and puts the model back as it was then.
+If the reduced subgraph made the model dearer (mult + add + ``trig-cost``·(sin + cos) +
+:data:`~calcgraph.compiler.counting.DIV_WEIGHT`·div) than it was when the subgraph was chosen, the pass says so and puts the model back as it was then.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from calcgraph.compiler.pipeline import Pass, PassResult
 
 
 def weighted(c: OpCount, trig_cost: int) -> int:
-    return c.mult + c.add + trig_cost * (c.sin + c.cos)
+    return c.weighted(trig_cost)
 
 
 @attrs.frozen

@@ -6,7 +6,10 @@ which removes multiplications by 0 and 1 and additions of 0. Addends with the sa
 merged, copies ``Y = ±X`` are passed through to their users, and every variable that no output
 needs is dropped. Parameters without a value stay as symbols (symbolic modelling).
 
-A copy ``Y = ±X`` of an input is passed through to Y's users. A copy of a computed quantity X costs
+A reciprocal 1/x of a known x folds to the number, exactly (x = 0 is a
+:class:`~calcgraph.compiler.errors.ZeroDivisor` naming it); one of an unknown x stays.
+
+A copy ``Y = ±X`` of an input (or of a reciprocal) is passed through to Y's users. A copy of a computed quantity X costs
 nothing and is kept, so that the names the model is written in (Q, e, r, ...) survive; where Y is
 X's only user, Y takes over X's formula instead.
 """
@@ -17,6 +20,7 @@ from fractions import Fraction
 
 import attrs
 
+from calcgraph.compiler.errors import ZeroDivisor
 from calcgraph.compiler.graph import Addend, CalculatingGraph, VarType
 from calcgraph.compiler.pipeline import Pass, PassResult
 
@@ -62,6 +66,11 @@ class ZeroOne(Pass):
             if var.type in (VarType.CONSTANT, VarType.PARAMETER):
                 if var.value is not None:
                     known[code] = var.value
+                continue
+            if var.is_reciprocal and var.arg in known:
+                if known[var.arg] == 0:
+                    raise ZeroDivisor(code, var.arg)  # type: ignore[arg-type]
+                known[code] = 1 / known[var.arg]  # type: ignore[index]
                 continue
             if var.type != VarType.FORMULA or code in graph.analytic:
                 continue

@@ -16,9 +16,12 @@ VALUES = [F(0), F(1), F(-1), F(2), F(1, 3), F(-5, 2)]
 
 
 @st.composite
-def random_graphs(draw, max_formulas: int = 14, symbols: bool = True) -> CalculatingGraph:
+def random_graphs(draw, max_formulas: int = 14, symbols: bool = True, reciprocals: bool = False) -> CalculatingGraph:
     """A random graph of polynomial formulas over sines, cosines, coordinates and parameters
-    (some with the values 0 and ±1, some symbols)."""
+    (some with the values 0 and ±1, some symbols). With ``reciprocals``, some formulas are followed
+    by the reciprocal of a divisor that is never 0: K + Y² with K > 0 a number or a parameter with
+    a positive value, Y an earlier formula (or of a parameter of a nonzero value, or of a copy of
+    a formula up to a constant factor, so that zero-one folds it and cse shares it)."""
     g = CalculatingGraph("random")
     ncoord = draw(st.integers(1, 3))
     pool: list[str] = []
@@ -42,6 +45,18 @@ def random_graphs(draw, max_formulas: int = 14, symbols: bool = True) -> Calcula
         g.add_formula(code, addends)
         pool.append(code)
         formulas.append(code)
+        if reciprocals and draw(st.booleans()):
+            kind = draw(st.sampled_from(["square", "square", "parameter", "scaled"]))
+            divisor = f"X_{k}"
+            if kind == "parameter":
+                g.add_parameter(divisor, draw(st.sampled_from([F(2), F(-1, 3), F(5, 4)])))
+            elif kind == "scaled" and any(c.startswith("X_") and g[c].type == 3 for c in pool):
+                other = draw(st.sampled_from([c for c in pool if c.startswith("X_") and g[c].type == 3]))
+                g.add_formula(divisor, [Addend(draw(st.sampled_from([F(1), F(-1), F(3, 2)])), [(other, 1)])])
+            else:
+                g.add_formula(divisor, [Addend(draw(st.sampled_from([F(1), F(3, 2), F(4)]))), Addend(1, [(code, 2)])])
+            g.add_reciprocal(divisor, f"iX_{k}")
+            pool += [divisor, f"iX_{k}"]
     outs = draw(st.lists(st.sampled_from(formulas), min_size=1, max_size=min(5, len(formulas)), unique=True))
     g.outputs = outs
     g.meta["dof"] = ncoord
@@ -68,9 +83,9 @@ def assert_same_outputs(before: dict[str, np.ndarray], after: dict[str, np.ndarr
 
 
 def total(g: CalculatingGraph, trig_weight: int = 1) -> int:
-    """mult + add + trig_weight·(sin + cos) of the model."""
+    """mult + add + trig_weight·(sin + cos + div) of the model."""
     c = count(g)
-    return c.mult + c.add + trig_weight * (c.sin + c.cos)
+    return c.mult + c.add + trig_weight * (c.sin + c.cos + c.div)
 
 
 def _angle(g: CalculatingGraph, code: str) -> dict[int, int]:
@@ -115,6 +130,8 @@ def exact_outputs(g: CalculatingGraph, samples: int = 4, seed: int = 0) -> list[
                 vals[code] = total_
             elif var.func is Func.COORDINATE:
                 vals[code] = t[var.index]
+            elif var.is_reciprocal:
+                vals[code] = 1 / vals[var.arg]
             elif var.is_trig:
                 re, im = F(1), F(0)
                 for i, k in _angle(g, var.arg).items():

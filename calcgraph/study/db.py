@@ -1,6 +1,7 @@
 """The results database of a study: ``DIR/results.db``, one SQLite file per study.
 
-Schema (version 1)::
+Schema (version 2; a version-1 database, which has no ``n_div``, gains the columns when it is
+opened to add rows, and reads as one whose rows divide nothing)::
 
     meta(key TEXT PRIMARY KEY, value TEXT)
         schema = "1", study = the study's name, file = the study file, created = ISO time
@@ -11,18 +12,19 @@ Schema (version 1)::
         status TEXT,                      -- 'ok' or 'error'
         error_kind TEXT, error TEXT,      -- raised | memory | timeout | died | verify | lost
         n_mult INTEGER, n_add INTEGER, n_sin INTEGER, n_cos INTEGER,   -- the final model's count
-        cost INTEGER,                     -- n_mult + n_add + n_sin + n_cos
+        cost INTEGER,                     -- n_mult + n_add + n_sin + n_cos + n_div
         seconds REAL,                     -- generation time: forming and every pass
         wall REAL,                        -- the row process's wall time, start included
         peak_memory INTEGER,              -- the row process's peak resident memory, bytes
         verify TEXT,                      -- 'passed', 'failed' or 'off'
         version TEXT,                     -- the calcgraph version that built the row
         memory_cap INTEGER, seconds_cap REAL,   -- the row's caps
-        executor TEXT, finished TEXT)     -- where it ran ('local', 'dask ...'), ISO time
+        executor TEXT, finished TEXT,     -- where it ran ('local', 'dask ...'), ISO time
+        n_div INTEGER)                    -- the final model's divisions
     stage(row_id TEXT REFERENCES row(id), idx INTEGER,   -- 0 = as formed, then one per pass
           name TEXT, n_mult INTEGER, n_add INTEGER, n_sin INTEGER, n_cos INTEGER,
           seconds REAL, sub_mult INTEGER, sub_add INTEGER,   -- the selected subgraph's count
-          PRIMARY KEY (row_id, idx))
+          n_div INTEGER, PRIMARY KEY (row_id, idx))
 
 Each finished row is committed on its own, so an interrupted study keeps every row it finished.
 """
@@ -36,7 +38,9 @@ from typing import Any, Iterator
 
 from calcgraph.compiler.errors import InputError
 
-SCHEMA_VERSION = "1"
+SCHEMA_VERSION = "2"
+READABLE = ("1", "2")
+"""The schema versions this calcgraph reads (version 1 before divisions: no ``n_div``)."""
 FILENAME = "results.db"
 
 _SCHEMA = """
@@ -47,17 +51,18 @@ CREATE TABLE row (
     status TEXT NOT NULL CHECK (status IN ('ok', 'error')), error_kind TEXT, error TEXT,
     n_mult INTEGER, n_add INTEGER, n_sin INTEGER, n_cos INTEGER, cost INTEGER,
     seconds REAL, wall REAL, peak_memory INTEGER, verify TEXT NOT NULL, version TEXT NOT NULL,
-    memory_cap INTEGER NOT NULL, seconds_cap REAL NOT NULL, executor TEXT, finished TEXT NOT NULL);
+    memory_cap INTEGER NOT NULL, seconds_cap REAL NOT NULL, executor TEXT, finished TEXT NOT NULL,
+    n_div INTEGER);
 CREATE TABLE stage (
     row_id TEXT NOT NULL REFERENCES row(id) ON DELETE CASCADE, idx INTEGER NOT NULL,
     name TEXT NOT NULL, n_mult INTEGER NOT NULL, n_add INTEGER NOT NULL, n_sin INTEGER NOT NULL,
-    n_cos INTEGER NOT NULL, seconds REAL NOT NULL, sub_mult INTEGER, sub_add INTEGER,
+    n_cos INTEGER NOT NULL, seconds REAL NOT NULL, sub_mult INTEGER, sub_add INTEGER, n_div INTEGER,
     PRIMARY KEY (row_id, idx));
 """
 
 ROW_COLUMNS = ("id", "mechanism", "source", "pipeline", "spec", "form", "status", "error_kind", "error",
                "n_mult", "n_add", "n_sin", "n_cos", "cost", "seconds", "wall", "peak_memory", "verify",
-               "version", "memory_cap", "seconds_cap", "executor", "finished")
+               "version", "memory_cap", "seconds_cap", "executor", "finished", "n_div")
 
 
 def _connect(path: Path) -> sqlite3.Connection:
@@ -79,9 +84,9 @@ def check(path: Path, name: str | None = None) -> None:
             con.close()
     except sqlite3.Error as exc:
         raise InputError(f"not a calcgraph results database ({exc})", file=str(path)) from None
-    if meta.get("schema") != SCHEMA_VERSION:
+    if meta.get("schema") not in READABLE:
         raise InputError(f"results database of schema {meta.get('schema')!r}, this calcgraph reads "
-                         f"{SCHEMA_VERSION!r}", file=str(path))
+                         f"{' and '.join(map(repr, READABLE))}", file=str(path))
     if name is not None and meta.get("study") != name:
         raise InputError(f"holds the results of study '{meta.get('study')}', not '{name}'; "
                          "give another output directory", file=str(path))
@@ -107,6 +112,11 @@ class ResultsDB:
                     now = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
                     con.executemany("INSERT INTO meta VALUES (?, ?)", [
                         ("schema", SCHEMA_VERSION), ("study", name), ("file", file), ("created", now)])
+            elif dict(con.execute("SELECT key, value FROM meta").fetchall()).get("schema") == "1":
+                with con:  # version 1 had no divisions: its rows divide nothing
+                    con.execute("ALTER TABLE row ADD COLUMN n_div INTEGER")
+                    con.execute("ALTER TABLE stage ADD COLUMN n_div INTEGER")
+                    con.execute("UPDATE meta SET value = ? WHERE key = 'schema'", (SCHEMA_VERSION,))
         except sqlite3.Error as exc:
             if new:
                 path.unlink(missing_ok=True)
@@ -130,9 +140,9 @@ class ResultsDB:
             self._con.execute(f"INSERT INTO row ({', '.join(ROW_COLUMNS)}) VALUES "
                               f"({', '.join('?' * len(ROW_COLUMNS))})", [row.get(c) for c in ROW_COLUMNS])
             self._con.executemany(
-                "INSERT INTO stage VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                "INSERT INTO stage VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
                 [(row["id"], i, s["name"], s["mult"], s["add"], s["sin"], s["cos"], s["seconds"],
-                  (s.get("subgraph") or {}).get("mult"), (s.get("subgraph") or {}).get("add"))
+                  (s.get("subgraph") or {}).get("mult"), (s.get("subgraph") or {}).get("add"), s.get("div", 0))
                  for i, s in enumerate(stages)])
 
     # ------------------------------------------------------------------ reading

@@ -78,7 +78,7 @@ def render(db: ResultsDB, rows: Sequence[str] | None = None) -> str:
              + (" (" + ", ".join(f"{n} {e(str(k))}" for k, n in sorted(s["error_kinds"].items())) + ")"
                 if s["error_kinds"] else "")
              + f". Study file {e(str(meta.get('file')))}, created {e(str(meta.get('created')))}; "
-             f"calcgraph {e(', '.join(versions))}. Cost is mult + add + sin + cos of the final model; "
+             f"calcgraph {e(', '.join(versions))}. Cost is mult + add + sin + cos + div of the final model; "
              "seconds are the generation time (forming and every pass).</p>",
              "<h2>Best row per mechanism and form</h2>",
              _table(["mechanism", "form", "mult", "add", "sin", "cos", "cost", "seconds", "peak MB", "of",

@@ -50,8 +50,8 @@ def record(row: Row, out: dict[str, Any], executor: str, verify: bool) -> tuple[
         "error_kind": None if ok else out.get("error_kind", "died"),
         "error": None if ok else out.get("error", "no reason given"),
         "n_mult": final.get("mult"), "n_add": final.get("add"), "n_sin": final.get("sin"),
-        "n_cos": final.get("cos"),
-        "cost": sum(final[k] for k in ("mult", "add", "sin", "cos")) if ok else None,
+        "n_cos": final.get("cos"), "n_div": final.get("div", 0) if ok else None,
+        "cost": sum(final.get(k, 0) for k in ("mult", "add", "sin", "cos", "div")) if ok else None,
         "seconds": out.get("seconds"), "wall": out.get("wall"), "peak_memory": out.get("peak_memory"),
         "verify": out.get("verify") or ("not run" if verify else "off"),
         "version": out.get("version", __version__),
@@ -97,7 +97,8 @@ class Progress:
         self.failed += rec["status"] != "ok"
         n = self.before + self.done
         if rec["status"] == "ok":
-            what = (f"ok     {rec['n_mult']}/{rec['n_add']}/{rec['n_sin']}/{rec['n_cos']} "
+            div = f"/{rec['n_div']} div" if rec.get("n_div") else ""
+            what = (f"ok     {rec['n_mult']}/{rec['n_add']}/{rec['n_sin']}/{rec['n_cos']}{div} "
                     f"in {rec['seconds']:.2f} s")
         else:
             what = f"error  {rec['error_kind']}: {str(rec['error'])[:160]}"

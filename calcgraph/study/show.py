@@ -1,5 +1,5 @@
 """What a study found: the best row per mechanism and form, and the Pareto front of cost
-(mult + add + sin + cos of the final model) against generation time (forming and every pass)."""
+(mult + add + sin + cos + div of the final model) against generation time (forming and every pass)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from typing import Any, Iterable
 
 from .db import ResultsDB
 
-SUMMARY_KEYS = ("id", "mechanism", "form", "pipeline", "n_mult", "n_add", "n_sin", "n_cos", "cost",
+SUMMARY_KEYS = ("id", "mechanism", "form", "pipeline", "n_mult", "n_add", "n_sin", "n_cos", "n_div", "cost",
                 "seconds", "peak_memory", "spec")
 
 
@@ -39,7 +39,7 @@ def summary(db: ResultsDB) -> dict[str, Any]:
     """The study's summary as plain data (``study show --json``)."""
     rows = db.rows()
     g = groups(rows)
-    pick = lambda r: {k: r[k] for k in SUMMARY_KEYS}  # noqa: E731
+    pick = lambda r: {k: r.get(k) for k in SUMMARY_KEYS}  # noqa: E731  (n_div: not in schema 1)
     failed = [r for r in rows if r["status"] != "ok"]
     meta = db.meta()
     return {
@@ -69,11 +69,14 @@ def format_summary(s: dict[str, Any], all_errors: bool = False) -> str:
     kinds = ", ".join(f"{n} {k}" for k, n in sorted(s["error_kinds"].items()))
     lines = [f"study '{s['study']}': {s['rows']} rows, {s['ok']} ok, {s['errors']} errors"
              + (f" ({kinds})" if kinds else ""), "",
-             "best row per mechanism and form (lowest mult + add + sin + cos; of equal cost, the fastest)"]
-    lines += table(["mechanism", "form", "mult", "add", "sin", "cos", "cost", "seconds", "MB", "of", "pipeline"],
-                    [[b["mechanism"], b["form"], b["n_mult"], b["n_add"], b["n_sin"], b["n_cos"], b["cost"],
+             "best row per mechanism and form (lowest mult + add + sin + cos + div; of equal cost, the fastest)"]
+    div = any(b.get("n_div") for b in s["best"])  # a div column only where a row divides
+    lines += table(["mechanism", "form", "mult", "add", "sin", "cos", *(["div"] if div else []), "cost", "seconds",
+                    "MB", "of", "pipeline"],
+                    [[b["mechanism"], b["form"], b["n_mult"], b["n_add"], b["n_sin"], b["n_cos"],
+                      *([b.get("n_div") or 0] if div else []), b["cost"],
                       f"{b['seconds']:.2f}", _mb(b["peak_memory"]), b["of"], b["pipeline"]] for b in s["best"]],
-                    {2, 3, 4, 5, 6, 7, 8, 9})
+                    set(range(2, 10 + div)))
     lines += ["", "Pareto front of cost against generation time (no other row is both cheaper and faster)"]
     body = [[p["mechanism"], p["form"], r["cost"], f"{r['seconds']:.2f}", r["pipeline"]]
             for p in s["pareto"] for r in p["rows"]]
