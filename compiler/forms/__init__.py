@@ -20,6 +20,11 @@ coriolis   c = q̇ᵀ C q̇ and the Coriolis matrix Cmat(q, q̇)            ``c_
            (:mod:`.coriolis`)                                        (q, qd)
 regressor  the joint torque regressor Y of τ = Y θ, θ the standard      ``Y_i_j`` (q, qd, qdd)
            inertial parameters (:mod:`.regressor`)
+fd         forward dynamics q̈(q, q̇, τ) by the articulated-body       ``qdd_i`` (q, qd, tau)
+           algorithm in link frames (:mod:`.fd`, :mod:`.articulated`)
+fd-crba    the same from H (composite rigid bodies), c + h^G and H's  ``qdd_i`` (q, qd, tau)
+           tree-sparse LTDL factorisation (:mod:`.fd`, :mod:`.joint_space`)
+minv       H⁻¹(q) from H and its LTDL factorisation (:mod:`.minv`)     ``Minv_i_k`` (q)
 ========== ======================================================= ============================
 
 A form may declare arrays of its outputs whose entries are listed rather than named by index:
@@ -28,9 +33,9 @@ A form may declare arrays of its outputs whose entries are listed rather than na
 regressor declares Y and Yb, a choice of Y's columns, for ``NAME_regressor`` and
 ``NAME_base_regressor``).
 
-Forms that come later fit the same interface: forward dynamics is a form whose graph takes τ as an
-input (a new kind of :class:`~compiler.graph.Func`) and gives q̈; derivatives for optimal control are
-*transformations*, functions from a form's graph to a new graph (∂τ/∂q, ∂τ/∂q̇, ...), registered
+Forward dynamics is a form whose graph takes τ as an input (:attr:`~compiler.graph.Func.TORQUE`)
+and gives q̈, with reciprocals (:attr:`~compiler.graph.Func.RECIPROCAL`) for its pivots; derivatives
+for optimal control are *transformations*, functions from a form's graph to a new graph (∂τ/∂q, ∂τ/∂q̇, ...), registered
 beside the forms with the kinds of output they give. Neither needs a change here.
 """
 
@@ -38,4 +43,4 @@ from __future__ import annotations
 
 from .registry import DEFAULT_FORM, FORMS, Form, Former, form_model, form_of, get_form, register  # noqa: F401
 
-from . import closed, tau, inertia, gravity, coriolis, regressor, closed_links  # noqa: E402,F401,I001  (they register themselves, in this order)
+from . import closed, tau, inertia, gravity, coriolis, regressor, closed_links, fd, minv  # noqa: E402,F401,I001  (they register themselves, in this order)
