@@ -18,10 +18,11 @@ For each robot:
   table's "via" column says which function each row calls;
 * CasADi's C: the SX dynamics of ``benches/native/sx_dynamics.py`` (Newton–Euler for τ, h^G, c and
   c + h^G; the composite-rigid-body algorithm for H; ½ ∂c/∂q̇ for the Coriolis matrix, and
-  ½ ∂²c/∂q̇² for the Christoffel symbols of the model), built from the same calcgraph Mechanism,
+  ½ ∂²c/∂q̇² for the Christoffel symbols of the model; the articulated-body algorithm for q̈), built from the same calcgraph Mechanism,
   ``casadi.Function`` with ``cse``, then ``CodeGenerator``;
 * Pinocchio: the wheel's ``libpinocchio_default`` (``rnea``, ``crba``,
-  ``computeGeneralizedGravity``, ``nonLinearEffects``, ``computeCoriolisMatrix``), called from
+  ``computeGeneralizedGravity``, ``nonLinearEffects``, ``computeCoriolisMatrix``, ``aba``,
+  ``computeMinverse``), called from
   ``benches/native/pinocchio_impl.cpp``; the model is ``pinocchio.buildModelFromUrdf`` of a URDF
   file (the independent reference), or for a mechanism file the model of ``tests/reference.py``.
 
@@ -34,8 +35,8 @@ Pinocchio-calling code is compiled with ``-O3`` for the wheel's SSE2 build: it i
 between them.
 
 The harness first checks every implementation of every quantity against Pinocchio at 64 random
-states (relative difference at most ``--tol`` of max(1, max |reference|)) and times only those that
-agree (the others are listed, with their error); then it times all of them interleaved, round
+states (relative difference at most ``--tol`` of max(1, max |reference|); forward dynamics takes
+the state's q̈ as its joint forces τ) and times only those that agree (the others are listed, with their error); then it times all of them interleaved, round
 robin, ``--samples`` rounds of about ``--batch-us`` µs each, q, q̇ and q̈ taken from a table of 128
 states on every call, two entries of each output summed into a volatile sink; it reports the
 minimum and median ns per call (thread CPU time). The "empty" rows are the same loop around a
@@ -118,21 +119,24 @@ PIN_FLAGS = ["-std=c++17", "-O3", "-DNDEBUG", "-DPINOCCHIO_ENABLE_TEMPLATE_INSTA
 """The Pinocchio-calling translation unit: the compile definitions of the wheel's
 ``pinocchio::pinocchio_default`` target, no ``-march`` (the library is built for SSE2)."""
 
-QUANTITIES = ("tau", "H", "hG", "nle", "c", "Cmat", "model", "Y", "Yb")
+QUANTITIES = ("tau", "H", "hG", "nle", "c", "Cmat", "model", "Y", "Yb", "fd", "Minv")
 LABELS = {"tau": "τ", "H": "H", "hG": "h^G", "nle": "c + h^G", "c": "c", "Cmat": "C(q, q̇)",
-          "model": "H, C^i_kl, h^G", "Y": "regressor Y", "Yb": "base regressor Yb"}
+          "model": "H, C^i_kl, h^G", "Y": "regressor Y", "Yb": "base regressor Yb", "fd": "q̈ (FD)",
+          "Minv": "H⁻¹"}
 FUNCTIONS = {"tau": ("tau",), "inertia": ("H",), "gravity": ("hG",), "coriolis": ("Cmat", "c"),
-             "model": ("model",), "regressor": ("Y",), "base_regressor": ("Yb",)}
+             "model": ("model",), "regressor": ("Y",), "base_regressor": ("Yb",), "fd": ("fd",),
+             "minv": ("Minv",)}
 """calcgraph's C functions that the benchmark knows, NAME_f, and the quantities each may give."""
 PARTS = {"tau": (("tau",),), "H": (("H",),), "hG": (("hG", "g"),), "c": (("c",),), "Cmat": (("Cmat", "C"),),
-         "model": (("H",), ("C",), ("hG", "g")), "Y": (("Y",),), "Yb": (("Yb",),)}
+         "model": (("H",), ("C",), ("hG", "g")), "Y": (("Y",),), "Yb": (("Yb",),), "fd": (("qdd",),),
+         "Minv": (("Minv",),)}
 """The output arrays of each quantity, in the order of its layout (bench.h), each with the names a
 prototype may give it."""
 
 
 def part_sizes(quantity: str, n: int, base: int = 0) -> list[int]:
     """The lengths of the arrays of PARTS[quantity] (``base``: the base parameters' count)."""
-    return {"H": [n * n], "Cmat": [n * n], "model": [n * n, n ** 3, n], "Y": [10 * n * n],
+    return {"H": [n * n], "Cmat": [n * n], "Minv": [n * n], "model": [n * n, n ** 3, n], "Y": [10 * n * n],
             "Yb": [n * base]}.get(quantity, [n])
 
 
@@ -325,7 +329,7 @@ def calcgraph_adapters(cname: str, protos: dict[str, list[tuple[bool, str]]], n:
     rows: list[dict] = []
     have: set[str] = set()
     for func, args in protos.items():
-        if any(inp and a not in ("q", "qd", "qdd") for inp, a in args):
+        if any(inp and a not in ("q", "qd", "qdd", "tau") for inp, a in args):
             continue
         outputs = [a for inp, a in args if not inp]
         for quantity in FUNCTIONS.get(func, ()):
@@ -334,7 +338,7 @@ def calcgraph_adapters(cname: str, protos: dict[str, list[tuple[bool, str]]], n:
                 continue
             offsets = np.cumsum([0] + part_sizes(quantity, n, 0))
             where = {a: f"out + {offsets[k]}" for k, a in enumerate(found)}
-            call = [a if inp else where.get(a, "scratch") for inp, a in args]
+            call = [("qdd" if a == "tau" else a) if inp else where.get(a, "scratch") for inp, a in args]  # (τ: bench.h)
             fn = f"cg_{func}_{quantity}"
             lines += _adapter(fn, f"{cname}_{func}({', '.join(call)});")
             rows.append({"quantity": quantity, "impl": "calcgraph", "via": f"{cname}_{func}{tag}", "fn": fn,
@@ -472,7 +476,7 @@ def _ops(o: dict | None) -> str:
     if not o:
         return ""
     text = f"{o['mult']}/{o['add']}/{o['sin']}/{o['cos']}"
-    return text + (f" +{o['other']}" if o.get("other") else "")
+    return text + (f" +{o['other']} div" if o.get("other") else "")
 
 
 def _ns(e: dict | None) -> str:

@@ -46,7 +46,7 @@ def reference(ref: PinocchioReference, q, qd, qdd) -> dict[str, np.ndarray]:
     return {"tau": ref.rnea(q, qd, qdd), "H": H.ravel(), "hG": ref.hG(q), "nle": ref.rnea(q, qd, zero),
             "c": c, "Cmat": np.einsum("ikl,l->ik", C, qd).ravel(),
             "model": np.concatenate([H.ravel(), C.ravel(), ref.hG(q)]), "Y": Y.ravel(),
-            "Yb": Y[:, columns].ravel()}
+            "Yb": Y[:, columns].ravel(), "fd": ref.aba(q, qd, qdd)}  # (fd takes qdd as the joint forces)
 
 
 @pytest.mark.parametrize("mech", [

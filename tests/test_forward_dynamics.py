@@ -162,6 +162,13 @@ def test_a_zero_pivot_at_generation_time_is_an_input_error_naming_the_link(form,
     assert err.count("\n") == 1 and "joint 'flange'" in err and "massless.toml" in err
 
 
+@pytest.mark.parametrize("form", [*FD, "minv"])
+def test_a_closed_chain_is_refused_by_name(form, root, capsys):
+    assert main(["build", str(root / "examples" / "locomotion_8dof.toml"), "--form", form]) == 2
+    err = capsys.readouterr().err
+    assert f"--form: locomotion" in err and f"the form {form} models open chains and trees" in err
+
+
 POINT_MASS = MASSLESS_END.replace('mass = 2.0\ninertia = [0.01, 0.1, 0.1]', 'mass = 0.0\ninertia = [0.0, 0.0, 0.0]') \
     .replace('to_joint = [0.0, 0.0, 0.0]\nmass = 0.0\ninertia = [0.0, 0.0, 0.0]',
              'to_joint = [-0.3, 0.0, 0.0]\nmass = 1.0\ninertia = [0.0, 0.0, 0.0]')

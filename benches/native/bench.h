@@ -3,7 +3,8 @@
  * Every implementation of every quantity is called as  f(q, qd, qdd, out):  the arguments it does
  * not need are ignored, and out receives the quantity row-major (H[i*n+k], Cmat[i*n+k],
  * C[(i*n+k)*n+l] for the Christoffel symbols of NAME_model, after H, followed by hG; the
- * regressor Y[i*10n+j] and the base regressor Yb[i*b+j], the base columns of Y). */
+ * regressor Y[i*10n+j] and the base regressor Yb[i*b+j], the base columns of Y). Forward dynamics
+ * (quantity fd) takes the joint forces tau in the place of qdd and fills q''; Minv fills H^-1[i*n+k]. */
 #ifndef BENCH_NATIVE_H
 #define BENCH_NATIVE_H
 
@@ -15,7 +16,7 @@ typedef void (*bench_fn)(const double *q, const double *qd, const double *qdd, d
 
 /* One implementation of one quantity, as a generated library (impl_ROBOT.c) lists them. */
 struct bench_impl {
-    const char *quantity; /* tau, H, hG, nle, c, Cmat, model, Y, Yb, empty */
+    const char *quantity; /* tau, H, hG, nle, c, Cmat, model, Y, Yb, fd, Minv, empty */
     const char *impl;     /* calcgraph, casadi, empty */
     const char *via;      /* the function called, e.g. "NAME_tau" */
     bench_fn fn;
@@ -35,6 +36,8 @@ void pin_coriolis(const double *q, const double *qd, const double *qdd, double *
 void pin_model_reference(const double *q, const double *qd, const double *qdd, double *out);
 void pin_regressor(const double *q, const double *qd, const double *qdd, double *out);
 void pin_base_regressor(const double *q, const double *qd, const double *qdd, double *out);
+void pin_aba(const double *q, const double *qd, const double *tau, double *out); /* tau: the third array */
+void pin_minverse(const double *q, const double *qd, const double *qdd, double *out);
 int pin_base_count(void); /* the base columns the model file lists (0: no regressor rows) */
 
 #ifdef __cplusplus

@@ -7,7 +7,7 @@
 // interface of bench.h. Everything runs in this one process:
 //
 // 1. verification: every implementation of every quantity against Pinocchio at VERIFY_STATES random
-//    states (q, qd, qdd); the largest difference relative to max(1, max |reference|) must be at most
+//    states (q, qd, qdd; forward dynamics reads qdd as the joint forces tau); the largest difference relative to max(1, max |reference|) must be at most
 //    TOL, or the implementation is not timed (and the output says so);
 // 2. timing, interleaved: SAMPLES rounds, each round one batch of calls of every implementation, in
 //    an order that rotates from round to round; a batch takes about BATCH_US of CPU time, cycles
@@ -85,7 +85,7 @@ void states(int n, int count, uint64_t seed, std::vector<double> &q, std::vector
 
 size_t out_size(const std::string &quantity, int n)
 {
-    if (quantity == "H" || quantity == "Cmat")
+    if (quantity == "H" || quantity == "Cmat" || quantity == "Minv")
         return (size_t)n * n;
     if (quantity == "model")
         return (size_t)n * n + (size_t)n * n * n + n;
@@ -107,6 +107,8 @@ bench_fn reference_of(const std::string &quantity)
     if (quantity == "model") return pin_model_reference;
     if (quantity == "Y") return pin_regressor;
     if (quantity == "Yb") return pin_base_regressor;
+    if (quantity == "fd") return pin_aba;
+    if (quantity == "Minv") return pin_minverse;
     return nullptr;
 }
 
@@ -151,7 +153,8 @@ int main(int argc, char **argv)
     const struct { const char *quantity, *via; bench_fn fn; } pin[] = {
         {"tau", "rnea", pin_tau}, {"H", "crba", pin_inertia}, {"hG", "computeGeneralizedGravity", pin_gravity},
         {"nle", "nonLinearEffects", pin_nle}, {"c", "nonLinearEffects (gravity 0)", pin_c},
-        {"Cmat", "computeCoriolisMatrix", pin_coriolis}};
+        {"Cmat", "computeCoriolisMatrix", pin_coriolis}, {"fd", "aba", pin_aba},
+        {"Minv", "computeMinverse", pin_minverse}};
     for (const auto &p : pin)
         entries.emplace_back(p.quantity, "pinocchio", p.via, "wheel", p.fn, p.fn);
     if (pin_base_count() > 0) {  // the regressors, when the model file lists the base columns

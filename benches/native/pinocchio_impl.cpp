@@ -18,6 +18,7 @@
 #include <pinocchio/algorithm/rnea.hpp>
 #include <pinocchio/algorithm/crba.hpp>
 #include <pinocchio/algorithm/regressor.hpp>
+#include <pinocchio/algorithm/aba.hpp>
 
 #include <cstdio>
 #include <cstring>
@@ -190,6 +191,21 @@ extern "C" void pin_coriolis(const double *q, const double *qd, const double *, 
     for (int i = 0; i < g_n; ++i)
         for (int k = 0; k < g_n; ++k)
             out[i * g_n + k] = C(i, k);
+}
+
+// aba's q'' for the joint forces tau, which the harness passes as its third array (qdd)
+extern "C" void pin_aba(const double *q, const double *qd, const double *tau, double *out)
+{
+    copy_out(pinocchio::aba(g_model, *g_data, Vec(q, g_n), Vec(qd, g_n), Vec(tau, g_n)), out);
+}
+
+extern "C" void pin_minverse(const double *q, const double *, const double *, double *out)
+{
+    // computeMinverse fills the upper triangle; both halves are copied out
+    const auto &M = pinocchio::computeMinverse(g_model, *g_data, Vec(q, g_n));
+    for (int k = 0; k < g_n; ++k)
+        for (int i = 0; i <= k; ++i)
+            out[i * g_n + k] = out[k * g_n + i] = M(i, k);
 }
 
 // Not timed: the reference for NAME_model (H, the Christoffel symbols C^i_kl, hG), as

@@ -16,7 +16,9 @@ algorithm for H(q), and CasADi's algorithmic differentiation for the rest:
   calcgraph's ``NAME_model`` fills its arrays;
 * ``Y``: the joint torque regressor ∂τ/∂θ, the jacobian of the same Newton–Euler written with
   each link's standard parameters θ (m, m·c, I about the joint's origin, Pinocchio's order) as
-  SX symbols; ``Yb``: its base columns (``columns``).
+  SX symbols; ``Yb``: its base columns (``columns``);
+* ``fd``: forward dynamics q̈(q, q̇, τ) by the articulated-body algorithm (Featherstone's, spatial
+  vectors in joint frames, 6×6 products of SX matrices), τ passed as the third input (``qdd``).
 
 Frames follow ``tests/reference.py``: joint i's frame sits at the joint, oriented as link i
 (Q_i = Q_parent · R(rpy) · Rot(e_i, q_i)); its placement in the parent joint's frame is
@@ -33,7 +35,7 @@ import numpy as np
 
 from calcgraph.compiler.mechanism import BASE, Mechanism
 
-QUANTITIES = ("tau", "H", "hG", "nle", "c", "Cmat", "model", "Y", "Yb")
+QUANTITIES = ("tau", "H", "hG", "nle", "c", "Cmat", "model", "Y", "Yb", "fd")
 """What :func:`functions` builds, in this order."""
 
 
@@ -238,6 +240,73 @@ def crba(mech: Mechanism, q) -> list[list]:
     return H
 
 
+def aba(mech: Mechanism, q, qd, tau) -> list:
+    """q̈ of the articulated-body algorithm (a list of SX): spatial motion (ω, v) and force (n, f) at
+    each joint frame's origin, X_i the transform from the parent's frame, gravity as the base's
+    acceleration (0, −g)."""
+    joints = _joints(mech, q)
+    n = len(joints)
+
+    def sx(m) -> ca.SX:
+        return ca.SX(m)
+
+    def skew(v) -> ca.SX:
+        return ca.vertcat(ca.horzcat(0, -v[2], v[1]), ca.horzcat(v[2], 0, -v[0]), ca.horzcat(-v[1], v[0], 0))
+
+    X, S, I = [], [], []
+    for jt in joints:
+        E = ca.horzcat(*[ca.vertcat(*jt.to_child([ca.SX(float(k == j)) for k in range(3)])) for j in range(3)])
+        r = ca.vertcat(*jt.origin())
+        Xi = ca.SX.zeros(6, 6)
+        Xi[:3, :3] = E
+        Xi[3:, 3:] = E
+        Xi[3:, :3] = -ca.mtimes(E, skew(r))
+        X.append(Xi)
+        e = [float(x) for x in jt.axis]
+        S.append(sx(e + [0, 0, 0]) if jt.revolute else sx([0, 0, 0] + e))
+        c = jt.com
+        cx = _skew(c)
+        Ii = np.zeros((6, 6))
+        Ii[:3, :3] = jt.inertia - jt.mass * cx @ cx
+        Ii[:3, 3:] = jt.mass * cx
+        Ii[3:, :3] = -jt.mass * cx
+        Ii[3:, 3:] = jt.mass * np.eye(3)
+        I.append(sx(Ii))
+
+    def crm(v, m):  # v ×ₘ m
+        return ca.vertcat(ca.cross(v[:3], m[:3]), ca.cross(v[:3], m[3:]) + ca.cross(v[3:], m[:3]))
+
+    def crf(v, f):  # v ×* f
+        return ca.vertcat(ca.cross(v[:3], f[:3]) + ca.cross(v[3:], f[3:]), ca.cross(v[:3], f[3:]))
+
+    v, c, IA, pA = [None] * n, [None] * n, [None] * n, [None] * n
+    for i, jt in enumerate(joints):
+        vJ = S[i] * qd[i]
+        v[i] = vJ if jt.parent == BASE else ca.mtimes(X[i], v[jt.parent]) + vJ
+        c[i] = crm(v[i], vJ)
+        IA[i] = I[i]
+        pA[i] = crf(v[i], ca.mtimes(I[i], v[i]))
+    U, iD, u = [None] * n, [None] * n, [None] * n
+    for i in reversed(range(n)):
+        U[i] = ca.mtimes(IA[i], S[i])
+        iD[i] = 1 / ca.dot(S[i], U[i])  # one division per joint, as Pinocchio's Dinv
+        u[i] = tau[i] - ca.dot(S[i], pA[i])
+        p = joints[i].parent
+        if p != BASE:
+            Ud = U[i] * iD[i]
+            Ia = IA[i] - ca.mtimes(U[i], Ud.T)
+            pa = pA[i] + ca.mtimes(Ia, c[i]) + Ud * u[i]
+            IA[p] = IA[p] + ca.mtimes(X[i].T, ca.mtimes(Ia, X[i]))
+            pA[p] = pA[p] + ca.mtimes(X[i].T, pa)
+    a0 = sx([0, 0, 0] + [-float(g) for g in mech.gravity])
+    a, qdd = [None] * n, [None] * n
+    for i, jt in enumerate(joints):
+        ap = ca.mtimes(X[i], a0 if jt.parent == BASE else a[jt.parent]) + c[i]
+        qdd[i] = (u[i] - ca.dot(U[i], ap)) * iD[i]
+        a[i] = ap + S[i] * qdd[i]
+    return qdd
+
+
 def _skew(v: np.ndarray) -> np.ndarray:
     return np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
 
@@ -275,6 +344,8 @@ def functions(mech: Mechanism, prefix: str, quantities=QUANTITIES, cse: bool = T
             return c_vector()
         if what == "H":
             return [x for row in crba(mech, qs) for x in row]
+        if what == "fd":
+            return aba(mech, qs, qds, qdds)
         if what in ("Y", "Yb"):
             theta = ca.SX.sym("theta", 10 * n)
             Y = ca.jacobian(ca.vertcat(*rnea(mech, qs, qds, qdds, theta=theta)), theta)  # linear in θ

@@ -64,15 +64,16 @@ class Rotation:
     turns about a coordinate axis σE_k of its frame (R_i = A0_i Rot(σE_k, q_i)), Rot X Rotᵀ is
     written with the joint's ``ss_i`` = s², ``sc_i`` = s c, ``S2_i`` = 2 s c and ``c2_i`` = 1 − 2 s²
     (with (k, a, b) cyclic, the (a, b) block of a symmetric X turns by the double angle: 4
-    multiplications, and the rows and columns k by the angle: 4 more; a full X has 12), and A0_i's
-    signed permutation costs nothing once ``zero-one`` has folded it. Otherwise R X Rᵀ is formed
-    from R_i's entries."""
+    multiplications, and the rows and columns k by the angle: 4 more; a full X has 12), where A0_i
+    is a signed permutation, which costs nothing once ``zero-one`` has folded it. Otherwise R X Rᵀ
+    is formed from R_i's entries."""
 
     def __init__(self, lf: LinkFrames, i0: int):
         self.lf, self.i0, self.i = lf, i0, i0 + 1
         jt = lf.m.joints[i0]
         k = coordinate_axis(jt.axis)
-        self.axis = k if lf.turning[i0] else None
+        permutation = all(sum(x != 0 for x in row) == 1 and all(x in (0, 1, -1) for x in row) for row in jt.rotation)
+        self.axis = k if lf.turning[i0] and permutation else None  # (else A0's products cost more)
         if self.axis is not None:
             self.sigma = 1 if jt.axis[k] > 0 else -1
             i, s, c = self.i, lf.sin[i0], lf.cos[i0]

@@ -20,7 +20,7 @@ from ..graph import CalculatingGraph
 from ..mechanism import Mechanism
 from .articulated import articulated_graph
 from .inertia import carried_columns, composites
-from .joint_space import TreeLTDL, check_pivots, torque_inputs
+from .joint_space import TreeLTDL, check_pivots, open_tree, torque_inputs
 from .links import LinkFrames
 from .registry import register
 from .tau import Rnea
@@ -32,6 +32,7 @@ PIVOT = "the articulated inertia about the joint's axis"
           gives=("qdd",))
 def form_fd(mech: Mechanism) -> CalculatingGraph:
     """The starting graph of q̈_i by the articulated-body algorithm (outputs ``qdd_i``)."""
+    open_tree(mech, "fd")
     graph, pivots = articulated_graph(mech)
     check_pivots(graph, mech, pivots, PIVOT)
     return graph
@@ -49,6 +50,7 @@ def inertia_entries(lf: LinkFrames) -> dict[tuple[int, int], str]:
           "(Newton-Euler) and H's tree-sparse LTDL factorisation", gives=("qdd",))
 def form_fd_crba(mech: Mechanism) -> CalculatingGraph:
     """The starting graph of q̈ = H⁻¹ (τ − c − h^G) by LTDL (outputs ``qdd_i``)."""
+    open_tree(mech, "fd-crba")
     lf = LinkFrames(mech, velocity=True)
     tau = torque_inputs(lf)
     rnea = Rnea(lf, acceleration=False)

@@ -33,6 +33,16 @@ from .links import LinkFrames
 from .vectors import Terms
 
 
+def open_tree(mech: Mechanism, form: str) -> None:
+    """Refuse a closed chain: the forward-dynamics forms model open chains and trees (a closed
+    chain's q̈ and Σ together, from H q̈ + h + BΣ = τ and the loop's acceleration constraint, are
+    not built yet)."""
+    if mech.loops:
+        raise InputError(f"the form {form} models open chains and trees; the forward dynamics of a closed "
+                         "chain (q'' and the closing reaction together) is not built yet: for its inverse "
+                         "dynamics use --form tau or closed", file="--form", element=mech.name)
+
+
 def velocity_size(lf: LinkFrames) -> int:
     """The length of v (q̇, q̈ and τ) of the graph ``lf`` builds."""
     return len(lf.qd)

@@ -11,7 +11,7 @@ from __future__ import annotations
 from ..graph import CalculatingGraph
 from ..mechanism import Mechanism
 from .fd import PIVOT, inertia_entries
-from .joint_space import TreeLTDL, check_pivots
+from .joint_space import TreeLTDL, check_pivots, open_tree
 from .links import LinkFrames
 from .registry import register
 
@@ -20,6 +20,7 @@ from .registry import register
           gives=("Minv",))
 def form_minv(mech: Mechanism) -> CalculatingGraph:
     """The starting graph of H⁻¹ (outputs ``Minv_i_k``, i ≤ k)."""
+    open_tree(mech, "minv")
     lf = LinkFrames(mech)
     ltdl = TreeLTDL(lf, inertia_entries(lf))
     inverse = ltdl.inverse("Minv")
