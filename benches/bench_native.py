@@ -252,6 +252,25 @@ def emit_casadi(mech: Mechanism, prefix: str, out: Path, quantities, columns=Non
             "seconds": time.perf_counter() - t0, "source": out / f"{prefix}.c"}
 
 
+def emit_casadi_kin_dyn(python: str, path: Path, prefix: str, out: Path) -> dict:
+    """casadi_kin_dyn's forward dynamics (``aba``) as C, by ``benches/native/casadi_kin_dyn_aba.py``
+    run with ``python`` (the Python of a virtual environment with cmeel-casadi-kin-dyn, whose
+    ``cmeel.prefix`` site-packages go first on PYTHONPATH): the same dict as :func:`emit_casadi`."""
+    site = subprocess.run([python, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+                          capture_output=True, text=True, check=True).stdout.strip()
+    inner = next((Path(site) / "cmeel.prefix" / "lib").glob("python3*/site-packages"))
+    env = {**os.environ, "PYTHONPATH": str(inner)}
+    t0 = time.perf_counter()
+    proc = subprocess.run([python, str(NATIVE / "casadi_kin_dyn_aba.py"), str(path), str(out), prefix],
+                          capture_output=True, text=True, env=env)
+    if proc.returncode != 0:
+        raise SystemExit(f"bench_native: casadi_kin_dyn failed on {path}:\n{proc.stderr.strip()[-2000:]}")
+    doc = json.loads(proc.stdout.strip().splitlines()[-1])
+    return {"functions": {"fd": doc["function"]}, "counts": {"fd": doc["counts"]},
+            "instructions": {"fd": doc["instructions"]}, "seconds": time.perf_counter() - t0,
+            "source": out / f"{prefix}.c", "via": f"casadi_kin_dyn {doc['casadi']} aba"}
+
+
 # ------------------------------------------------------------------------------------ Pinocchio
 _JOINT_TYPES = {"JointModelRX": "RX", "JointModelRY": "RY", "JointModelRZ": "RZ",
                 "JointModelRevoluteUnaligned": "RU", "JointModelPX": "PX", "JointModelPY": "PY",
@@ -432,14 +451,25 @@ def prepare_robot(key: str, path: Path, pipeline: str, args, build: Path) -> dic
     cas = emit_casadi(mech, "cas_" + re.sub(r"\W", "_", key), cas_dir, quantities, columns)
     source, _ = casadi_adapters(cas, cas["source"].with_suffix(".h").name)
     (cas_dir / "impl.c").write_text(source)
+    cas_sets = [(cas_dir, cas)]
+    if args.casadi_kin_dyn and path.suffix.lower() == ".urdf":  # its URDF parser: URDF robots only
+        kd_dir = where / "casadi_kin_dyn"
+        kd_dir.mkdir()
+        kd = emit_casadi_kin_dyn(args.casadi_kin_dyn, path, "ckd_" + re.sub(r"\W", "_", key), kd_dir)
+        source, _ = casadi_adapters(kd, kd["source"].with_suffix(".h").name)
+        (kd_dir / "impl.c").write_text(source)
+        cas_sets.append((kd_dir, kd))
     model_file = where / "pinocchio_model.txt"
     write_model(pinocchio_model(path, mech), model_file, columns)
     t0 = time.perf_counter()
     for label in args.flags:
         for e in emits:
             libs.append((label, build_library(e["dir"], label, FLAGS[label], [e["source"], e["dir"] / "impl.c"])))
-        libs.append((label, build_library(cas_dir, label, FLAGS[label], [cas["source"], cas_dir / "impl.c"])))
+        for d, c in cas_sets:
+            libs.append((label, build_library(d, label, FLAGS[label], [c["source"], d / "impl.c"])))
+    casadi_counts = {c["functions"][q]: (c["counts"][q], c["instructions"][q]) for _, c in cas_sets for q in c["functions"]}
     return {"key": key, "path": path, "pipeline": pipeline, "mech": mech, "emits": emits, "cas": cas,
+            "casadi_counts": casadi_counts,
             "model_file": model_file, "libs": libs, "compile_seconds": time.perf_counter() - t0}
 
 
@@ -460,8 +490,7 @@ def measure_robot(prep: dict, args, harness: Path) -> dict:
         if e["impl"] == "calcgraph":
             e["ops"] = counts[e["via"]]
         elif e["impl"] == "casadi":
-            e["ops"] = cas["counts"][e["quantity"]]
-            e["sx_instructions"] = cas["instructions"][e["quantity"]]
+            e["ops"], e["sx_instructions"] = prep["casadi_counts"][e["via"]]
     return {"robot": prep["key"], "mechanism": mech.name, "file": _shown_path(prep["path"]), "dof": mech.n,
             "pipeline": prep["pipeline"],
             "emits": [{"form": e["form"], "functions": sorted(e["protos"]),
@@ -499,6 +528,12 @@ def _ratio(a: dict | None, b: dict | None) -> str:
     return f"{a['min_ns'] / b['min_ns']:.2f}"
 
 
+def _fastest(entries: list[dict]) -> dict | None:
+    """The fastest of several CasADi implementations that agreed (the bench's SX, casadi_kin_dyn's)."""
+    ok = [e for e in entries if e["ok"]]
+    return min(ok, key=lambda e: e["min_ns"]) if ok else next(iter(entries), None)
+
+
 def table(results: list[dict], flags: str) -> str:
     """One table for the generated C compiled with ``flags``: a row per quantity and calcgraph
     function (one per ``--form`` emitted), beside Pinocchio's and CasADi's."""
@@ -509,7 +544,7 @@ def table(results: list[dict], flags: str) -> str:
         ent = r["entries"]
         for quantity in QUANTITIES:
             pi = next(iter(_find(ent, quantity, "pinocchio", flags)), None)
-            cs = next(iter(_find(ent, quantity, "casadi", flags)), None)
+            cs = _fastest(_find(ent, quantity, "casadi", flags))
             cgs = _find(ent, quantity, "calcgraph", flags) or [None]
             if cgs == [None] and pi is None and cs is None:
                 continue
@@ -550,6 +585,10 @@ def summary(results: list[dict]) -> str:
         for e in r["emits"]:
             lines.append(f"  `{e['command']}` took {e['seconds']:.1f} s, {e['peak_mb']:.0f} MB; functions "
                          f"{', '.join(e['functions'])}")
+        kinds = [e for e in r["entries"] if e["impl"] == "casadi" and e["quantity"] == "fd" and e["ok"]]
+        if len(kinds) > 1:
+            lines.append("  CasADi's forward dynamics: " + ", ".join(
+                f"{e['via']} ({e['flags']}) {e['min_ns']:.4g} ns" for e in kinds) + "; the table takes the fastest")
         for e in r["entries"]:
             if not e["ok"]:
                 lines.append(f"  NOT TIMED: {e['impl']} {e['via']} ({e['flags']}) differs from Pinocchio by "
@@ -569,6 +608,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--form-pipeline", action="append", metavar="FORM=P",
                    help="passed to calcgraph emit as --pipeline FORM=P: the pipeline of one form (repeat it)")
     p.add_argument("--functions", help="passed to calcgraph emit --functions")
+    p.add_argument("--casadi-kin-dyn", metavar="PYTHON",
+                   help="also time casadi_kin_dyn's aba (URDF robots), generated by this Python of a virtual "
+                        "environment with cmeel-casadi-kin-dyn; CasADi's column takes the faster forward dynamics")
     p.add_argument("--flags", default=",".join(FLAGS), help=f"comma-separated flag sets: {', '.join(FLAGS)}")
     p.add_argument("--samples", type=int, default=51, help="interleaved rounds (default 51)")
     p.add_argument("--batch-us", type=float, default=100.0, help="CPU µs per batch of calls (default 100)")

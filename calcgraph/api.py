@@ -227,7 +227,7 @@ def evaluate(model: Model, q, params: dict[str, float] | None = None, **inputs) 
     """The model's outputs as numpy arrays at the configuration ``q`` (n values) or at each row
     of ``q`` (N×n): ``{"H": (n, n), "C": (n, n, n), "hG": (n,)}`` for one configuration of the closed
     form (with a leading N for N rows; C[i, k, l] = C^(i+1)_(k+1)(l+1)), other forms' outputs by
-    their names (:func:`calcgraph.compiler.evaluate.model_arrays`); ``qd``, ``qdd``, ``sigma`` as
+    their names (:func:`calcgraph.compiler.evaluate.model_arrays`); ``qd``, ``qdd``, ``tau``, ``sigma`` as
     keywords where the form needs them, ``params`` the values of a symbolic model's parameters."""
     import numpy as np
 

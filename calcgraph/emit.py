@@ -1,8 +1,8 @@
 """The ``emit`` subcommand: the model as code, ``calcgraph emit MECH --target c -o DIR``.
 
 ``--form`` builds one or more model forms (default: closed) and ``--functions`` picks the functions
-(``model``, ``tau``, ``inertia``, ``gravity``, ``coriolis``, ``closure``; default: those the forms
-give, :meth:`~calcgraph.backends._code.CodePrinter.natural`); each function comes from the form
+(``model``, ``tau``, ``inertia``, ``gravity``, ``coriolis``, ``closure``, ``fd``, ``minv``, ...;
+default: those the forms give, :meth:`~calcgraph.backends._code.CodePrinter.natural`); each function comes from the form
 built here that gives it cheapest (:func:`plan`), and the files say which form and at what cost.
 
 Every target's files are written together or not at all (:func:`calcgraph.io.atomic_write_many`).
@@ -229,7 +229,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
                    "one-line spec, for every form, or FORM=P for one form; repeat for several (default: "
                    "zero-one for closed, recursive for the other forms)")
     p.add_argument("--form", help="the forms to build, a comma list of closed, closed-links, tau, inertia, "
-                   "gravity, coriolis (default: closed); each function comes from the one that gives it cheapest")
+                   "gravity, coriolis, regressor, fd, fd-crba, minv (default: closed); each function comes from "
+                   "the one that gives it cheapest")
     p.add_argument("--functions", help=f"the functions to emit, a comma list of {', '.join(FUNCTIONS)} "
                    "(default: those the forms give)")
     p.add_argument("--target", action="append", required=True, choices=sorted(TARGETS),

@@ -106,7 +106,8 @@ def test_tau_of_a_closed_chain_adds_b_sigma():
 
 
 def test_the_registry_names_each_form_and_its_outputs():
-    assert list(FORMS) == ["closed", "tau", "inertia", "gravity", "coriolis", "regressor", "closed-links"]
+    assert list(FORMS) == ["closed", "tau", "inertia", "gravity", "coriolis", "regressor", "closed-links", "fd",
+                           "fd-crba", "minv"]
     mech = random_mechanism(2, 3)
     for name, form in FORMS.items():
         graph = form.form(mech)
@@ -123,6 +124,8 @@ def test_inputs_of_each_form():
     assert kinds["closed"] == kinds["closed-links"] == kinds["inertia"] == kinds["gravity"] == [Func.COORDINATE]
     assert kinds["tau"] == [Func.COORDINATE, Func.VELOCITY, Func.ACCELERATION]
     assert kinds["coriolis"] == [Func.COORDINATE, Func.VELOCITY]
+    assert kinds["fd"] == kinds["fd-crba"] == [Func.COORDINATE, Func.VELOCITY, Func.TORQUE]
+    assert kinds["minv"] == [Func.COORDINATE]
     with pytest.raises(InputError, match="needs qdd"):
         Evaluator(form_model(mech, "tau")).values(np.zeros(3), qd=np.zeros(3))
     with pytest.raises(InputError, match="qd has 2 entries"):
