@@ -99,7 +99,7 @@ class Layout:
 
     @classmethod
     def of(cls, graph: CalculatingGraph) -> "Layout":
-        n = int(graph.meta.get("dof", len(graph.coordinates())))  # type: ignore[arg-type]
+        n = graph.nv
         maps: dict[str, dict[tuple[int, ...], str]] = {}
         shapes: dict[str, tuple[int, ...]] = {}
         listed: set[str] = set()

@@ -122,10 +122,11 @@ def restrict(graph: CalculatingGraph, codes: Sequence[str]) -> None:
 
 
 def dof(result: BuildResult) -> int:
-    """The number of generalized coordinates of the model."""
+    """The length of the model's configuration q: its generalized coordinates (nq, the joints and
+    the free-flyer's 7 for a floating base)."""
     if result.mechanism is not None:
-        return result.mechanism.n
-    return int(result.graph.meta.get("dof", len(result.graph.coordinates())))  # type: ignore[arg-type]
+        return result.mechanism.nq
+    return result.graph.nq
 
 
 def load_source(mech: Mechanism | str | Path, symbolic: str | None = None) -> Mechanism | Path:
@@ -234,7 +235,7 @@ def evaluate(model: Model, q, params: dict[str, float] | None = None, **inputs) 
     from calcgraph.compiler.evaluate import model_arrays
 
     graph = _graph(model)
-    n = int(graph.meta.get("dof", len(graph.coordinates())))  # type: ignore[call-overload]
+    n = graph.nq
     Q = np.asarray(q, dtype=float)
     if Q.ndim not in (1, 2) or Q.shape[-1] != n:
         raise InputError(f"q has the shape {Q.shape}; the model has {n} coordinates: give n values or "

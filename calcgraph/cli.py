@@ -155,7 +155,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
         inputs[name] = _parse_q(given[name], input_size(result.graph, func), f"--{name}")
     for name, text in given.items():  # an input the model does not need must still be well formed
         if text is not None and name not in inputs:
-            _parse_q(text, 6 if name == "sigma" else dof(result), f"--{name}")
+            _parse_q(text, 6 if name == "sigma" else result.graph.nv, f"--{name}")
     if args.only is not None:  # bottom-up navigation: the needed variables alone (section 2.2.3)
         values = {c: float(v[0]) for c, v in evaluator.outputs_at(q, **inputs).items()}
         doc = {"values": values, "evaluated": len(evaluator.order), "variables": len(result.graph.live())}

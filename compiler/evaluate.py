@@ -41,10 +41,11 @@ def free_parameters(graph: CalculatingGraph, codes: Iterable[str] | None = None)
 
 
 def input_size(graph: CalculatingGraph, func: Func) -> int:
-    """The length of the array of inputs of kind ``func``: the degrees of freedom, or 6 for Σ."""
+    """The length of the array of inputs of kind ``func``: nq for q, nv for the velocities and
+    accelerations (the degrees of freedom, for a fixed base), or 6 for Σ."""
     if func is Func.REACTION:
         return 6
-    return int(graph.meta.get("dof", len(graph.coordinates())))  # type: ignore[arg-type]
+    return graph.nq if func is Func.COORDINATE else graph.nv
 
 
 class Evaluator:
@@ -175,13 +176,14 @@ def model_arrays(graph: CalculatingGraph, q: np.ndarray, params: Mapping[str, fl
     regressor's Y and Yb), then one per kind of output the graph has, in the order the outputs
     first give each kind:
 
-    * H (N,n,n, symmetric), C (N,n,n,n; C[:,i,k,l] = C^(i+1)_(k+1)(l+1), both halves), hG (N,n);
+    * H (N,n,n, symmetric), C (N,n,n,n; C[:,i,k,l] = C^(i+1)_(k+1)(l+1), both halves), hG (N,n),
+      n being nv (the degrees of freedom; n + 6 for a floating base);
     * tau (N,n), c (N,n) = q̇ᵀ C q̇, Cmat (N,n,n), the Coriolis matrix (Cmat q̇ = c);
     * for closed chains B (N,n,6) of eq. (11) and the matrices of eq. (8) (see
       :mod:`compiler.forms.closing`): A and At (Ã) (N,3,6), Bu (B) and Bt (B̃) (N,3,n-6), Cq (C)
       (N,3,3).
     """
-    n = int(graph.meta.get("dof", len(graph.coordinates())))  # type: ignore[arg-type]
+    n = graph.nv
     ev = evaluator or Evaluator(graph, params)
     q2 = np.atleast_2d(np.asarray(q, dtype=float))
     vals = ev.outputs_at(q2, **inputs)

@@ -203,6 +203,18 @@ class CalculatingGraph:
             if code not in self._g:
                 return code
 
+    @property
+    def nq(self) -> int:
+        """The length of the configuration q (``meta["nq"]``; a graph without it has one coordinate
+        per degree of freedom)."""
+        return int(self.meta.get("nq", self.meta.get("dof", len(self.coordinates()))))  # type: ignore[call-overload]
+
+    @property
+    def nv(self) -> int:
+        """The length of the velocity v, the acceleration and τ (``meta["nv"]``, or as :attr:`nq`):
+        nq − 1 for a floating base, whose orientation is a unit quaternion."""
+        return int(self.meta.get("nv", self.meta.get("dof", len(self.coordinates()))))  # type: ignore[call-overload]
+
     def coordinates(self) -> list[str]:
         """The generalised coordinates in joint order."""
         return self.inputs(Func.COORDINATE)

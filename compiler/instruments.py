@@ -100,9 +100,8 @@ class Invariants:
 
 
 def random_configurations(graph: CalculatingGraph, samples: int, seed: int = 0) -> np.ndarray:
-    n = int(graph.meta.get("dof", len(graph.coordinates())))  # type: ignore[arg-type]
     rng = np.random.default_rng(seed)
-    return rng.uniform(-np.pi, np.pi, size=(samples, n))
+    return rng.uniform(-np.pi, np.pi, size=(samples, graph.nq))
 
 
 def random_parameters(graph: CalculatingGraph, seed: int = 0) -> dict[str, float]:

@@ -36,6 +36,21 @@ A closed chain (eqs. (7)-(11)) is cut at its end link; one ``[[loop]]`` table sa
 
 The chain is closed where Q and Q' coincide. The axes default to the link's own axes and must be
 orthonormal and right-handed; the loop must hold at least six joints.
+
+A free-floating mechanism (a legged robot, a humanoid) says so at the top level, and may give the
+floating base's own body (its frame is the base frame the joints hang from as from ``"base"``):
+
+.. code-block:: toml
+
+    base = "floating"        # default "fixed"
+    [base_body]
+    mass = 10.0
+    com = [0, 0, 0.02]       # the base's centre of mass, in the base frame
+    inertia = [0.1, 0.2, 0.3]  # principal moments, or a symmetric 3x3, about the CoM
+
+A floating base follows Pinocchio's free-flyer: q = [p, quaternion (x, y, z, w), joints] (nq = n + 7),
+v = [linear, angular velocity of the base in the base frame, joints] (nv = n + 6), and τ's first six
+entries are the force and moment on the base, in the base frame.
 """
 
 from __future__ import annotations
@@ -211,19 +226,55 @@ class LoopClosure:
     other_axes: Mat3 = attrs.field(converter=_number_rows)
 
 
+BASES = ("fixed", "floating")
+"""The kinds of base: bolted to the world, or free (Pinocchio's free-flyer)."""
+
+FREE_FLYER_NQ, FREE_FLYER_NV = 7, 6
+"""The free-flyer's coordinates (position, unit quaternion x, y, z, w) and velocities (linear,
+angular, in the base frame)."""
+
+
+@attrs.frozen
+class BaseBody:
+    """The body of a floating base, in the base frame: its mass, ``to_origin`` (r_0, from its
+    centre of mass to the base frame's origin, as ``to_joint`` of a link) and its inertia about the
+    centre of mass. Its numbers have the conventional codes of link 0 (``m_0``, ``J_0_xx``,
+    ``r_0_x``)."""
+
+    mass: Scalar = attrs.field(default=ZERO, converter=scalar)
+    to_origin: tuple[Scalar, Scalar, Scalar] = attrs.field(default=(ZERO, ZERO, ZERO), converter=_scalars)
+    inertia: tuple[tuple[Scalar, ...], ...] = attrs.field(default=((ZERO,) * 3,) * 3, converter=_scalar_rows)
+
+
 @attrs.frozen
 class Mechanism:
-    """A mechanism: named joints in parent-first order, gravity, and closing loops."""
+    """A mechanism: named joints in parent-first order, gravity, closing loops, and the body of
+    its floating base (None for a fixed base)."""
 
     name: str
     joints: tuple[Joint, ...] = attrs.field(converter=tuple)
     gravity: tuple[Scalar, Scalar, Scalar] = attrs.field(default=DEFAULT_GRAVITY, converter=_scalars)
     loops: tuple[LoopClosure, ...] = attrs.field(default=(), converter=tuple)
     source: str | None = attrs.field(default=None, eq=False)
+    base: BaseBody | None = None
 
     @property
     def n(self) -> int:
         return len(self.joints)
+
+    @property
+    def floating(self) -> bool:
+        return self.base is not None
+
+    @property
+    def nq(self) -> int:
+        """The length of q: the joints, and the free-flyer's 7 coordinates first."""
+        return self.n + (FREE_FLYER_NQ if self.floating else 0)
+
+    @property
+    def nv(self) -> int:
+        """The length of v (and of q̈, τ): the joints, and the free-flyer's 6 velocities first."""
+        return self.n + (FREE_FLYER_NV if self.floating else 0)
 
     def index(self, name: str) -> int:
         for i, j in enumerate(self.joints):
@@ -251,15 +302,22 @@ class Mechanism:
         r_ii (to_joint) and r_{p,i} (from_parent)."""
         for k in range(3):
             yield gravity_code(k), self.gravity[k]
+        if self.base is not None:  # link 0, the floating base
+            yield from self._body_numbers(0, self.base.mass, self.base.inertia, self.base.to_origin)
         for i, jt in enumerate(self.joints, start=1):
-            yield mass_code(i), jt.mass
-            for k in range(3):
-                for l in range(k, 3):
-                    yield inertia_code(i, k, l), jt.inertia[k][l]
-            for k in range(3):
-                yield to_joint_code(i, k), jt.to_joint[k]
+            yield from self._body_numbers(i, jt.mass, jt.inertia, jt.to_joint)
             for k in range(3):
                 yield from_parent_code(i, k), jt.from_parent[k]
+
+    @staticmethod
+    def _body_numbers(i: int, mass: Scalar, inertia: Sequence[Sequence[Scalar]],
+                      to_joint: Sequence[Scalar]) -> Iterator[tuple[str, Scalar]]:
+        yield mass_code(i), mass
+        for k in range(3):
+            for l in range(k, 3):
+                yield inertia_code(i, k, l), inertia[k][l]
+        for k in range(3):
+            yield to_joint_code(i, k), to_joint[k]
 
     def symbols(self) -> tuple[str, ...]:
         """The names of the mechanism's symbols in the order of θ (first occurrence)."""
@@ -271,7 +329,8 @@ class Mechanism:
 
 JOINT_KEYS = {"name", "type", "parent", "axis", "from_parent", "to_joint", "mass", "inertia", "rpy"}
 JOINT_REQUIRED = ("name", "axis", "from_parent", "to_joint", "mass", "inertia")
-TOP_KEYS = {"name", "gravity", "joint", "loop"}
+TOP_KEYS = {"name", "gravity", "joint", "loop", "base", "base_body"}
+BASE_BODY_KEYS = {"mass", "com", "inertia"}
 LOOP_KEYS = {"end", "closes_on", "end_point", "end_axes", "on_point", "on_axes"}
 LOOP_REQUIRED = ("end", "closes_on", "end_point", "on_point")
 UNIT_TOLERANCE = 1e-9
@@ -512,11 +571,51 @@ def mechanism_from_dict(data: dict[str, Any], file: str = "<mechanism>") -> Mech
             rotation = rotation_from_rpy(rpy)
         names[name] = i
         joints.append(Joint(name, jtype, parent, axis, from_parent, to_joint, mass, inertia, rotation))
-    mech = Mechanism(data["name"], tuple(joints), gravity, (), file)
+    mech = Mechanism(data["name"], tuple(joints), gravity, (), file, _base_body(top, data))
     check_symbols(mech)
     if "loop" in data:
         mech = attrs.evolve(mech, loops=_loops(data["loop"], mech, file))
     return mech
+
+
+def _base_body(top: Where, data: dict[str, Any]) -> BaseBody | None:
+    """The body of a floating base (``base = "floating"`` and an optional ``[base_body]``), or None."""
+    kind = data.get("base", "fixed")
+    if kind not in BASES:
+        raise top.error(f"expected 'fixed' or 'floating', got {_brief(kind)}", "base")
+    table = data.get("base_body")
+    if kind == "fixed":
+        if table is not None:
+            raise top.error("a [base_body] table needs base = \"floating\" (a fixed base's body "
+                            "does not move)", "base_body")
+        return None
+    if table is None:
+        return BaseBody()
+    where = Where(top.file, "base_body")
+    if not isinstance(table, dict):
+        raise top.error("expected a [base_body] table", "base_body")
+    for key in table:
+        if key not in BASE_BODY_KEYS:
+            raise where.error(f"unknown key (expected one of {', '.join(sorted(BASE_BODY_KEYS))})", key)
+    mass = _scalar(where, "mass", table.get("mass", 0), mass_code(0))
+    if isinstance(mass, Fraction) and mass < 0:
+        raise where.error(f"mass must not be negative, got {float(mass):g}", "mass")
+    com = _vector(where, "com", table.get("com", [0, 0, 0]))
+    inertia = validate_inertia(where, "inertia", table.get("inertia", [0, 0, 0]), 0)
+    return BaseBody(mass, tuple(-c for c in com), inertia)  # type: ignore[arg-type]
+
+
+def with_base(mech: Mechanism, base: str | None, where: str = "--base") -> Mechanism:
+    """``mech`` with the base ``base`` ("fixed" or "floating"; None keeps the mechanism's own): a
+    fixed base drops the base's body, a floating one keeps it (a massless body for a mechanism
+    that had none)."""
+    if base is None:
+        return mech
+    if base not in BASES:
+        raise InputError(f"expected 'fixed' or 'floating', got {_brief(base)}", file=where)
+    if base == "fixed":
+        return attrs.evolve(mech, base=None)
+    return mech if mech.floating else attrs.evolve(mech, base=BaseBody())
 
 
 def _link(where: Where, key: str, value: Any, mech: Mechanism, allow_base: bool) -> int:
@@ -607,7 +706,13 @@ def make_symbolic(mech: Mechanism, which: str = "inertial") -> Mechanism:
     gravity = mech.gravity
     if which == "all":
         gravity = tuple(sym(gravity_code(k), g) for k, g in enumerate(mech.gravity))  # type: ignore
-    out = attrs.evolve(mech, joints=tuple(joints), gravity=gravity)
+    base = mech.base
+    if base is not None:
+        base = BaseBody(sym(mass_code(0), base.mass),
+                        [sym(to_joint_code(0, k), x) for k, x in enumerate(base.to_origin)]
+                        if which == "all" else base.to_origin,
+                        [[sym(inertia_code(0, k, l), base.inertia[k][l]) for l in range(3)] for k in range(3)])
+    out = attrs.evolve(mech, joints=tuple(joints), gravity=gravity, base=base)
     check_symbols(out)
     return out
 
@@ -625,7 +730,11 @@ def with_values(mech: Mechanism, values: Any) -> Mechanism:
     joints = tuple(attrs.evolve(jt, mass=num(jt.mass), inertia=[[num(x) for x in r] for r in jt.inertia],
                                 to_joint=[num(x) for x in jt.to_joint],
                                 from_parent=[num(x) for x in jt.from_parent]) for jt in mech.joints)
-    return attrs.evolve(mech, joints=joints, gravity=[num(g) for g in mech.gravity])
+    base = mech.base
+    if base is not None:
+        base = BaseBody(num(base.mass), [num(x) for x in base.to_origin],
+                        [[num(x) for x in r] for r in base.inertia])
+    return attrs.evolve(mech, joints=joints, gravity=[num(g) for g in mech.gravity], base=base)
 
 
 def check_symbols(mech: Mechanism) -> None:

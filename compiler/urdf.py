@@ -4,7 +4,9 @@ Only the standard library's XML parser is used; meshes, visuals and collisions a
 
 How URDF maps onto the mechanism model:
 
-* The root link (the one link that is no joint's child) is the fixed base. Its mass is ignored.
+* The root link (the one link that is no joint's child) is the base: fixed (its mass is ignored),
+  or, with ``base="floating"``, the floating base (Pinocchio's free-flyer), whose body is the root
+  link with the links fixed to it merged in.
 * Revolute and continuous joints become revolute joints, prismatic joints prismatic ones. Fixed
   joints disappear: the child link's mass and inertia are merged into the body of its parent
   (parallel-axis theorem), and the child's own children hang from that body with the composed
@@ -15,7 +17,8 @@ How URDF maps onto the mechanism model:
 * An axis is normalised, as Pinocchio does: to an exactly unit rational vector, with a warning
   when its length is off 1 by more than 1e-9; a zero axis is an error.
 * An inertia that no rigid body can have is a warning naming the link (an error under
-  ``--strict``), except on the root link and the links fixed to it, which cannot affect the model.
+  ``--strict``), except on the root link and the links fixed to it under a fixed base, which cannot
+  affect the model.
 * Each movable joint's link frame is its URDF joint frame (= the child link's frame at q = 0).
   ``rotation`` is the joint origin's rpy rotation, composed with the rotations of the fixed joints
   between it and its parent body; ``axis`` is the URDF axis, in that frame.
@@ -42,8 +45,8 @@ from typing import Sequence
 import attrs
 
 from .errors import InputError, InputWarning
-from .mechanism import (BASE, DEFAULT_GRAVITY, UNIT_TOLERANCE, Joint, JointType, Mechanism,
-                        Where, check_physical, inertia_tensor)
+from .mechanism import (BASE, DEFAULT_GRAVITY, UNIT_TOLERANCE, BaseBody, Joint, JointType, Mechanism,
+                        Where, check_physical, inertia_tensor, with_base)
 from .numbers import IDENTITY, ZERO, Mat3, Vec3, exact, matmul, matvec, rotation_from_rpy, transpose
 
 MOVABLE = {"revolute": JointType.REVOLUTE, "continuous": JointType.REVOLUTE,
@@ -210,6 +213,10 @@ def _joint(file: str, element: ET.Element, index: int) -> UrdfJoint:
     kind = element.get("type")
     if kind is None:
         raise InputError("missing attribute", file=file, element=label, key="type")
+    if kind == "floating":
+        raise InputError("a floating joint is not supported: give the URDF without its world link "
+                         "and read it with --base floating (the root link becomes the free-flyer)",
+                         file=file, element=label, key="type")
     if kind in UNSUPPORTED:
         raise InputError(f"{kind} joints are not supported (only revolute, continuous, prismatic "
                          "and fixed)", file=file, element=label, key="type")
@@ -357,8 +364,10 @@ def _root(file: str, links: dict[str, MassPart], by_child: dict[str, UrdfJoint])
     return roots[0]
 
 
-def read_urdf(path: str | Path) -> UrdfModel:
-    """Read a URDF file into a :class:`UrdfModel` (see the module docstring for the mapping)."""
+def read_urdf(path: str | Path, base: str = "fixed") -> UrdfModel:
+    """Read a URDF file into a :class:`UrdfModel` (see the module docstring for the mapping), with
+    a ``base`` "fixed" or "floating"."""
+    with_base(Mechanism("", ()), base)  # an unknown base is refused before the file is read
     path = Path(path)
     file = str(path)
     robot = _parse(path)
@@ -401,8 +410,9 @@ def read_urdf(path: str | Path) -> UrdfModel:
         raise InputError("the robot has no movable joint (revolute, continuous or prismatic)",
                          file=file, element="<robot>")
 
-    for b, ps in parts.items():  # the base's links cannot affect the model: not checked
-        for name, part in ps if b != BASE else ():
+    floating = base == "floating"
+    for b, ps in parts.items():  # a fixed base's links cannot affect the model: not checked
+        for name, part in ps if b != BASE or floating else ():
             check_physical(Where(file, f"link '{name}' <inertial> <inertia>"), None, part.inertia)
     bodies = {b: combine([p for _, p in ps]) for b, ps in parts.items()}
     mech_joints = []
@@ -415,13 +425,17 @@ def read_urdf(path: str | Path) -> UrdfModel:
             from_parent=tuple(p - c for p, c in zip(b.placement.translation, parent_com)),  # type: ignore
             to_joint=tuple(-c for c in body.com),  # type: ignore[arg-type]
             mass=body.mass, inertia=body.inertia, rotation=b.placement.rotation))
-    mech = Mechanism(robot.get("name") or path.stem, tuple(mech_joints), DEFAULT_GRAVITY, (), file)
+    body = None
+    if floating:
+        root_body = bodies[BASE]
+        body = BaseBody(root_body.mass, tuple(-c for c in root_body.com), root_body.inertia)
+    mech = Mechanism(robot.get("name") or path.stem, tuple(mech_joints), DEFAULT_GRAVITY, (), file, body)
     return UrdfModel(mech, tuple(b.rpy for b in built),
                      tuple(tuple(n for n, _ in parts[i]) for i in range(len(built))),
                      frozenset(b.joint.name for b in built if b.joint.type == "continuous"), root)
 
 
-def load_urdf(path: str | Path) -> Mechanism:
+def load_urdf(path: str | Path, base: str = "fixed") -> Mechanism:
     """Read a URDF file as a :class:`Mechanism` (``compiler.loading.load_mechanism`` calls this
-    for ``.urdf`` paths)."""
-    return read_urdf(path).mechanism
+    for ``.urdf`` paths), with a ``base`` "fixed" or "floating"."""
+    return read_urdf(path, base).mechanism

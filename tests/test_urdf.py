@@ -320,7 +320,7 @@ BAD = [
     ("wrong-count", _revolute(origin='<origin xyz="0 0"/>'), "joint 'j1' <origin>", "xyz",
      "expected 3 numbers"),
     ("floating", _revolute().replace('"revolute"', '"floating"'), "joint 'j1'", "type",
-     "floating joints are not supported"),
+     "a floating joint is not supported"),
     ("planar", _revolute().replace('"revolute"', '"planar"'), "joint 'j1'", "type",
      "planar joints are not supported"),
     ("zero-axis", _revolute().replace('xyz="0 0 1"', 'xyz="0 0 0"'), "joint 'j1' <axis>", "xyz",

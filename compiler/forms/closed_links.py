@@ -66,7 +66,7 @@ class LinkChristoffel:
 
     def __init__(self, lf: LinkFrames):
         self.lf = lf
-        self.Mc, self.hc, self.Ic = composites(lf)
+        self.Mc, self.hc, self.Ic, _ = composites(lf)
         self.cols, self.entries = carried_columns(lf, self.Mc, self.hc, self.Ic)
         self.above = [set(lf.m.path(j)) for j in range(lf.n)]
         """The joints of each joint's branch from the base down to it, itself included."""
@@ -157,5 +157,5 @@ def form_closed_links(mech: Mechanism) -> CalculatingGraph:
     lf = LinkFrames(mech)
     ch = LinkChristoffel(lf)
     outs = inertia_outputs(lf, ch.entries) + ch.outputs()
-    outs += gravity_outputs(lf, moments=(ch.Mc, ch.hc))
+    outs += gravity_outputs(lf, moments=(ch.Mc, ch.hc, None))
     return lf.run_outputs(outs)

@@ -36,7 +36,7 @@ from ..graph import CalculatingGraph
 from ..mechanism import BASE, Mechanism
 from .registry import register
 from .links import LinkFrames
-from .vectors import Terms, Vec, cross, dot, matvec, plus, terms_of, times
+from .vectors import CROSS, Terms, Vec, cross, dot, matvec, plus, terms_of, times
 from .tau import Rnea
 
 HALF = Fraction(1, 2)
@@ -44,11 +44,14 @@ HALF = Fraction(1, 2)
 
 class Polarised:
     """Column k of the Coriolis matrix: the bilinear recursion B(q̇, e_k) over a graph that the
-    recursion of c (an :class:`~compiler.forms.tau.Rnea` without q̈ and g) already fills."""
+    recursion of c (an :class:`~compiler.forms.tau.Rnea` without q̈ and g) already fills. ``k0`` is
+    a joint (0-based), or for a floating base one of the base's six velocities (``base`` 0..5,
+    ``k0`` = BASE)."""
 
-    def __init__(self, lf: LinkFrames, rnea: Rnea, k0: int):
-        self.lf, self.rnea, self.k0 = lf, rnea, k0
-        self.k = k0 + 1
+    def __init__(self, lf: LinkFrames, rnea: Rnea, k0: int, base: int | None = None):
+        self.lf, self.rnea, self.k0, self.b = lf, rnea, k0, base
+        self.k = (base if base is not None else lf.v_index(k0)) + 1
+        """The column's position in v (1-based), which names its quantities."""
 
     def sym(self, i: int, x: Vec, y: Vec) -> tuple[dict, dict, dict]:
         """The codes of ½(x yᵀ + y xᵀ) − (x·y) 1 without its ½: off-diagonal sums S_ab (a < b)
@@ -81,21 +84,66 @@ class Polarised:
             out.append(t)
         return plus(out, cross(al, r))
 
+    def seed(self) -> tuple[list[int], dict, dict, dict]:
+        """The links the column's velocity e_k moves (parents first) and the quantities of the
+        bilinear form at the link where it starts: (links, u, α, acc). At joint k: u = e_k
+        (revolute), α = ½ wp_k × e_k, acc = ω_k × e_k (prismatic). At a floating base, for its
+        velocity (u_v, u_ω) = e_k, with (v, ω) its twist: u = u_ω, α = ½ ω × u_ω and acc = ω × u_v.
+        These base terms are those of the polarised recursion plus ½ H_(:,base) (v × e_k), the
+        correction that makes Cmat Pinocchio's (Ḣ = Cmat + Cmatᵀ) when the base's velocity is a
+        twist rather than the derivative of coordinates."""
+        lf, rnea, k0 = self.lf, self.rnea, self.k0
+        zero: Vec = [None, None, None]
+        if self.b is not None:
+            k, b = self.k, self.b
+            w = rnea.base_w
+            if b < 3:  # a linear velocity of the base: acc = ω × e_b
+                acc = [[(1, [w[y]])] if z == b else [(-1, [w[z]])] if y == b else [] for y, z in CROSS]
+                al, u = [[], [], []], zero
+            else:
+                u = lf.vector(f"Ku_{k}_0", [[(1, [])] if m == b - 3 else [] for m in range(3)])
+                al, acc = cross(w, u, HALF), [[], [], []]
+            return (list(range(lf.n)), {BASE: u}, {BASE: lf.vector(f"Kal_{k}_0", al)},
+                    {BASE: lf.vector(f"Kac_{k}_0", acc)})
+        e, i = lf.el[k0], k0 + 1
+        u = e if lf.rev[k0] else zero
+        al_t = cross(rnea.wp[k0], e, HALF) if lf.rev[k0] else [[], [], []]
+        acc_t = [[], [], []] if lf.rev[k0] else cross(rnea.w[k0], e)
+        return (lf.subtree(k0), {k0: u}, {k0: lf.vector(f"Kal_{self.k}_{i}", al_t)},
+                {k0: lf.vector(f"Kac_{self.k}_{i}", acc_t)})
+
+    def body(self, i0: int, SD, al: Vec, acc: Vec, mass: bool) -> tuple[Vec, Vec]:
+        """The body terms ``KF`` (with m acc where ``mass``) and ``KN`` of link i0 (BASE: the
+        floating base's body)."""
+        lf, k = self.lf, self.k
+        i = i0 + 1 if i0 != BASE else 0
+        b = lf.base
+        h, IO, m = (lf.h[i0], lf.IO[i0], lf.mass[i0]) if i0 != BASE else (b.h, b.IO, b.mass)  # type: ignore[union-attr]
+        ma = [times([m], terms_of(acc))] if mass else []
+        F = lf.vector(f"KF_{k}_{i}", plus(self.apply(SD, al, h), *ma))
+        S, D, P = SD
+
+        def product(x: int, y: int) -> Terms:
+            if x == y:
+                return [(1, [P[x, x]])] if (x, x) in P else []
+            return [(HALF, [S[x, y]])] if (x, y) in S else []
+
+        gyro = lf.gyroscopic(i0, product, f"Kwd_{k}_{i}")
+        return F, lf.vector(f"KN_{k}_{i}", plus(matvec(IO, al), gyro, cross(h, acc)))
+
     def column(self) -> list[Terms]:
-        """The terms of Cmat_ik for every i (empty where i is on another branch)."""
+        """The terms of Cmat_ik for every position i of v (empty where i is on another branch)."""
         lf, rnea, k0, k = self.lf, self.rnea, self.k0, self.k
         zero: Vec = [None, None, None]
-        u, al, acc, accp, SD = {}, {}, {}, {}, {}
-        F, N = {}, {}
-        sub = lf.subtree(k0)
+        sub, u, al, acc = self.seed()
+        accp, SD, F, N = {}, {}, {}, {}
+        if self.b is not None:
+            SD[BASE] = self.sym(0, rnea.base_w, u[BASE])
+            F[BASE], N[BASE] = self.body(BASE, SD[BASE], al[BASE], acc[BASE], mass=True)
         for i0 in sub:
             i, e = i0 + 1, lf.el[i0]
             w = rnea.w[i0]
-            if i0 == k0:
-                u[i0] = e if lf.rev[i0] else zero
-                al_t = cross(rnea.wp[i0], e, HALF) if lf.rev[i0] else [[], [], []]
-                acc_t = [[], [], []] if lf.rev[i0] else cross(w, e)
-            else:
+            if i0 != k0:
                 p = lf.parent[i0]
                 u[i0] = lf.vector(f"Ku_{k}_{i}", lf.down(i0, u[p]))
                 al_t = lf.down(i0, al[p])
@@ -106,23 +154,12 @@ class Polarised:
                     al_t = plus(al_t, times([lf.qd[i0]], cross(u[i0], e, HALF)))
                 else:
                     acc_t = plus(acc_t, times([lf.qd[i0]], cross(u[i0], e)))
-            al[i0] = lf.vector(f"Kal_{k}_{i}", al_t)
-            acc[i0] = lf.vector(f"Kac_{k}_{i}", acc_t)
+                al[i0] = lf.vector(f"Kal_{k}_{i}", al_t)
+                acc[i0] = lf.vector(f"Kac_{k}_{i}", acc_t)
             SD[i0] = self.sym(i, w, u[i0])
-            h, IO = lf.h[i0], lf.IO[i0]
-            mass = [] if lf.rev[i0] else [times([lf.mass[i0]], terms_of(acc[i0]))]  # as in tau's backward
-            F[i0] = lf.vector(f"KF_{k}_{i}", plus(self.apply(SD[i0], al[i0], h), *mass))
-            S, D, P = SD[i0]
-
-            def product(x: int, y: int, S=S, P=P) -> Terms:
-                if x == y:
-                    return [(1, [P[x, x]])] if (x, x) in P else []
-                return [(HALF, [S[x, y]])] if (x, y) in S else []
-
-            gyro = lf.gyroscopic(i0, product, f"Kwd_{k}_{i}")
-            N[i0] = lf.vector(f"KN_{k}_{i}", plus(matvec(IO, al[i0]), gyro, cross(h, acc[i0])))
+            F[i0], N[i0] = self.body(i0, SD[i0], al[i0], acc[i0], mass=not lf.rev[i0])  # as in tau's backward
         above = []
-        j = lf.parent[k0]
+        j = lf.parent[k0] if k0 != BASE else BASE
         while j != BASE:
             above.append(j)
             j = lf.parent[j]
@@ -135,15 +172,22 @@ class Polarised:
                 if c in fp:
                     ft, nt = plus(ft, terms_of(fp[c])), plus(nt, terms_of(np_[c]))
             f[i0], nm[i0] = lf.vector(f"Kf_{k}_{i}", ft), lf.vector(f"Kn_{k}_{i}", nt)
-            if lf.parent[i0] != BASE:
+            if lf.parent[i0] != BASE or lf.floating:
                 mass = [times([lf.mass[i0]], terms_of(accp[i0]))] if lf.rev[i0] and i0 in accp else []
                 fp[i0] = lf.vector(f"Kfp_{k}_{i}", plus(lf.up(i0, f[i0]), *mass))
                 np_[i0] = lf.vector(f"Knp_{k}_{i}", plus(lf.up(i0, nm[i0]), cross(lf.d[i0], fp[i0])))
-        return [dot(lf.el[i0], nm[i0] if lf.rev[i0] else f[i0]) if i0 in f else [] for i0 in range(lf.n)]
+        out: list[Terms] = []
+        if lf.floating:  # the base's rows: the wrench on it, force then moment
+            ft, nt = terms_of(F.get(BASE, zero)), terms_of(N.get(BASE, zero))
+            for c in lf.roots:
+                if c in fp:
+                    ft, nt = plus(ft, terms_of(fp[c])), plus(nt, terms_of(np_[c]))
+            out = ft + nt
+        return out + [dot(lf.el[i0], nm[i0] if lf.rev[i0] else f[i0]) if i0 in f else [] for i0 in range(lf.n)]
 
 
 @register("coriolis", "c = q̇ᵀ C q̇ and the Coriolis matrix Cmat(q, q̇) in link frames",
-          gives=("c", "Cmat"))
+          gives=("c", "Cmat"), floating=True)
 def form_coriolis(mech: Mechanism) -> CalculatingGraph:
     """The starting graph of c_i and Cmat_i_k (outputs ``c_i``, then ``Cmat_i_k`` row by row)."""
     lf = LinkFrames(mech, velocity=True)
@@ -152,6 +196,8 @@ def form_coriolis(mech: Mechanism) -> CalculatingGraph:
     rnea.body()
     rnea.backward()
     outs = rnea.projections("c")
-    columns = [Polarised(lf, rnea, k0).column() for k0 in range(lf.n)]
-    outs += [lf.formula(f"Cmat_{i0 + 1}_{k0 + 1}", columns[k0][i0]) for i0 in range(lf.n) for k0 in range(lf.n)]
+    columns = [Polarised(lf, rnea, BASE, b).column() for b in range(6)] if lf.floating else []
+    columns += [Polarised(lf, rnea, k0).column() for k0 in range(lf.n)]
+    nv = mech.nv
+    outs += [lf.formula(f"Cmat_{i + 1}_{k + 1}", columns[k][i]) for i in range(nv) for k in range(nv)]
     return lf.run_outputs(outs)

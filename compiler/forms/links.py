@@ -37,10 +37,44 @@ from fractions import Fraction
 from typing import Iterable, Sequence
 
 from ..graph import CalculatingGraph, Func
-from ..mechanism import (BASE, Mechanism, from_parent_code, gravity_code, inertia_code, is_symbolic,
+from ..mechanism import (BASE, FREE_FLYER_NQ, FREE_FLYER_NV, Mechanism, from_parent_code, gravity_code, inertia_code, is_symbolic,
                          mass_code, to_joint_code)
 from .parameters import Parameters
 from .vectors import Term, Terms, Vec, formula, matvec, plus, terms_of, times
+
+class FloatingBase:
+    """The inputs and the body of a floating base (Pinocchio's free-flyer), in the base frame:
+
+    * the orientation ``quaternion`` = (x, y, z, w) = ``q_4..q_7`` (the position ``q_1..q_3`` enters
+      no dynamic quantity), and its rotation ``R`` (``Rb_k_l``, base → world, built by
+      :class:`LinkFrames` for gravity);
+    * the twist: linear velocity ``v`` = ``qd_1..3`` and angular ``w`` = ``qd_4..6``; the spatial
+      acceleration (the time derivative of the twist's base-frame components) ``dv`` = ``qdd_1..3``
+      and ``dw`` = ``qdd_4..6``;
+    * the body (link 0): ``mass``, ``rl`` (r_0), ``J``, and ``h``, ``IO`` about the base origin.
+    """
+
+    def __init__(self, g: CalculatingGraph, velocity: bool, acceleration: bool):
+        self.quaternion = [f"q_{k}" for k in range(4, 8)]
+        for k, code in enumerate(self.quaternion, start=3):
+            g.add_coordinate(code, k)
+        none: Vec = [None, None, None]
+        self.v, self.w, self.dv, self.dw = none, none, none, none
+        if velocity:
+            self.v, self.w = [f"qd_{k}" for k in (1, 2, 3)], [f"qd_{k}" for k in (4, 5, 6)]
+            for k in range(6):
+                g.add_input(f"qd_{k + 1}", Func.VELOCITY, k)
+        if acceleration:
+            self.dv, self.dw = [f"qdd_{k}" for k in (1, 2, 3)], [f"qdd_{k}" for k in (4, 5, 6)]
+            for k in range(6):
+                g.add_input(f"qdd_{k + 1}", Func.ACCELERATION, k)
+        self.mass = ""
+        self.rl: Vec = none
+        self.J: list[list[str]] = []
+        self.h: Vec = none
+        self.IO: list[list[str]] = []
+        self.R: list[list[str]] = []
+
 
 class LinkFrames:
     """Builds the shared part of a recursive form's graph: inputs, parameters, the joint
@@ -54,14 +88,26 @@ class LinkFrames:
         self.rev = [jt.revolute for jt in mech.joints]
         self.parent = [jt.parent for jt in mech.joints]
         self.children = [mech.children(i) for i in range(mech.n)]
+        self.roots = mech.children(BASE)
+        """The joints that hang from the base."""
         self.turning = [jt.revolute and not self.axisymmetric_leaf(i) for i, jt in enumerate(mech.joints)]
         """Whether link i's frame turns with q_i (see :meth:`axisymmetric_leaf`)."""
+        self.floating = mech.floating
+        self.base: FloatingBase | None = None
+        """The floating base's inputs and body (None for a fixed base)."""
         self._inputs(velocity, acceleration)
         self._numbers()
         self._geometry()
         self._inertials()
-        self.g.meta.update(dof=mech.n, mechanism=mech.name, theta=list(mech.symbols()),
-                           joints=[jt.name for jt in mech.joints], revolute=list(self.rev))
+        self.g.meta.update(dof=mech.n, nq=mech.nq, nv=mech.nv, mechanism=mech.name,
+                           theta=list(mech.symbols()), joints=[jt.name for jt in mech.joints],
+                           revolute=list(self.rev))
+        if self.floating:
+            self.g.meta["base"] = "floating"
+
+    def v_index(self, i0: int) -> int:
+        """The 0-based position of joint i0's velocity (and acceleration, torque) in v."""
+        return i0 + (FREE_FLYER_NV if self.floating else 0)
 
     # -- building ----------------------------------------------------------------------------------
     def formula(self, code: str, terms: Iterable[Term]) -> str:
@@ -108,26 +154,34 @@ class LinkFrames:
         ``cos[i0]`` of a joint whose frame turns (None otherwise). Forms use these lists, never
         the codes written out."""
         g, n = self.g, self.n
-        self.q = [f"q_{i}" for i in range(1, n + 1)]
-        self.qd = [f"qd_{i}" for i in range(1, n + 1)]
-        self.qdd = [f"qdd_{i}" for i in range(1, n + 1)]
+        oq, ov = (FREE_FLYER_NQ, FREE_FLYER_NV) if self.floating else (0, 0)
+        self.q = [f"q_{oq + i}" for i in range(1, n + 1)]
+        self.qd = [f"qd_{ov + i}" for i in range(1, n + 1)]
+        self.qdd = [f"qdd_{ov + i}" for i in range(1, n + 1)]
         self.sin: list[str | None] = [None] * n
         self.cos: list[str | None] = [None] * n
+        if self.floating:
+            self.base = FloatingBase(g, velocity, acceleration)
         for i0 in range(n):
-            g.add_coordinate(self.q[i0], i0)
+            g.add_coordinate(self.q[i0], oq + i0)
             if self.turning[i0]:
-                self.sin[i0], self.cos[i0] = f"SQ_{i0 + 1}", f"CQ_{i0 + 1}"
+                self.sin[i0], self.cos[i0] = f"SQ_{oq + i0 + 1}", f"CQ_{oq + i0 + 1}"
                 g.add_trig(Func.SIN, self.q[i0], self.sin[i0])
                 g.add_trig(Func.COS, self.q[i0], self.cos[i0])
         for i0 in range(n):
             if velocity:
-                g.add_input(self.qd[i0], Func.VELOCITY, i0)
+                g.add_input(self.qd[i0], Func.VELOCITY, ov + i0)
             if acceleration:
-                g.add_input(self.qdd[i0], Func.ACCELERATION, i0)
+                g.add_input(self.qdd[i0], Func.ACCELERATION, ov + i0)
 
     def _numbers(self) -> None:
         P = self.params
         self.gravity = P.vector(gravity_code, self.m.gravity)
+        if self.base is not None:
+            body = self.m.base
+            self.base.mass = P.number(mass_code(0), body.mass)
+            self.base.rl = P.vector(lambda k: to_joint_code(0, k), body.to_origin)
+            self.base.J = P.matrix(lambda k, l: inertia_code(0, k, l), body.inertia, symmetric=True)
         self.el, self.A0, self.pl, self.rl, self.mass, self.J = [], [], [], [], [], []
         for i, jt in enumerate(self.m.joints, start=1):
             self.el.append(P.vector(f"el_{i}", jt.axis))
@@ -169,20 +223,53 @@ class LinkFrames:
             self.d.append(d)
 
     def _inertials(self) -> None:
-        """h_i = m_i·c_i and I_O,i about O_i, with c_i = −r_i (Steiner)."""
+        """h_i = m_i·c_i and I_O,i about O_i, with c_i = −r_i (Steiner); for a floating base, its
+        body's (link 0) about the base frame's origin."""
         self.h: list[Vec] = []
         self.IO: list[list[str]] = []
         for i0 in range(self.n):
-            i, m, r, J = i0 + 1, self.mass[i0], self.rl[i0], self.J[i0]
-            self.h.append(self.vector(f"h_{i}", [[(-1, [m, r[k]])] for k in range(3)]))
-            IO = [[""] * 3 for _ in range(3)]
-            for k in range(3):
-                for l in range(k, 3):
-                    terms: Terms = [(1, [J[k][l]]), (-1, [m, r[k], r[l]])]
-                    if k == l:
-                        terms += [(1, [m, r[t], r[t]]) for t in range(3)]
-                    IO[k][l] = IO[l][k] = self.formula(f"IO_{i}_{k + 1}_{l + 1}", terms)
+            h, IO = self._about_origin(i0 + 1, self.mass[i0], self.rl[i0], self.J[i0])
+            self.h.append(h)
             self.IO.append(IO)
+        if self.base is not None:
+            self.base.h, self.base.IO = self._about_origin(0, self.base.mass, self.base.rl, self.base.J)
+        self._base_gravity()
+
+    def _about_origin(self, i: int, m: str, r: Vec, J: list[list[str]]) -> tuple[Vec, list[list[str]]]:
+        h = self.vector(f"h_{i}", [[(-1, [m, r[k]])] for k in range(3)])
+        IO = [[""] * 3 for _ in range(3)]
+        for k in range(3):
+            for l in range(k, 3):
+                terms: Terms = [(1, [J[k][l]]), (-1, [m, r[k], r[l]])]
+                if k == l:
+                    terms += [(1, [m, r[t], r[t]]) for t in range(3)]
+                IO[k][l] = IO[l][k] = self.formula(f"IO_{i}_{k + 1}_{l + 1}", terms)
+        return h, IO
+
+    def _base_gravity(self) -> None:
+        """Gravity in the floating base's frame, ``gb_k`` = (Rᵀ g)_k, R the rotation of the unit
+        quaternion (x, y, z, w) = ``q_4..q_7`` written as Pinocchio (Eigen) writes it:
+        R = 1 + 2w[v]× + 2[v]×², v = (x, y, z), which is a rotation only for a unit quaternion.
+        The fixed base's gravity is g itself."""
+        self.gravity_b: Vec = self.gravity
+        """Gravity in the base frame: g for a fixed base, ``gb`` for a floating one."""
+        if self.base is None:
+            return
+        x, y, z, w = self.base.quaternion
+        v = (x, y, z)
+        R = [[""] * 3 for _ in range(3)]
+        for k in range(3):
+            for l in range(3):
+                if k == l:  # 1 − 2(v_a² + v_b²)
+                    terms: Terms = [(1, [])] + [(-2, [v[a], v[a]]) for a in range(3) if a != k]
+                else:  # 2 v_k v_l ∓ 2 w v_m
+                    m = 3 - k - l
+                    sign = 1 if (k, l) in ((1, 0), (2, 1), (0, 2)) else -1
+                    terms = [(2, [v[k], v[l]]), (2 * sign, [w, v[m]])]
+                R[k][l] = self.formula(f"Rb_{k + 1}_{l + 1}", terms)
+        self.base.R = R
+        self.gravity_b = self.vector("gb", [[(1, [R[j][k], self.gravity[j]]) for j in range(3)]
+                                               for k in range(3)])
 
     def gyroscopic(self, i0: int, product, diff: str) -> list[Terms]:
         """ω × (I_O ω) of link i as a quadratic form in the products of ω's components, which the
@@ -193,7 +280,7 @@ class LinkFrames:
 
         ``Ig_i_k`` = I_mm − I_ll (folded to a number by ``zero-one`` unless it holds symbols) and
         ``diff_k`` = ω_l² − ω_m²: one multiplication per component for a diagonal I_O."""
-        I, i = self.IO[i0], i0 + 1
+        I, i = (self.IO[i0], i0 + 1) if i0 != BASE else (self.base.IO, 0)  # type: ignore[union-attr]
         P = lambda a, b: product(min(a, b), max(a, b))  # noqa: E731
         out: list[Terms] = []
         for k, (l, m) in enumerate(((1, 2), (2, 0), (0, 1))):

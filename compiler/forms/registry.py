@@ -24,6 +24,8 @@ class Form:
     gives: tuple[str, ...]
     former: Former = attrs.field(repr=False)
     closed_chain: tuple[str, ...] = ()
+    floating: bool = False
+    """Whether the form models a floating base (Pinocchio's free-flyer)."""
 
     def outputs(self, mech: Mechanism | None = None) -> tuple[str, ...]:
         """The kinds of output of this form's graph for ``mech``."""
@@ -32,7 +34,17 @@ class Form:
         return self.gives
 
     def form(self, mech: Mechanism) -> CalculatingGraph:
-        """The starting calculating graph of ``mech``, with ``meta["form"]`` naming this form."""
+        """The starting calculating graph of ``mech``, with ``meta["form"]`` naming this form. A
+        floating base is an input error for a form that does not model one, naming those that do."""
+        if mech.floating and not self.floating:
+            which = ", ".join(f.name for f in FORMS.values() if f.floating)
+            raise InputError(f"the form '{self.name}' does not model a floating base (the forms that "
+                             f"do: {which}); use one of them, or --base fixed", file="--form",
+                             element=mech.source or mech.name)
+        if mech.floating and mech.loops:
+            raise InputError("a closed chain ([[loop]]) on a floating base is not modelled yet; "
+                             "remove the loop, or use --base fixed", file=mech.source or mech.name,
+                             key="loop")
         graph = self.former(mech)
         graph.meta["form"] = self.name
         return graph
@@ -44,14 +56,15 @@ FORMS: dict[str, Form] = {}
 DEFAULT_FORM = "closed"
 
 
-def register(name: str, summary: str, gives: Iterable[str], closed_chain: Iterable[str] = ()
-             ) -> Callable[[Former], Former]:
-    """Register a former (a function Mechanism → CalculatingGraph) as the form ``name``."""
+def register(name: str, summary: str, gives: Iterable[str], closed_chain: Iterable[str] = (),
+             floating: bool = False) -> Callable[[Former], Former]:
+    """Register a former (a function Mechanism → CalculatingGraph) as the form ``name``
+    (``floating``: it models a floating base too)."""
 
     def wrap(former: Former) -> Former:
         if name in FORMS:
             raise ValueError(f"form '{name}' is registered twice")
-        FORMS[name] = Form(name, summary, tuple(gives), former, tuple(closed_chain))
+        FORMS[name] = Form(name, summary, tuple(gives), former, tuple(closed_chain), floating)
         return former
 
     return wrap

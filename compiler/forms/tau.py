@@ -58,12 +58,12 @@ class Rnea:
         self.a: list[Vec] = [None] * n  # type: ignore[list-item]
         self.ap: list[Vec] = [None] * n  # type: ignore[list-item]
         zero: Vec = [None, None, None]
-        base_a = lf.vector("a0", [[(-1, [g])] for g in lf.gravity]) if self.gravity else zero
+        self.base_motion()
         for i0 in range(n):
             i, p = i0 + 1, lf.parent[i0]
             e = lf.el[i0]
-            w_p = zero if p == BASE else self.w[p]
-            dw_p = zero if p == BASE else self.dw[p]
+            w_p = self.base_w if p == BASE else self.w[p]
+            dw_p = self.base_dw if p == BASE else self.dw[p]
             wp = lf.vector(f"wp_{i}", lf.down(i0, w_p))
             dwp = lf.vector(f"dwp_{i}", lf.down(i0, dw_p))
             if lf.rev[i0]:
@@ -76,8 +76,8 @@ class Rnea:
                 w, dw = wp, dwp
             self.w[i0], self.wp[i0], self.dw[i0] = w, wp, dw
             self.U[i0] = self.u_matrix(i, w, dw)
-            a_p = base_a if p == BASE else self.a[p]
-            U_p = [[None] * 3 for _ in range(3)] if p == BASE else self.U[p]
+            a_p = self.base_a if p == BASE else self.a[p]
+            U_p = self.base_U if p == BASE else self.U[p]
             ap = lf.vector(f"ap_{i}", plus(terms_of(a_p), matvec(U_p, lf.d[i0])))
             self.ap[i0] = ap
             a_terms = lf.down(i0, ap)
@@ -86,6 +86,27 @@ class Rnea:
                 if self.acceleration:
                     a_terms = plus(a_terms, times([lf.qdd[i0]], terms_of(e)))
             self.a[i0] = lf.vector(f"a_{i}", a_terms)
+
+    def base_motion(self) -> None:
+        """The motion of the base that the root links hang from, in its frame: ω, α, the
+        acceleration of its origin with −g (``a0``; so that gravity needs no term of its own) and
+        U. A fixed base is still: a0 = −g. A floating base (:class:`~.links.FloatingBase`) moves
+        with its twist (v, ω) and spatial acceleration (v̇, ω̇): its origin's acceleration is
+        v̇ + ω × v, and its body's own force and moment (``F_0``, ``N_0``) are formed with the links'."""
+        lf = self.lf
+        zero: Vec = [None, None, None]
+        base = lf.base
+        g = [[(-1, [x])] for x in lf.gravity_b] if self.gravity else [[], [], []]
+        if base is None:
+            self.base_w, self.base_dw = zero, zero
+            self.base_a = lf.vector("a0", g)
+            self.base_U: list[list[str | None]] = [[None] * 3 for _ in range(3)]
+            return
+        self.base_w = base.w
+        self.base_dw = base.dw if self.acceleration else zero
+        acc = terms_of(base.dv) if self.acceleration else [[], [], []]
+        self.base_a = lf.vector("a0", plus(acc, cross(base.w, base.v), g))
+        self.base_U = self.u_matrix(0, self.base_w, self.base_dw)
 
     def u_matrix(self, i: int, w: Vec, dw: Vec) -> list[list[str | None]]:
         """U = [ω]ײ + [α]×: U_kk = −(ω_l² + ω_m²), U_kl = ω_k ω_l ∓ α_m."""
@@ -106,27 +127,42 @@ class Rnea:
                     sign = 1 if (k, l) in ((1, 0), (2, 1), (0, 2)) else -1  # [α]× = (0,-α3,α2; α3,0,-α1; ...)
                     terms = ([(1, [ww[k, l]])] if (k, l) in ww else []) + ([(sign, [dw[m]])] if dw[m] else [])
                 U[k][l] = lf.formula(f"U_{i}_{k + 1}_{l + 1}", terms) if terms else None
-        self.products[i - 1] = wq, ww
+        if i:
+            self.products[i - 1] = wq, ww
+        else:
+            self.base_products = wq, ww
         return U
 
     def body(self) -> None:
-        """F_i = m a + U h and N_i = I_O α + ω × (I_O ω) + h × a."""
+        """F_i = m a + U h and N_i = I_O α + ω × (I_O ω) + h × a (and F_0, N_0 of a floating
+        base's body, with its m a)."""
         lf = self.lf
         self.F: list[Vec] = []
         self.N: list[Vec] = []
         for i0 in range(lf.n):
-            i = i0 + 1
-            a, dw, U, h, IO = self.a[i0], self.dw[i0], self.U[i0], lf.h[i0], lf.IO[i0]
-            wq, ww = self.products[i0]
+            F, N = self._body(i0 + 1, self.a[i0], self.dw[i0], self.U[i0], lf.h[i0], lf.IO[i0],
+                              self.products[i0], None if lf.rev[i0] else lf.mass[i0], i0)
+            self.F.append(F)
+            self.N.append(N)
+        if lf.base is not None:
+            b = lf.base
+            self.base_F, self.base_N = self._body(0, self.base_a, self.base_dw, self.base_U, b.h, b.IO,
+                                                  self.base_products, b.mass, BASE)
 
-            def product(x: int, y: int) -> Terms:
-                code = wq[x] if x == y else ww.get((x, y))
-                return [(1, [code])] if code else []
+    def _body(self, i: int, a: Vec, dw: Vec, U, h: Vec, IO, products, mass: str | None, i0: int
+              ) -> tuple[Vec, Vec]:
+        """``F_i`` (with m a where ``mass`` is given, see :meth:`backward`) and ``N_i``."""
+        lf = self.lf
+        wq, ww = products
 
-            mass = [] if lf.rev[i0] else [times([lf.mass[i0]], terms_of(a))]  # (see backward)
-            self.F.append(lf.vector(f"F_{i}", plus(matvec(U, h), *mass)))
-            gyro = lf.gyroscopic(i0, product, f"wd_{i}")
-            self.N.append(lf.vector(f"N_{i}", plus(matvec(IO, dw), gyro, cross(h, a))))
+        def product(x: int, y: int) -> Terms:
+            code = wq[x] if x == y else ww.get((x, y))
+            return [(1, [code])] if code else []
+
+        ma = [] if mass is None else [times([mass], terms_of(a))]
+        F = lf.vector(f"F_{i}", plus(matvec(U, h), *ma))
+        gyro = lf.gyroscopic(i0, product, f"wd_{i}")
+        return F, lf.vector(f"N_{i}", plus(matvec(IO, dw), gyro, cross(h, a)))
 
     def backward(self, external: dict[int, tuple[list[Terms], list[Terms]]] | None = None) -> None:
         """f_i, n_i from the leaves; ``external`` adds (force, moment about O_i) terms to a link.
@@ -150,20 +186,34 @@ class Rnea:
                 ft, nt = plus(ft, external[i0][0]), plus(nt, external[i0][1])
             self.f[i0] = lf.vector(f"fh_{i}" if lf.rev[i0] else f"f_{i}", ft)
             self.nm[i0] = lf.vector(f"n_{i}", nt)
-            if lf.parent[i0] != BASE:
+            if lf.parent[i0] != BASE or lf.floating:
                 mass = [times([lf.mass[i0]], terms_of(self.ap[i0]))] if lf.rev[i0] else []
                 fp[i0] = lf.vector(f"fp_{i}", plus(lf.up(i0, self.f[i0]), *mass))
                 np_[i0] = lf.vector(f"np_{i}", plus(lf.up(i0, self.nm[i0]), cross(lf.d[i0], fp[i0])))
+        if lf.floating:  # the wrench on the floating base, about its origin, in its frame
+            ft, nt = terms_of(self.base_F), terms_of(self.base_N)
+            for c in lf.roots:
+                ft, nt = plus(ft, terms_of(fp[c])), plus(nt, terms_of(np_[c]))
+            if external and BASE in external:
+                ft, nt = plus(ft, external[BASE][0]), plus(nt, external[BASE][1])
+            self.base_f, self.base_n = lf.vector("f_0", ft), lf.vector("n_0", nt)
 
     def projections(self, prefix: str) -> list[str]:
-        """τ_i = e_i · n_i (revolute) or e_i · f_i (prismatic), as ``prefix_i``."""
+        """τ_i = e_i · n_i (revolute) or e_i · f_i (prismatic), as ``prefix_k`` with k joint i's
+        position in v (1-based); for a floating base first the force and moment on it,
+        ``prefix_1..6``."""
         lf = self.lf
-        return [lf.formula(f"{prefix}_{i0 + 1}", dot(lf.el[i0], self.nm[i0] if lf.rev[i0] else self.f[i0]))
-                for i0 in range(lf.n)]
+        out = []
+        if lf.floating:
+            wrench = terms_of(self.base_f + self.base_n)
+            out = [lf.formula(f"{prefix}_{k + 1}", wrench[k]) for k in range(6)]
+        return out + [lf.formula(f"{prefix}_{lf.v_index(i0) + 1}",
+                                 dot(lf.el[i0], self.nm[i0] if lf.rev[i0] else self.f[i0]))
+                      for i0 in range(lf.n)]
 
 
 @register("tau", "inverse dynamics τ(q, q̇, q̈) by the recursive Newton-Euler algorithm in link frames",
-          gives=("tau",))
+          gives=("tau",), floating=True)
 def form_tau(mech: Mechanism) -> CalculatingGraph:
     """The starting graph of τ_i (outputs ``tau_i``); + BΣ for a closed chain (input ``sigma``)."""
     lf = LinkFrames(mech, velocity=True, acceleration=True)
