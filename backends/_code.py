@@ -315,6 +315,9 @@ class CodePrinter(Printer):
         self.name = module_name(graph, name)
         self.layout = Layout.of(graph)
         self.n = self.layout.n
+        """The length of v, q̈ and τ (nv: the degrees of freedom)."""
+        self.nq = graph.nq
+        """The length of q (nq: n + 7 for a floating base)."""
         self.block = constants_block(graph)
         """θ and k of a symbolic model (None for a numeric one, whose code keeps its signatures):
         every function but ``params`` reads the constants k (:mod:`backends._params`)."""

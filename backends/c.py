@@ -345,7 +345,8 @@ class CPrinter(CodePrinter):
 
     def function_names(self) -> set[str]:
         return ({f"{self.name}_{f}" for f in (*FUNCTIONS, "params", "theta_names")}
-                | {self.guard, self.dof_macro, f"{self.name.upper()}_NTHETA", f"{self.name.upper()}_NK"})
+                | {self.guard, self.dof_macro, f"{self.name.upper()}_NQ", f"{self.name.upper()}_NV",
+                   f"{self.name.upper()}_NTHETA", f"{self.name.upper()}_NK"})
 
     @property
     def guard(self) -> str:
@@ -691,7 +692,8 @@ def c_header(plan: "list[tuple[CPrinter, str]]") -> str:
                        if a in p.layout.declared) + ".",
              *_described(plan), " */",
              f"#ifndef {first.guard}", f"#define {first.guard}", "",
-             f"#define {first.dof_macro} {first.n}", *(sym.theta_header() if sym else []), "",
+             f"#define {first.dof_macro} {first.n}", f"#define {first.name.upper()}_NQ {first.nq}",
+             f"#define {first.name.upper()}_NV {first.n}", *(sym.theta_header() if sym else []), "",
              "#ifdef __cplusplus", 'extern "C" {', "#endif", ""]
     lines += [p.signature(f) + ";" for p, f in plan]
     if sym is not None:

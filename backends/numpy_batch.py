@@ -95,8 +95,8 @@ class NumpyPrinter(PythonPrinter):
         zero = zero or {}
         ind = self.indent
         assert inputs[0][0] == "q"
-        lines = [f"_q = _columns({inputs[0][1]}, {inputs[0][1]!r}, False)"]
-        lines += [f"_{a}T = _columns({arg}, {arg!r})" for a, arg in inputs[1:]]
+        lines = [f"_q = _columns({inputs[0][1]}, {inputs[0][1]!r}, NQ, False)"]
+        lines += [f"_{a}T = _columns({arg}, {arg!r}, NV)" for a, arg in inputs[1:]]
         lines.append("_N = _q.shape[0]")
         specs = ", ".join(f"({self.shape(r)}, {zero[r] if r in zero else self.zero_rows(r)})" for r in results)
         names = ", ".join("_" + r for r in results) + ("," if len(results) == 1 else "")
@@ -156,11 +156,11 @@ class NumpyPrinter(PythonPrinter):
         helper = f'''CHUNK = {self.chunk}
 
 
-def _columns(a, name, transpose=True):
-    """The (N, n) array ``a`` as n contiguous rows of N (or, without ``transpose``, as it is)."""
+def _columns(a, name, size, transpose=True):
+    """The (N, size) array ``a`` as size contiguous rows of N (or, without ``transpose``, as it is)."""
     a = np.asarray(a, dtype=float)
-    if a.ndim != 2 or a.shape[1] != DOF:
-        raise ValueError(f"{{name}} must have shape (N, {{DOF}}), not {{a.shape}}")
+    if a.ndim != 2 or a.shape[1] != size:
+        raise ValueError(f"{{name}} must have shape (N, {{size}}), not {{a.shape}}")
     return np.ascontiguousarray(a.T) if transpose else a
 
 

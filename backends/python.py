@@ -28,7 +28,7 @@ class PythonPrinter(CodePrinter):
     numpy at the end."""
 
     reserved: ClassVar[frozenset[str]] = PYTHON_RESERVED | frozenset(
-        "np sin cos DOF NTHETA NK THETA_NAMES q qd qdd k theta params".split())
+        "np sin cos DOF NQ NV NTHETA NK THETA_NAMES q qd qdd k theta params".split())
     indent: ClassVar[str] = "    "
     sin_function: ClassVar[str] = "sin"
     cos_function: ClassVar[str] = "cos"
@@ -73,8 +73,8 @@ class PythonPrinter(CodePrinter):
             return doc
         return doc.rstrip() + f"\n\n{self.indent}k: the constants of a parameter set, params(theta).\n{self.indent}"
 
-    LENGTHS: ClassVar[dict[str, str]] = {"theta": "NTHETA", "k": "NK"}
-    """The length of each argument that is not a coordinate array (DOF)."""
+    LENGTHS: ClassVar[dict[str, str]] = {"theta": "NTHETA", "k": "NK", "qd": "NV", "qdd": "NV"}
+    """The length of each argument that is not the configuration q (NQ)."""
 
     # ---------------------------------------------------------------- syntax
     def assign(self, ident: str, expr: str) -> str:
@@ -103,8 +103,9 @@ class PythonPrinter(CodePrinter):
 
     def checks_of(self, a: str) -> list[str]:
         """``if len(a) != SIZE: raise ValueError(...)`` for the argument ``a``."""
-        size = self.LENGTHS.get(a, "DOF")
-        what = {"DOF": "coordinates", "NTHETA": "parameters (theta)", "NK": "constants (k = params(theta))"}[size]
+        size = self.LENGTHS.get(a, "NQ")
+        what = {"NQ": "coordinates", "NV": "velocities", "NTHETA": "parameters (theta)",
+                "NK": "constants (k = params(theta))"}[size]
         return [f"if len({a}) != {size}:",
                 f'{self.indent}raise ValueError(f"{a} has {{len({a})}} values; the model has {{{size}}} {what}")']
 
@@ -177,7 +178,8 @@ class PythonPrinter(CodePrinter):
                 "",
                 "P = H q'' + q'^T C q' + h^G. " + ", ".join(f"{f}({p.arguments(f)})" for p, f in plan) + ".",
                 *(said(p, f) for p, f in plan),
-                '"""', "", *self.imports, "", f"DOF = {self.n}", *(sym.theta_lines() if sym else []), "", "", ""]
+                '"""', "", *self.imports, "", f"DOF = {self.n}", f"NQ = {self.nq}", f"NV = {self.n}",
+                *(sym.theta_lines() if sym else []), "", "", ""]
         funcs = [p.emit_function(f) for p, f in plan]
         return "\n".join(head) + "\n\n".join(funcs)
 

@@ -15,7 +15,7 @@ from calcgraph.compiler.errors import InputError
 from calcgraph.compiler.forms import DEFAULT_FORM, form_model, form_of, get_form
 from calcgraph.compiler.graph import CalculatingGraph
 from calcgraph.compiler.instruments import Invariants, StageReport, Verify
-from calcgraph.compiler.mechanism import Mechanism, make_symbolic
+from calcgraph.compiler.mechanism import Mechanism, make_symbolic, with_base
 from calcgraph.compiler.loading import load_mechanism
 from calcgraph.compiler.pipeline import (PassManager, Pipeline, parse_pipeline, pipeline_from_toml,
                                          pipeline_text_from_toml)
@@ -129,23 +129,28 @@ def dof(result: BuildResult) -> int:
     return result.graph.nq
 
 
-def load_source(mech: Mechanism | str | Path, symbolic: str | None = None) -> Mechanism | Path:
+def load_source(mech: Mechanism | str | Path, symbolic: str | None = None,
+                base: str | None = None) -> Mechanism | Path:
     """What :func:`build` forms: a stored model's path as it is, or the mechanism (read from its
     file), with ``symbolic`` (``"inertial"`` or ``"all"``, :func:`compiler.mechanism.make_symbolic`)
-    its numbers of that kind made symbols."""
+    its numbers of that kind made symbols, and ``base`` ("fixed" or "floating",
+    :func:`compiler.mechanism.with_base`) its base."""
     if is_model_file(mech):
         if symbolic:
             raise InputError("--symbolic applies to a mechanism file; a stored model keeps the "
                              "parameters it was formed with", file=str(mech))
+        if base is not None:
+            raise InputError("--base applies to a mechanism file; a stored model is already formed "
+                             "with its base", file=str(mech))
         return Path(mech)  # type: ignore[arg-type]
-    mechanism = mech if isinstance(mech, Mechanism) else load_mechanism(mech)
+    mechanism = with_base(mech, base) if isinstance(mech, Mechanism) else load_mechanism(mech, base)
     return make_symbolic(mechanism, symbolic) if symbolic else mechanism
 
 
 def build(mech: Mechanism | str | Path, pipeline: Pipeline | str | None = None, *,
           form: str | None = None, verify: bool = False, instruments: Sequence[object] = (),
           budget: Budget | None = None, symbolic: str | None = None,
-          only: Sequence[str] | None = None) -> BuildResult:
+          only: Sequence[str] | None = None, base: str | None = None) -> BuildResult:
     """Form the model of ``mech`` by ``form`` (default: closed; see :mod:`compiler.forms`) and run
     ``pipeline`` on it, recording every stage. ``mech`` may also be a stored model (a ``.db``
     file): then the pipeline continues from it, and ``form``, if given, must be the stored one.
@@ -153,8 +158,9 @@ def build(mech: Mechanism | str | Path, pipeline: Pipeline | str | None = None, 
     :mod:`calcgraph.compiler.budget`); the budget covers forming and the passes. ``symbolic``
     makes the mechanism's numbers of that kind symbols (see :func:`load_source`). With ``only``
     (variable codes), those quantities are the model's outputs, and the rest is dropped before
-    the pipeline runs: the analytical expression of a desired quantity (section 2.2.3)."""
-    mech = load_source(mech, symbolic)
+    the pipeline runs: the analytical expression of a desired quantity (section 2.2.3). ``base``
+    ("fixed" or "floating") is the mechanism's base (a URDF's is fixed unless it says otherwise)."""
+    mech = load_source(mech, symbolic, base)
     if form is not None:
         get_form(form)  # an unknown form is refused before anything runs
     if pipeline is None and is_model_file(mech):
@@ -208,11 +214,13 @@ def _graph(model: Model) -> CalculatingGraph:
     raise TypeError(f"expected what calcgraph.build or calcgraph.open returned, not {type(model).__name__}")
 
 
-def load(path: str | Path, symbolic: str | None = None) -> Mechanism:
+def load(path: str | Path, symbolic: str | None = None, base: str | None = None) -> Mechanism:
     """The mechanism of a file: a mechanism file (TOML) or a URDF file, checked (an InputError
     names the file, the element and the key of what is wrong); with ``symbolic`` (``"inertial"``
-    or ``"all"``) its numbers of that kind as symbols."""
-    mechanism = load_mechanism(path)
+    or ``"all"``) its numbers of that kind as symbols; ``base`` ("fixed" or "floating") its base:
+    a URDF's root link is fixed unless ``base="floating"`` makes it Pinocchio's free-flyer, and it
+    overrides a mechanism file's ``base`` key."""
+    mechanism = load_mechanism(path, base)
     return make_symbolic(mechanism, symbolic) if symbolic else mechanism
 
 

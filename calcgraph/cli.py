@@ -23,7 +23,7 @@ import numpy as np
 from calcgraph.compiler.errors import CalcgraphError, InputError, InputWarning
 from calcgraph.compiler.evaluate import model_arrays
 
-from calcgraph.compiler.mechanism import SYMBOLIC_CHOICES
+from calcgraph.compiler.mechanism import BASES, SYMBOLIC_CHOICES
 
 from . import __version__, compare, convert, draw, identify, query
 from .emit import add_parser as add_emit_parser
@@ -86,7 +86,7 @@ def cmd_build(args: argparse.Namespace) -> int:
 
     only = None if args.only is None else [c.strip() for c in args.only.split(",") if c.strip()]
     result = build(args.mechanism, args.pipeline, form=one_form(args.form), verify=args.verify,
-                   budget=budget_of(args), symbolic=args.symbolic, only=only)
+                   budget=budget_of(args), symbolic=args.symbolic, only=only, base=args.base)
     if args.save:
         _save(result.graph, args.save)
     if form_of(result.graph) == "regressor":
@@ -135,13 +135,15 @@ def parameter_values(pairs: Sequence[str], files: Sequence[str], graph) -> dict[
 
 
 def cmd_eval(args: argparse.Namespace) -> int:
-    from calcgraph.compiler.evaluate import NAMES, Evaluator, input_size
+    from calcgraph.compiler.evaluate import NAMES, Evaluator, check_configuration, input_size
     from calcgraph.compiler.forms import form_of
 
     form = one_form(args.form)
     given = {"qd": args.qd, "qdd": args.qdd, "sigma": args.sigma}
-    result = build(args.mechanism, args.pipeline, form=form, budget=budget_of(args), symbolic=args.symbolic)
+    result = build(args.mechanism, args.pipeline, form=form, budget=budget_of(args), symbolic=args.symbolic,
+                   base=args.base)
     q = _parse_q(args.q, dof(result))
+    check_configuration(result.graph, q)
     params = parameter_values(args.param, args.params, result.graph)
     evaluator = Evaluator(result.graph, params, _only(args, result.graph))
     inputs = {}
@@ -181,7 +183,7 @@ def cmd_print(args: argparse.Namespace) -> int:
     from calcgraph.backends.text import print_text
 
     result = build(args.mechanism, args.pipeline, form=one_form(args.form), budget=budget_of(args),
-                   symbolic=args.symbolic)
+                   symbolic=args.symbolic, base=args.base)
     text = print_text(result.graph)
     if args.output and args.output != "-":
         atomic_write(Path(args.output), text)
@@ -271,6 +273,12 @@ def make_parser() -> argparse.ArgumentParser:
             help="symbolic modelling: every non-zero mass and inertia entry a parameter without a "
                  "value, named m_3, J_3_xx, ...; --symbolic=all also every non-zero length "
                  "(r_3_x: to_joint, p_3_x: from_parent) and gravity (g_z)")
+        sub.choices[name].add_argument(
+            "--base", choices=BASES,
+            help="the mechanism's base: fixed (a URDF's root link bolted to the world; the default) "
+                 "or floating (the root link is Pinocchio's free-flyer: q = [position, quaternion "
+                 "x, y, z, w, joints], v = [linear, angular velocity in the base frame, joints]); "
+                 "overrides a mechanism file's base key")
     return p
 
 

@@ -91,7 +91,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     if is_model_file(args.mechanism):  # bad input stops here, before any worker starts
         name = model_name(load_model(args.mechanism))
     else:
-        name = load_mechanism(args.mechanism).name
+        name = load_mechanism(args.mechanism, args.base).name
     if args.permute:
         if len(args.pipelines) != 1:
             raise InputError("--permute takes exactly one pipeline", file="--pipelines")
@@ -101,6 +101,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
     limits = capped.Limits(capped.parse_size(args.memory, "--memory"), capped.parse_seconds(args.timeout))
     workers = max(1, min(args.jobs or os.cpu_count() or 1, len(specs)))
     source = {"path": str(Path(args.mechanism).resolve())}
+    if args.base is not None:
+        source["base"] = args.base
     extra = {} if form is None else {"form": form}
     if getattr(args, "symbolic", None):
         extra["symbolic"] = args.symbolic

@@ -120,11 +120,7 @@ def mechanism_to_toml(mech: Mechanism, rpy: Sequence[Vec3 | None] | None = None,
         body.append(f"from_parent = {num.vector(jt.from_parent)}")
         body.append(f"to_joint = {num.vector(jt.to_joint)}")
         body.append(f"mass = {num(jt.mass)}")
-        I = jt.inertia
-        if all(I[a][b] == 0 for a in range(3) for b in range(3) if a != b):
-            body.append(f"inertia = {num.vector([I[0][0], I[1][1], I[2][2]])}")
-        else:
-            body.append("inertia = [" + ", ".join(num.vector(row) for row in I) + "]")
+        body.append(f"inertia = {_inertia(num, jt.inertia)}")
         if jt.rotation != IDENTITY:
             known = rpy[i] if rpy is not None else None
             if known is not None and rotation_from_rpy(known) == jt.rotation:
@@ -145,20 +141,37 @@ def mechanism_to_toml(mech: Mechanism, rpy: Sequence[Vec3 | None] | None = None,
                     "float rpy angles (within about 1e-15).")
     head.append(f"name = {toml_string(mech.name)}")
     head.append(f"gravity = {num.vector(mech.gravity)}")
+    if mech.base is not None:
+        b = mech.base
+        if any(isinstance(x, Symbol) for x in b.to_origin):
+            raise InputError("a mechanism file gives the floating base's centre of mass as numbers "
+                             "(com); it cannot be a symbol", file=mech.source, element="base_body",
+                             key="com")
+        head += ['base = "floating"', "", "[base_body]", f"mass = {num(b.mass)}",
+                 f"com = {num.vector([-x for x in b.to_origin])}",
+                 f"inertia = {_inertia(num, b.inertia)}"]
     return "\n".join(head + body) + "\n"
 
 
-def convert_text(path: str | Path, symbolic: str | None = None) -> str:
+def _inertia(num: "_Numbers", I) -> str:
+    """An inertia tensor as a mechanism file writes it: principal moments when it is diagonal."""
+    if all(I[a][b] == 0 for a in range(3) for b in range(3) if a != b):
+        return num.vector([I[0][0], I[1][1], I[2][2]])
+    return "[" + ", ".join(num.vector(row) for row in I) + "]"
+
+
+def convert_text(path: str | Path, symbolic: str | None = None, base: str | None = None) -> str:
     """The TOML text of the mechanism in ``path`` (a URDF file or a mechanism file), with
-    ``symbolic`` (see :func:`calcgraph.compiler.mechanism.make_symbolic`) numbers made symbols."""
+    ``symbolic`` (see :func:`calcgraph.compiler.mechanism.make_symbolic`) numbers made symbols and
+    ``base`` ("fixed" or "floating") its base."""
     path = Path(path)
     if path.suffix.lower() != ".urdf":
-        mech = load_mechanism(path)
+        mech = load_mechanism(path, base)
         return mechanism_to_toml(make_symbolic(mech, symbolic) if symbolic else mech,
                                  comments=[f"normalised by calcgraph convert from {toml_string(path.name)}"])
     from calcgraph.compiler.urdf import read_urdf
 
-    model = read_urdf(path)
+    model = read_urdf(path, base or "fixed")
     mech = make_symbolic(model.mechanism, symbolic) if symbolic else model.mechanism
     comments = [f"converted by calcgraph convert from {toml_string(path.name)}: the base is link "
                 f"{toml_string(model.root)};",
@@ -176,7 +189,7 @@ def convert_text(path: str | Path, symbolic: str | None = None) -> str:
 
 
 def cmd_convert(args: argparse.Namespace) -> int:
-    text = convert_text(args.mechanism, getattr(args, "symbolic", None))
+    text = convert_text(args.mechanism, getattr(args, "symbolic", None), getattr(args, "base", None))
     if args.output is None or args.output == "-":
         print(text, end="")
         return 0

@@ -114,7 +114,7 @@ def _mechanism_source(source: Mapping[str, Any], tmp: Path) -> Any:
 
 def run_row(job: Mapping[str, Any]) -> dict[str, Any]:
     """Build one row in this process: ``job`` has ``mechanism`` (``{"path"}``, ``{"text", "file"}``
-    or ``{"random": {...}}``), ``pipeline`` (a spec), ``form``, ``verify``, ``budget``
+    or ``{"random": {...}}``, each with an optional ``base``), ``pipeline`` (a spec), ``form``, ``verify``, ``budget``
     (``{"seconds", "memory"}``, optional) and ``symbolic`` (optional, as ``build`` takes it).
     Returns the row's stages, final count and build seconds; raises what the build raises."""
     from calcgraph import __version__
@@ -127,6 +127,8 @@ def run_row(job: Mapping[str, Any]) -> dict[str, Any]:
         limits = job.get("budget")  # the row's budget (compiler.budget), below its caps
         budget = None if limits is None else Budget(limits.get("seconds"), limits.get("memory"))
         extra = {"symbolic": job["symbolic"]} if job.get("symbolic") else {}
+        if job["mechanism"].get("base"):
+            extra["base"] = job["mechanism"]["base"]
         result = build(source, job["pipeline"], form=form, verify=bool(job.get("verify")), budget=budget,
                        **extra)
     form = str(result.graph.meta.get("form", "closed"))

@@ -48,6 +48,31 @@ def input_size(graph: CalculatingGraph, func: Func) -> int:
     return graph.nq if func is Func.COORDINATE else graph.nv
 
 
+QUATERNION_TOLERANCE = 1e-6
+"""How far the norm of a floating base's quaternion may be from 1 before it is warned about."""
+
+
+def check_configuration(graph: CalculatingGraph, q: np.ndarray, where: str = "--q") -> None:
+    """For a floating base, the quaternion q_4..q_7 of each row of ``q``: zero is an input error; a
+    norm off 1 (beyond :data:`QUATERNION_TOLERANCE`) a warning, since the model then uses it as
+    written, as Pinocchio does (R = 1 + 2w[v]× + 2[v]×² is a rotation for a unit quaternion only)."""
+    if not graph.meta.get("floating"):
+        return
+    import warnings
+
+    from .errors import InputWarning
+
+    norms = np.linalg.norm(np.atleast_2d(np.asarray(q, dtype=float))[:, 3:7], axis=1)
+    if np.any(norms == 0):
+        raise InputError("the quaternion q_4..q_7 is 0; the base's orientation needs a unit quaternion "
+                         "(x, y, z, w)", file=where)
+    off = float(np.max(np.abs(norms - 1)))
+    if off > QUATERNION_TOLERANCE:
+        warnings.warn(InputWarning(f"the quaternion q_4..q_7 has norm {float(norms[np.argmax(np.abs(norms - 1))]):.9g}, "
+                                   "not 1: the model uses it as written, as Pinocchio does", file=where),
+                      stacklevel=2)
+
+
 class Evaluator:
     """Numeric evaluation of a calculating graph's outputs.
 

@@ -52,7 +52,7 @@ import numpy as np
 
 from .errors import InputError
 from .graph import CalculatingGraph, Func, VarType
-from .mechanism import BASE, Mechanism, is_symbolic
+from .mechanism import BASE, FREE_FLYER_NQ, FREE_FLYER_NV, Mechanism, is_symbolic
 from .numbers import format_exact
 from .standard import regressor_size, standard_names
 
@@ -233,12 +233,22 @@ class _Geometry:
             self.Q.append(_mm(Qp, self.A0[j]))
             self.P.append([a + b for a, b in zip(Pp, _mv(Qp, d))])
 
+    def block(self, j: int) -> int:
+        """The first of link j's ten parameters (BASE: a floating base's body); None for a fixed
+        base, whose parameters do not act."""
+        if j == BASE:
+            return 0 if self.mech.floating else None  # type: ignore[return-value]
+        return 10 * (j + self.mech.floating)
+
     def axis_in_base(self, j: int) -> list[Fraction]:
         return _mv(self.Q[j], self.e[j])
 
     def turning_axis(self, j: int) -> list[Fraction] | None:
         """The one direction u (base frame) that link j turns about, when every revolute joint
-        from the base to j is parallel to it; None when it turns freely or never turns."""
+        from the base to j is parallel to it; None when it turns freely (always, on a floating
+        base) or never turns."""
+        if self.mech.floating:
+            return None
         revolute = [k for k in self.mech.path(j) if self.mech.joints[k].revolute]
         if not revolute:
             return None
@@ -249,24 +259,26 @@ class _Geometry:
 
 
 def grouping_rules(mech: Mechanism) -> BaseParameters:
-    """The base parameters by the grouping rules (see the module's docstring)."""
+    """The base parameters by the grouping rules (see the module's docstring). A floating base's
+    body (link 0, the first ten parameters) moves freely: the links that hang from it regroup
+    into it as into any parent, and no link's motion is restricted."""
     geo = _Geometry(mech)
-    n = mech.n
-    G: list[Row] = [{c: Fraction(1)} for c in range(10 * n)]
+    n, size = mech.n, 10 * (mech.n + mech.floating)
+    G: list[Row] = [{c: Fraction(1)} for c in range(size)]
     for j in reversed(range(n)):  # children before parents
         jt = mech.joints[j]
-        b = 10 * j
+        b = geo.block(j)
         if jt.revolute:
             _group_revolute(G, b, geo, j)
         else:
             _group_prismatic(G, b, geo, j)
     notes = []
-    for j in range(n):
-        note = _restricted_motion(G, 10 * j, geo, j)
+    for j in range(n) if not mech.floating else ():
+        note = _restricted_motion(G, geo.block(j), geo, j)
         if note:
             notes.append(note)
-    names = standard_names(n)
-    columns = tuple(c for c in range(10 * n) if G[c])
+    names = standard_names(n, mech.floating)
+    columns = tuple(c for c in range(size) if G[c])
     return BaseParameters(tuple(names), columns, tuple(G[c] for c in columns), "grouping rules",
                           tuple(notes))
 
@@ -285,12 +297,12 @@ def _group_revolute(G: list[Row], b: int, geo: _Geometry, j: int) -> None:
         for c in range(a, 3):
             _add(G[b + _ix(a, c)], lam, -((1 if a == c else 0) - e[a] * e[c]))
     p = geo.mech.joints[j].parent
-    if p == BASE:
+    if geo.block(p) is None:
         return
     u = _mv(geo.A0[j], e)  # the axis in the parent's frame
     hB = [_scaled(mu, u[a]) for a in range(3)]
     IB = [[_scaled(lam, (1 if a == c else 0) - u[a] * u[c]) for c in range(3)] for a in range(3)]
-    _transfer(G, 10 * p, M, hB, IB, geo.d0[j])
+    _transfer(G, geo.block(p), M, hB, IB, geo.d0[j])
 
 
 def _transfer(G: list[Row], bp: int, M: Row, h: list[Row], I: list[list[Row]], d: list[Fraction]) -> None:
@@ -324,13 +336,13 @@ def _group_prismatic(G: list[Row], b: int, geo: _Geometry, j: int) -> None:
     if along:
         for a in range(3):
             G[b + 1 + a] = {}
-    if p == BASE:
+    if geo.block(p) is None:
         return
     A = geo.A0[j]
     turned = [[_combo(*((A[a][k] * A[c][l], I[k][l]) for k in range(3) for l in range(3)))
                for c in range(3)] for a in range(3)]
     hp = [_combo(*((A[a][k], h[k]) for k in range(3))) for a in range(3)]
-    _transfer(G, 10 * p, {}, hp, turned, geo.d0[j])
+    _transfer(G, geo.block(p), {}, hp, turned, geo.d0[j])
 
 
 def _restricted_motion(G: list[Row], b: int, geo: _Geometry, j: int) -> str | None:
@@ -374,25 +386,37 @@ def _restricted_motion(G: list[Row], b: int, geo: _Geometry, j: int) -> str | No
 def rational_states(mech_or_graph: Mechanism | CalculatingGraph, count: int, seed: int = 0
                     ) -> list[dict[str, object]]:
     """``count`` random rational states: per revolute joint a rational point (s, c) of the unit
-    circle, per prismatic joint a rational q, and rational q̇, q̈ (small numerators and
-    denominators, so that exact arithmetic stays cheap). Each is {"sc": {joint: (s, c)}, "q": {...},
-    "qd": [...], "qdd": [...]}, joints 0-based."""
+    circle, per prismatic joint a rational q, for a floating base a rational unit quaternion (the
+    inverse stereographic image of a rational point of R³) and a rational position, and rational
+    q̇, q̈ (small numerators and denominators, so that exact arithmetic stays cheap). Each is
+    {"sc": {index: (s, c)}, "q": {index: q}, "qd": [...], "qdd": [...]}, indices 0-based positions
+    in q."""
     if isinstance(mech_or_graph, Mechanism):
         revolute = [jt.revolute for jt in mech_or_graph.joints]
+        floating = mech_or_graph.floating
     else:
         revolute = list(mech_or_graph.meta["revolute"])  # type: ignore[arg-type]
+        floating = bool(mech_or_graph.meta.get("floating"))
+    oq, nv = (FREE_FLYER_NQ, len(revolute) + FREE_FLYER_NV) if floating else (0, len(revolute))
     rng = random.Random(seed)
+    small = lambda low=1, high=9: Fraction(rng.randint(-9, 9), rng.randint(low, high))  # noqa: E731
     out = []
     for _ in range(count):
         sc, q = {}, {}
+        if floating:
+            a = [small() for _ in range(3)]
+            r = 1 + sum(x * x for x in a)
+            q.update({k: small(2) for k in range(3)})
+            q.update({3 + k: 2 * a[k] / r for k in range(3)})
+            q[6] = (2 - r) / r  # (1 − |a|²) / (1 + |a|²)
         for i, rev in enumerate(revolute):
             if rev:
-                t = Fraction(rng.randint(-9, 9), rng.randint(1, 9))
-                sc[i] = (2 * t / (1 + t * t), (1 - t * t) / (1 + t * t))
+                t = small()
+                sc[oq + i] = (2 * t / (1 + t * t), (1 - t * t) / (1 + t * t))
             else:
-                q[i] = Fraction(rng.randint(-9, 9), rng.randint(2, 9))
-        qd = [Fraction(rng.randint(-9, 9), rng.randint(1, 5)) for _ in revolute]
-        qdd = [Fraction(rng.randint(-9, 9), rng.randint(1, 5)) for _ in revolute]
+                q[oq + i] = small(2)
+        qd = [small(1, 5) for _ in range(nv)]
+        qdd = [small(1, 5) for _ in range(nv)]
         out.append({"sc": sc, "q": q, "qd": qd, "qdd": qdd})
     return out
 

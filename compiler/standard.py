@@ -17,23 +17,33 @@ INERTIA_ENTRIES = ((0, 0), (0, 1), (1, 1), (0, 2), (1, 2), (2, 2))
 """The (k, l) of I_O behind Ixx, Ixy, Iyy, Ixz, Iyz, Izz."""
 
 
-def standard_names(n: int) -> list[str]:
-    """The names of the 10n standard parameters in the order of Y's columns: m_1, mx_1, ..., Izz_n."""
-    return [f"{p}_{i}" for i in range(1, n + 1) for p in STANDARD]
+def standard_names(n: int, floating: bool = False) -> list[str]:
+    """The names of the standard parameters in the order of Y's columns: m_1, mx_1, ..., Izz_n,
+    after a floating base's own ten (m_0, ..., Izz_0): 10n, or 10(n + 1)."""
+    return [f"{p}_{i}" for i in range(0 if floating else 1, n + 1) for p in STANDARD]
+
+
+def bodies(mech: Mechanism) -> list[tuple[str, object, object, object]]:
+    """(name, mass, to_joint, inertia) of every body with standard parameters: a floating base's
+    (link 0, ``to_joint`` its r_0) first, then each joint's link."""
+    out: list[tuple[str, object, object, object]] = []
+    if mech.base is not None:
+        out.append(("the floating base", mech.base.mass, mech.base.to_origin, mech.base.inertia))
+    return out + [(f"joint '{jt.name}'", jt.mass, jt.to_joint, jt.inertia) for jt in mech.joints]
 
 
 def standard_parameters(mech: Mechanism) -> list[Fraction]:
     """θ of a mechanism, exactly: per link m, h = m·c (c = −r_ii, the CoM in the link frame) and
     I_O = J + m(|c|²·1 − c cᵀ) (Steiner), in the order of :func:`standard_names`."""
     theta: list[Fraction] = []
-    for jt in mech.joints:
-        if is_symbolic((jt.mass, jt.to_joint, jt.inertia)):
-            raise InputError(f"joint '{jt.name}': the standard parameters need numbers, not symbols",
+    for name, mass, to_joint, inertia in bodies(mech):
+        if is_symbolic((mass, to_joint, inertia)):
+            raise InputError(f"{name}: the standard parameters need numbers, not symbols",
                              file=mech.source or mech.name)
-        m = Fraction(jt.mass)
-        c = [-Fraction(x) for x in jt.to_joint]
+        m = Fraction(mass)  # type: ignore[arg-type]
+        c = [-Fraction(x) for x in to_joint]  # type: ignore[attr-defined]
         cc = sum(x * x for x in c)
-        IO = [[Fraction(jt.inertia[k][l]) + m * ((cc if k == l else 0) - c[k] * c[l]) for l in range(3)]
+        IO = [[Fraction(inertia[k][l]) + m * ((cc if k == l else 0) - c[k] * c[l]) for l in range(3)]  # type: ignore[index]
               for k in range(3)]
         theta += [m, *(m * x for x in c), *(IO[k][l] for k, l in INERTIA_ENTRIES)]
     return theta
@@ -47,8 +57,8 @@ def check_identifiable(mech: Mechanism) -> None:
         raise InputError("the regressor and the base parameters are those of an open chain or a "
                          "tree; this mechanism closes a chain ([[loop]]): remove the loop to take "
                          "its equivalent open chain", file=where, key="loop")
-    if all(not is_symbolic((jt.mass, jt.inertia)) and jt.mass == 0
-           and all(x == 0 for row in jt.inertia for x in row) for jt in mech.joints):
+    if all(not is_symbolic((mass, inertia)) and mass == 0 and all(x == 0 for row in inertia for x in row)  # type: ignore[attr-defined]
+           for _, mass, _, inertia in bodies(mech)):
         raise InputError("no inertial parameters: every link has zero mass and inertia (a URDF "
                          "without <inertial> elements?); identification needs the links' masses, "
                          "at least rough ones", file=where)

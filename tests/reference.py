@@ -34,9 +34,16 @@ class PinocchioReference:
 
         for root in mech.children(BASE):
             visit(root)
-        self.order = order  # pinocchio velocity index t holds file joint order[t]
+        self.order = order  # pinocchio joint t (after a free-flyer) holds file joint order[t]
         model = pin.Model()
         ids = {BASE: 0}
+        if mech.base is not None:  # Pinocchio's free-flyer, carrying the base's body
+            ids[BASE] = model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "root_joint")
+            b = mech.base
+            body = pin.Inertia.Zero()
+            body.mass, body.lever = float(b.mass), -_f(b.to_origin)
+            body.inertia = np.array([[float(x) for x in row] for row in b.inertia])
+            model.appendBodyToJoint(ids[BASE], body, pin.SE3.Identity())
         for i in order:
             jt = mech.joints[i]
             p = jt.parent
@@ -57,11 +64,17 @@ class PinocchioReference:
         model.gravity.linear = _f(mech.gravity)
         self.model = model
         self.data = model.createData()
-        self.perm = np.array(order)  # pin index t -> file index order[t]
-        self.n = n
+        ov, oq = mech.nv - n, mech.nq - n  # the free-flyer's 6 and 7 first, or nothing
+        self.perm = np.array(list(range(ov)) + [ov + i for i in order])  # pin index t -> file index perm[t]
+        self.qperm = np.array(list(range(oq)) + [oq + i for i in order])
+        self.blocks = list(range(ov // 6)) + [ov // 6 + i for i in order]  # pin body -> file body
+        self.n = mech.nv
 
-    def _to_pin(self, q_file: np.ndarray) -> np.ndarray:
-        return np.asarray(q_file, dtype=float)[self.perm]
+    def _to_pin(self, v_file: np.ndarray) -> np.ndarray:
+        return np.asarray(v_file, dtype=float)[self.perm]
+
+    def _q_to_pin(self, q_file: np.ndarray) -> np.ndarray:
+        return np.asarray(q_file, dtype=float)[self.qperm]
 
     def _to_file_vec(self, v_pin: np.ndarray) -> np.ndarray:
         out = np.zeros(self.n)
@@ -69,17 +82,17 @@ class PinocchioReference:
         return out
 
     def H(self, q: np.ndarray) -> np.ndarray:
-        M = pin.crba(self.model, self.data, self._to_pin(q))
+        M = pin.crba(self.model, self.data, self._q_to_pin(q))
         M = np.triu(M) + np.triu(M, 1).T
         out = np.zeros((self.n, self.n))
         out[np.ix_(self.perm, self.perm)] = M
         return out
 
     def hG(self, q: np.ndarray) -> np.ndarray:
-        return self._to_file_vec(pin.computeGeneralizedGravity(self.model, self.data, self._to_pin(q)))
+        return self._to_file_vec(pin.computeGeneralizedGravity(self.model, self.data, self._q_to_pin(q)))
 
     def rnea(self, q, qd, qdd) -> np.ndarray:
-        return self._to_file_vec(pin.rnea(self.model, self.data, self._to_pin(q), self._to_pin(qd), self._to_pin(qdd)))
+        return self._to_file_vec(pin.rnea(self.model, self.data, self._q_to_pin(q), self._to_pin(qd), self._to_pin(qdd)))
 
     def _to_file_mat(self, M_pin: np.ndarray) -> np.ndarray:
         out = np.zeros((self.n, self.n))
@@ -89,20 +102,20 @@ class PinocchioReference:
     def torque_regressor(self, q, qd, qdd) -> np.ndarray:
         """Pinocchio's ``computeJointTorqueRegressor`` (n × 10n), rows and each link's block of
         ten columns in the file's joint order."""
-        Y = pin.computeJointTorqueRegressor(self.model, self.data, self._to_pin(q), self._to_pin(qd),
+        Y = pin.computeJointTorqueRegressor(self.model, self.data, self._q_to_pin(q), self._to_pin(qd),
                                             self._to_pin(qdd))
-        cols = np.concatenate([np.arange(10 * j, 10 * j + 10) for j in self.perm])
-        out = np.zeros((self.n, 10 * self.n))
+        cols = np.concatenate([np.arange(10 * j, 10 * j + 10) for j in self.blocks])
+        out = np.zeros((self.n, 10 * len(self.blocks)))
         out[np.ix_(self.perm, cols)] = Y
         return out
 
     def coriolis_matrix(self, q, qd) -> np.ndarray:
         """Pinocchio's ``computeCoriolisMatrix``: C(q, q̇) with C q̇ = c and Ḣ − 2C skew."""
-        return self._to_file_mat(pin.computeCoriolisMatrix(self.model, self.data, self._to_pin(q), self._to_pin(qd)))
+        return self._to_file_mat(pin.computeCoriolisMatrix(self.model, self.data, self._q_to_pin(q), self._to_pin(qd)))
 
     def nle(self, q, qd) -> np.ndarray:
         """Pinocchio's ``nonLinearEffects``: c(q, q̇) + h^G(q)."""
-        return self._to_file_vec(pin.nonLinearEffects(self.model, self.data, self._to_pin(q), self._to_pin(qd)))
+        return self._to_file_vec(pin.nonLinearEffects(self.model, self.data, self._q_to_pin(q), self._to_pin(qd)))
 
     def C(self, q: np.ndarray) -> np.ndarray:
         """C[i,k,l] = C^i_kl by polarising RNEA with zero gravity and zero acceleration."""
@@ -131,15 +144,23 @@ class PinocchioUrdfReference(PinocchioReference):
 
     def __init__(self, path, mech: Mechanism):
         self.mech = mech
-        self.model = pin.buildModelFromUrdf(str(path))
+        root = (pin.JointModelFreeFlyer(),) if mech.floating else ()
+        self.model = pin.buildModelFromUrdf(str(path), *root)
         self.model.gravity.linear = _f(mech.gravity)
         self.data = self.model.createData()
-        self.n = mech.n
-        if self.model.nq != mech.n or self.model.nv != mech.n:
+        self.n = mech.nv
+        if self.model.nq != mech.nq or self.model.nv != mech.nv:
             raise ValueError(f"{path}: continuous joints are not handled here")
-        index = {self.model.names[j]: self.model.joints[j].idx_v for j in range(1, self.model.njoints)}
-        at = {index[jt.name]: i for i, jt in enumerate(mech.joints)}
-        self.perm = np.array([at[t] for t in range(mech.n)])  # pin index t -> file index
+        ov, oq, first = mech.nv - mech.n, mech.nq - mech.n, 1 + mech.floating
+        joints = {self.model.names[j]: self.model.joints[j] for j in range(first, self.model.njoints)}
+        file_of = {jt.name: i for i, jt in enumerate(mech.joints)}
+        self.perm = np.zeros(mech.nv, dtype=int)  # pin index t -> file index
+        self.qperm = np.zeros(mech.nq, dtype=int)
+        self.perm[:ov], self.qperm[:oq] = np.arange(ov), np.arange(oq)
+        for name, j in joints.items():
+            self.perm[j.idx_v], self.qperm[j.idx_q] = ov + file_of[name], oq + file_of[name]
+        self.blocks = list(range(ov // 6)) + [ov // 6 + file_of[self.model.names[j]]
+                                              for j in range(first, self.model.njoints)]
 
 
 def assert_matches_pinocchio(graph, mech: Mechanism, samples: int = 50, seed: int = 0,

@@ -263,7 +263,7 @@ double *CG_RESTRICT tau)
 
 def test_c_header():
     h = emit_c(toy())["toy_arm.h"]
-    assert "#define TOY_ARM_DOF 2\n" in h and "#ifndef TOY_ARM_H\n" in h and 'extern "C" {' in h
+    assert "#define TOY_ARM_DOF 2\n#define TOY_ARM_NQ 2\n#define TOY_ARM_NV 2\n" in h and "#ifndef TOY_ARM_H\n" in h and 'extern "C" {' in h
     assert "void toy_arm_model(const double *q, double *H, double *C, double *hG);\n" in h
     assert "void toy_arm_tau(const double *q, const double *qd, const double *qdd, double *tau);\n" in h
     assert "closure" not in h
@@ -273,8 +273,8 @@ def test_python_printout():
     assert PythonPrinter(toy()).filler("model") == '''\
 def model(q):
     """H (n, n), C (n, n, n) with C[i, k, l] = C^i_kl, and h^G (n,) at the configuration q."""
-    if len(q) != DOF:
-        raise ValueError(f"q has {len(q)} values; the model has {DOF} coordinates")
+    if len(q) != NQ:
+        raise ValueError(f"q has {len(q)} values; the model has {NQ} coordinates")
     H_2_2 = 0.0
     m = 2.5
     q_1 = float(q[0])
@@ -314,7 +314,7 @@ def model(Q, out=None):
 
     out: what an earlier call returned for as many configurations, to be filled again in place.
     """
-    _q = _columns(Q, 'Q', False)
+    _q = _columns(Q, 'Q', NQ, False)
     _N = _q.shape[0]
     _H, _C, _hG = _results(out, _N, ((2, 2), (3,)), ((2, 2, 2), (0, 3, 4, 5, 6, 7)), ((2,), (0,)))
     for _s in range(0, _N, CHUNK):

@@ -55,7 +55,7 @@ from calcgraph.compiler.tomlfile import read_toml
 from .. import rows as capped
 
 TOP_KEYS = ("name", "description", "forms", "verify", "limits", "mechanism", "pipeline")
-MECHANISM_KEYS = ("path", "glob", "random", "name", "limits")
+MECHANISM_KEYS = ("path", "glob", "random", "name", "limits", "base")
 PIPELINE_KEYS = ("spec", "permute", "max", "seed", "grid", "label", "limits")
 LIMIT_KEYS = ("memory", "seconds")
 MAX_ROWS = 100_000
@@ -194,6 +194,7 @@ def _check_keys(table: Mapping[str, Any], known: tuple[str, ...], err) -> None:
 
 def _mechanism(t: Mapping[str, Any], file: str, element: str, base: Path) -> list[_Mechanism]:
     from calcgraph.compiler.loading import load_mechanism
+    from calcgraph.compiler.mechanism import BASES
     from calcgraph.compiler.random_mechanisms import check_random_spec, random_mechanism_from_spec
 
     err = _where(file, element)
@@ -206,7 +207,12 @@ def _mechanism(t: Mapping[str, Any], file: str, element: str, base: Path) -> lis
     if label is not None and (not isinstance(label, str) or not label.strip()):
         raise err(f"expected a non-empty string, got {label!r}", "name")
     limits = _limits(t.get("limits", {}), file, f"{element}.limits")
+    kind = t.get("base")
+    if kind is not None and kind not in BASES:
+        raise err(f"expected 'fixed' or 'floating', got {kind!r}", "base")
     key = given[0]
+    if key == "random" and kind is not None:
+        raise err("a random mechanism's base is fixed; base applies to path and glob", "base")
     if key == "random":
         spec = check_random_spec(t["random"], f"{file}: {element}")
         try:
@@ -236,12 +242,15 @@ def _mechanism(t: Mapping[str, Any], file: str, element: str, base: Path) -> lis
     out = []
     for p in found:
         try:
-            mech = load_mechanism(p)
+            mech = load_mechanism(p, kind)
         except CalcgraphError as exc:
             raise err(str(exc), key) from None
         text = p.read_text(encoding="utf-8")
         payload = {"text": text, "file": p.name}
-        digest = hashlib.sha256((p.suffix.lower() + "\0" + text).encode()).hexdigest()
+        if kind is not None:
+            payload["base"] = kind
+        key_text = p.suffix.lower() + "\0" + (f"base={kind}\0" if kind is not None else "") + text
+        digest = hashlib.sha256(key_text.encode()).hexdigest()
         out.append(_Mechanism(label or mech.name, _relative(p, base), payload, digest, limits))
     return out
 

@@ -103,7 +103,7 @@ class LinkFrames:
                            theta=list(mech.symbols()), joints=[jt.name for jt in mech.joints],
                            revolute=list(self.rev))
         if self.floating:
-            self.g.meta["base"] = "floating"
+            self.g.meta["floating"] = True
 
     def v_index(self, i0: int) -> int:
         """The 0-based position of joint i0's velocity (and acceleration, torque) in v."""

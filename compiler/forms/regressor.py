@@ -44,24 +44,33 @@ from .tau import Rnea
 
 def _standard_frames(mech: Mechanism) -> LinkFrames:
     """The link frames of ``mech`` with θ as symbols: m_i by the mechanism's own mass code, the
-    others as new parameters in place of the formulas of h_i and I_O,i (left unused)."""
+    others as new parameters in place of the formulas of h_i and I_O,i (left unused); a floating
+    base's body is link 0."""
+    base = mech.base if mech.base is None else attrs.evolve(mech.base, mass=Symbol(mass_code(0)))
     symbolic = attrs.evolve(mech, joints=tuple(attrs.evolve(jt, mass=Symbol(mass_code(i)))
-                                               for i, jt in enumerate(mech.joints, start=1)))
+                                               for i, jt in enumerate(mech.joints, start=1)), base=base)
     lf = LinkFrames(symbolic, velocity=True, acceleration=True)
-    names = standard_names(mech.n)
+    names = standard_names(mech.n, mech.floating)
     for code in names:
         if code in lf.g and not code.startswith("m_"):
             raise InputError(f"the symbol '{code}' has the name of a standard parameter; choose "
                              "another name", file=mech.source or mech.name)
-    for i0 in range(mech.n):
-        block = names[10 * i0:10 * i0 + 10]
-        for code in block[1:]:
+
+    def block(j: int) -> tuple[list[str], list[list[str]]]:
+        codes = names[10 * j:10 * j + 10]
+        for code in codes[1:]:
             lf.g.add_parameter(code, None)
-        lf.h[i0] = block[1:4]
         IO = [[""] * 3 for _ in range(3)]
-        for (k, l), code in zip(INERTIA_ENTRIES, block[4:]):
+        for (k, l), code in zip(INERTIA_ENTRIES, codes[4:]):
             IO[k][l] = IO[l][k] = code
-        lf.IO[i0] = IO
+        return codes[1:4], IO
+
+    first = 0
+    if lf.base is not None:
+        lf.base.h, lf.base.IO = block(0)
+        first = 1
+    for i0 in range(mech.n):
+        lf.h[i0], lf.IO[i0] = block(first + i0)
     return lf
 
 
@@ -71,7 +80,7 @@ def output_code(i: int, j: int) -> str:
 
 
 @register("regressor", "the joint torque regressor Y(q, q̇, q̈) of τ = Y θ, θ the standard inertial "
-          "parameters (m, m·c, I_O of each link, Pinocchio's order)", gives=("Y",))
+          "parameters (m, m·c, I_O of each link, Pinocchio's order)", gives=("Y",), floating=True)
 def form_regressor(mech: Mechanism) -> CalculatingGraph:
     """The starting graph of Y (outputs ``Y_i_j``, row-major, n × 10n)."""
     check_identifiable(mech)
@@ -81,9 +90,9 @@ def form_regressor(mech: Mechanism) -> CalculatingGraph:
     rnea.body()
     rnea.backward()
     graph = lf.run_outputs(rnea.projections("tau"))
-    theta = standard_names(mech.n)
+    theta = standard_names(mech.n, mech.floating)
     gradient(graph, list(graph.outputs), theta, names=output_code)
-    n, p = mech.n, len(theta)
+    n, p = mech.nv, len(theta)
     graph.outputs = [output_code(i, j) for i in range(n) for j in range(p)]
     graph.prune()
     graph.relevel()
