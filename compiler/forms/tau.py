@@ -57,7 +57,6 @@ class Rnea:
         self.products: list[tuple[list, dict]] = [None] * n  # type: ignore[list-item]
         self.a: list[Vec] = [None] * n  # type: ignore[list-item]
         self.ap: list[Vec] = [None] * n  # type: ignore[list-item]
-        zero: Vec = [None, None, None]
         self.base_motion()
         for i0 in range(n):
             i, p = i0 + 1, lf.parent[i0]
