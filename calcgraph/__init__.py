@@ -23,10 +23,10 @@ __version__ = "0.1.0"
 # the submodule calcgraph.emit (the emit subcommand) is loaded first, so that the function emit
 # below is what the name calcgraph.emit stays bound to (a submodule loaded later would replace it)
 from . import emit as _emit_command  # noqa: E402,F401
-from .api import (BuildResult, build, emit, evaluate, load, load_pipeline, open, report,  # noqa: E402,F401
-                  resolve_pipeline, save)
+from .api import (BuildResult, build, emit, evaluate, from_pinocchio_q, load, load_pipeline,  # noqa: E402,F401
+                  open, report, resolve_pipeline, save, to_pinocchio_q)
 from .compiler.instruments import StageReport  # noqa: E402,F401
 
-__all__ = ["BuildResult", "StageReport", "build", "emit", "evaluate", "load", "load_pipeline",
-           "report", "resolve_pipeline", "save"]
+__all__ = ["BuildResult", "StageReport", "build", "emit", "evaluate", "from_pinocchio_q", "load",
+           "load_pipeline", "report", "resolve_pipeline", "save", "to_pinocchio_q"]
 

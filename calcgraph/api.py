@@ -224,6 +224,21 @@ def load(path: str | Path, symbolic: str | None = None, base: str | None = None)
     return make_symbolic(mechanism, symbolic) if symbolic else mechanism
 
 
+def from_pinocchio_q(mech: Mechanism, q):
+    """calcgraph's q from Pinocchio's configuration of the same mechanism (a continuous joint's
+    (cos θ, sin θ) as its angle θ; rows of an N×nq array each): :mod:`compiler.configuration`."""
+    from calcgraph.compiler.configuration import from_pinocchio
+
+    return from_pinocchio(mech, q)
+
+
+def to_pinocchio_q(mech: Mechanism, q):
+    """Pinocchio's configuration from calcgraph's q (the inverse of :func:`from_pinocchio_q`)."""
+    from calcgraph.compiler.configuration import to_pinocchio
+
+    return to_pinocchio(mech, q)
+
+
 def open(path: str | Path) -> BuildResult:  # noqa: A001 - calcgraph.open, as the CLI takes a .db
     """The model stored by :func:`save` (or ``calcgraph build --save``) in the database ``path``,
     checked, as :func:`build` returns it (its report has the one stage "loaded")."""

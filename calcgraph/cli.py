@@ -142,7 +142,15 @@ def cmd_eval(args: argparse.Namespace) -> int:
     given = {"qd": args.qd, "qdd": args.qdd, "sigma": args.sigma}
     result = build(args.mechanism, args.pipeline, form=form, budget=budget_of(args), symbolic=args.symbolic,
                    base=args.base)
-    q = _parse_q(args.q, dof(result))
+    if args.pinocchio_q:
+        from calcgraph.compiler.configuration import from_pinocchio, pinocchio_nq
+
+        if result.mechanism is None:
+            raise InputError("Pinocchio's q needs the mechanism file (which joints are continuous); "
+                             "a stored model takes calcgraph's q", file="--pinocchio-q")
+        q = from_pinocchio(result.mechanism, _parse_q(args.q, pinocchio_nq(result.mechanism)), "--q")
+    else:
+        q = _parse_q(args.q, dof(result))
     check_configuration(result.graph, q)
     params = parameter_values(args.param, args.params, result.graph)
     evaluator = Evaluator(result.graph, params, _only(args, result.graph))
@@ -230,7 +238,10 @@ def make_parser() -> argparse.ArgumentParser:
 
     e = sub.add_parser("eval", help="evaluate the model (H, C and h^G, or a form's outputs) at one state")
     e.add_argument("mechanism", help="mechanism file (.toml or .urdf), or a model database (.db)")
-    e.add_argument("--q", required=True, help="joint coordinates Q1,...,Qn (rad or m)")
+    e.add_argument("--q", required=True, help="joint coordinates Q1,...,Qn (rad or m); for a floating "
+                   "base first its position and unit quaternion x, y, z, w")
+    e.add_argument("--pinocchio-q", action="store_true",
+                   help="--q is Pinocchio's configuration: a continuous joint as cos θ, sin θ")
     e.add_argument("--qd", help="joint velocities, for the forms tau and coriolis")
     e.add_argument("--qdd", help="joint accelerations, for the form tau")
     e.add_argument("--sigma", help="the closing reaction R*, M* (6 numbers), for tau of a closed chain")

@@ -113,7 +113,7 @@ def mechanism_to_toml(mech: Mechanism, rpy: Sequence[Vec3 | None] | None = None,
             body.append(f"# {joint_comments[i]}")
         body.append("[[joint]]")
         body.append(f"name = {toml_string(jt.name)}")
-        body.append(f"type = \"{jt.type.value}\"")
+        body.append(f"type = \"{'continuous' if jt.continuous else jt.type.value}\"")
         parent = "base" if jt.parent == BASE else mech.joints[jt.parent].name
         body.append(f"parent = {toml_string(parent)}")
         body.append(f"axis = {num.vector(jt.axis)}")

@@ -9,7 +9,7 @@ The TOML schema is a contract that other tools write (see README, "The mechanism
 
     [[joint]]
     name = "q1"              # also names the link it moves
-    type = "revolute"        # or "prismatic"
+    type = "revolute"        # or "prismatic", or "continuous" (a revolute joint without limits)
     parent = "base"          # "base" or an earlier joint (default: the previous joint)
     axis = [0.0, 0.0, 1.0]   # e_i, unit, in the link's frame
     from_parent = [0, 0, 0]  # parent CoM (base origin) -> this joint, parent's frame: r_{p,i}
@@ -202,6 +202,9 @@ class Joint:
     mass: Scalar = attrs.field(converter=scalar)
     inertia: tuple[tuple[Scalar, ...], ...] = attrs.field(converter=_scalar_rows)
     rotation: Mat3 = attrs.field(default=IDENTITY, converter=_number_rows)
+    continuous: bool = False
+    """A revolute joint without limits (URDF's ``continuous``): one angle here, as every revolute
+    joint; two coordinates (cos θ, sin θ) in Pinocchio (:mod:`compiler.configuration`)."""
 
     @property
     def revolute(self) -> bool:
@@ -536,11 +539,12 @@ def mechanism_from_dict(data: dict[str, Any], file: str = "<mechanism>") -> Mech
         if name in names:
             raise where.error(f"duplicate joint name (joint #{names[name] + 1} has it too)", "name")
         kind = t.get("type", "revolute")
+        continuous = kind == "continuous"
         try:
-            jtype = JointType(kind)
+            jtype = JointType("revolute" if continuous else kind)
         except ValueError:
-            raise where.error(f"unknown joint type {_brief(kind)} (expected 'revolute' or 'prismatic')",
-                              "type") from None
+            raise where.error(f"unknown joint type {_brief(kind)} (expected 'revolute', 'continuous' "
+                              "or 'prismatic')", "type") from None
         if "parent" in t:
             pname = t["parent"]
             if not isinstance(pname, str):
@@ -570,7 +574,8 @@ def mechanism_from_dict(data: dict[str, Any], file: str = "<mechanism>") -> Mech
             rpy = _vector(where, "rpy", t["rpy"])
             rotation = rotation_from_rpy(rpy)
         names[name] = i
-        joints.append(Joint(name, jtype, parent, axis, from_parent, to_joint, mass, inertia, rotation))
+        joints.append(Joint(name, jtype, parent, axis, from_parent, to_joint, mass, inertia, rotation,
+                            continuous))
     mech = Mechanism(data["name"], tuple(joints), gravity, (), file, _base_body(top, data))
     check_symbols(mech)
     if "loop" in data:

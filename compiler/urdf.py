@@ -424,7 +424,8 @@ def read_urdf(path: str | Path, base: str = "fixed") -> UrdfModel:
             axis=b.joint.axis,  # type: ignore[arg-type]
             from_parent=tuple(p - c for p, c in zip(b.placement.translation, parent_com)),  # type: ignore
             to_joint=tuple(-c for c in body.com),  # type: ignore[arg-type]
-            mass=body.mass, inertia=body.inertia, rotation=b.placement.rotation))
+            mass=body.mass, inertia=body.inertia, rotation=b.placement.rotation,
+            continuous=b.joint.type == "continuous"))
     body = None
     if floating:
         root_body = bodies[BASE]
