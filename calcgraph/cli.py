@@ -23,7 +23,7 @@ import numpy as np
 from calcgraph.compiler.errors import CalcgraphError, InputError, InputWarning
 from calcgraph.compiler.evaluate import model_arrays
 
-from calcgraph.compiler.mechanism import SYMBOLIC_CHOICES
+from calcgraph.compiler.mechanism import BASES, SYMBOLIC_CHOICES
 
 from . import __version__, compare, convert, draw, identify, query
 from .emit import add_parser as add_emit_parser
@@ -87,7 +87,7 @@ def cmd_build(args: argparse.Namespace) -> int:
 
     only = None if args.only is None else [c.strip() for c in args.only.split(",") if c.strip()]
     result = build(args.mechanism, args.pipeline, form=one_form(args.form), verify=args.verify,
-                   budget=budget_of(args), symbolic=args.symbolic, only=only)
+                   budget=budget_of(args), symbolic=args.symbolic, only=only, base=args.base)
     if args.save:
         _save(result.graph, args.save)
     if form_of(result.graph) == "regressor":
@@ -136,13 +136,23 @@ def parameter_values(pairs: Sequence[str], files: Sequence[str], graph) -> dict[
 
 
 def cmd_eval(args: argparse.Namespace) -> int:
-    from calcgraph.compiler.evaluate import NAMES, Evaluator, input_size
+    from calcgraph.compiler.evaluate import NAMES, Evaluator, check_configuration, input_size
     from calcgraph.compiler.forms import form_of
 
     form = one_form(args.form)
     given = {"qd": args.qd, "qdd": args.qdd, "tau": args.tau, "sigma": args.sigma}
-    result = build(args.mechanism, args.pipeline, form=form, budget=budget_of(args), symbolic=args.symbolic)
-    q = _parse_q(args.q, dof(result))
+    result = build(args.mechanism, args.pipeline, form=form, budget=budget_of(args), symbolic=args.symbolic,
+                   base=args.base)
+    if args.pinocchio_q:
+        from calcgraph.compiler.configuration import from_pinocchio, pinocchio_nq
+
+        if result.mechanism is None:
+            raise InputError("Pinocchio's q needs the mechanism file (which joints are continuous); "
+                             "a stored model takes calcgraph's q", file="--pinocchio-q")
+        q = from_pinocchio(result.mechanism, _parse_q(args.q, pinocchio_nq(result.mechanism)), "--q")
+    else:
+        q = _parse_q(args.q, dof(result))
+    check_configuration(result.graph, q)
     params = parameter_values(args.param, args.params, result.graph)
     evaluator = Evaluator(result.graph, params, _only(args, result.graph))
     inputs = {}
@@ -156,7 +166,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
         inputs[name] = _parse_q(given[name], input_size(result.graph, func), f"--{name}")
     for name, text in given.items():  # an input the model does not need must still be well formed
         if text is not None and name not in inputs:
-            _parse_q(text, 6 if name == "sigma" else dof(result), f"--{name}")
+            _parse_q(text, 6 if name == "sigma" else result.graph.nv, f"--{name}")
     if args.only is not None:  # bottom-up navigation: the needed variables alone (section 2.2.3)
         values = {c: float(v[0]) for c, v in evaluator.outputs_at(q, **inputs).items()}
         doc = {"values": values, "evaluated": len(evaluator.order), "variables": len(result.graph.live())}
@@ -182,7 +192,7 @@ def cmd_print(args: argparse.Namespace) -> int:
     from calcgraph.backends.text import print_text
 
     result = build(args.mechanism, args.pipeline, form=one_form(args.form), budget=budget_of(args),
-                   symbolic=args.symbolic)
+                   symbolic=args.symbolic, base=args.base)
     text = print_text(result.graph)
     if args.output and args.output != "-":
         atomic_write(Path(args.output), text)
@@ -229,7 +239,10 @@ def make_parser() -> argparse.ArgumentParser:
 
     e = sub.add_parser("eval", help="evaluate the model (H, C and h^G, or a form's outputs) at one state")
     e.add_argument("mechanism", help="mechanism file (.toml or .urdf), or a model database (.db)")
-    e.add_argument("--q", required=True, help="joint coordinates Q1,...,Qn (rad or m)")
+    e.add_argument("--q", required=True, help="joint coordinates Q1,...,Qn (rad or m); for a floating "
+                   "base first its position and unit quaternion x, y, z, w")
+    e.add_argument("--pinocchio-q", action="store_true",
+                   help="--q is Pinocchio's configuration: a continuous joint as cos θ, sin θ")
     e.add_argument("--qd", help="joint velocities, for the forms tau and coriolis")
     e.add_argument("--qdd", help="joint accelerations, for the form tau")
     e.add_argument("--tau", help="joint forces, for the forward dynamics forms fd and fd-crba")
@@ -273,6 +286,12 @@ def make_parser() -> argparse.ArgumentParser:
             help="symbolic modelling: every non-zero mass and inertia entry a parameter without a "
                  "value, named m_3, J_3_xx, ...; --symbolic=all also every non-zero length "
                  "(r_3_x: to_joint, p_3_x: from_parent) and gravity (g_z)")
+        sub.choices[name].add_argument(
+            "--base", choices=BASES,
+            help="the mechanism's base: fixed (a URDF's root link bolted to the world; the default) "
+                 "or floating (the root link is Pinocchio's free-flyer: q = [position, quaternion "
+                 "x, y, z, w, joints], v = [linear, angular velocity in the base frame, joints]); "
+                 "overrides a mechanism file's base key")
     return p
 
 

@@ -46,10 +46,36 @@ def free_parameters(graph: CalculatingGraph, codes: Iterable[str] | None = None)
 
 
 def input_size(graph: CalculatingGraph, func: Func) -> int:
-    """The length of the array of inputs of kind ``func``: the degrees of freedom, or 6 for Σ."""
+    """The length of the array of inputs of kind ``func``: nq for q, nv for the velocities and
+    accelerations (the degrees of freedom, for a fixed base), or 6 for Σ."""
     if func is Func.REACTION:
         return 6
-    return int(graph.meta.get("dof", len(graph.coordinates())))  # type: ignore[arg-type]
+    return graph.nq if func is Func.COORDINATE else graph.nv
+
+
+QUATERNION_TOLERANCE = 1e-6
+"""How far the norm of a floating base's quaternion may be from 1 before it is warned about."""
+
+
+def check_configuration(graph: CalculatingGraph, q: np.ndarray, where: str = "--q") -> None:
+    """For a floating base, the quaternion q_4..q_7 of each row of ``q``: zero is an input error; a
+    norm off 1 (beyond :data:`QUATERNION_TOLERANCE`) a warning, since the model then uses it as
+    written, as Pinocchio does (R = 1 + 2w[v]× + 2[v]×² is a rotation for a unit quaternion only)."""
+    if not graph.meta.get("floating"):
+        return
+    import warnings
+
+    from .errors import InputWarning
+
+    norms = np.linalg.norm(np.atleast_2d(np.asarray(q, dtype=float))[:, 3:7], axis=1)
+    if np.any(norms == 0):
+        raise InputError("the quaternion q_4..q_7 is 0; the base's orientation needs a unit quaternion "
+                         "(x, y, z, w)", file=where)
+    off = float(np.max(np.abs(norms - 1)))
+    if off > QUATERNION_TOLERANCE:
+        warnings.warn(InputWarning(f"the quaternion q_4..q_7 has norm {float(norms[np.argmax(np.abs(norms - 1))]):.9g}, "
+                                   "not 1: the model uses it as written, as Pinocchio does", file=where),
+                      stacklevel=2)
 
 
 class Evaluator:
@@ -188,7 +214,8 @@ def model_arrays(graph: CalculatingGraph, q: np.ndarray, params: Mapping[str, fl
     regressor's Y and Yb), then one per kind of output the graph has, in the order the outputs
     first give each kind:
 
-    * H (N,n,n, symmetric), C (N,n,n,n; C[:,i,k,l] = C^(i+1)_(k+1)(l+1), both halves), hG (N,n);
+    * H (N,n,n, symmetric), C (N,n,n,n; C[:,i,k,l] = C^(i+1)_(k+1)(l+1), both halves), hG (N,n),
+      n being nv (the degrees of freedom; n + 6 for a floating base);
     * tau (N,n), c (N,n) = q̇ᵀ C q̇, Cmat (N,n,n), the Coriolis matrix (Cmat q̇ = c);
     * qdd (N,n), the forward dynamics q̈(q, q̇, τ) (and sigma (N,6), the closing reaction Σ, for a
       closed chain), Minv (N,n,n, symmetric), H⁻¹;
@@ -196,7 +223,7 @@ def model_arrays(graph: CalculatingGraph, q: np.ndarray, params: Mapping[str, fl
       :mod:`compiler.forms.closing`): A and At (Ã) (N,3,6), Bu (B) and Bt (B̃) (N,3,n-6), Cq (C)
       (N,3,3).
     """
-    n = int(graph.meta.get("dof", len(graph.coordinates())))  # type: ignore[arg-type]
+    n = graph.nv
     ev = evaluator or Evaluator(graph, params)
     q2 = np.atleast_2d(np.asarray(q, dtype=float))
     vals = ev.outputs_at(q2, **inputs)

@@ -209,10 +209,11 @@ def test_a_study_database_of_schema_1_is_read_and_gains_the_div_columns(tmp_path
     from calcgraph.study import db
 
     path = tmp_path / db.FILENAME
-    con = sqlite3.connect(path)
-    con.executescript(db._SCHEMA.replace(", n_div INTEGER", "").replace(",\n    n_div INTEGER", ""))
-    con.executemany("INSERT INTO meta VALUES (?, ?)", [("schema", "1"), ("study", "s"), ("file", "f"),
-                                                       ("created", "now")])
+    db.ResultsDB.create_or_open(path, "s", "f").close()
+    con = sqlite3.connect(path)  # as schema 1 had it: no n_div
+    con.execute("ALTER TABLE row DROP COLUMN n_div")
+    con.execute("ALTER TABLE stage DROP COLUMN n_div")
+    con.execute("UPDATE meta SET value = '1' WHERE key = 'schema'")
     con.commit()
     con.close()
     db.check(path, "s")

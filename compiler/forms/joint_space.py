@@ -1,11 +1,9 @@
 """What the forward-dynamics forms share in joint space: the joint forces τ as inputs, the sparse
 factorisation H = Lᵀ D L of the joint-space inertia matrix of a tree, and the check of its pivots.
 
-* :func:`velocity_size` is the length of v (q̇, q̈, τ): the one place that says how many velocity
-  coordinates a :class:`~.links.LinkFrames` graph has, so that a floating base, whose root adds
-  its own, changes it here alone.
 * :func:`torque_inputs` adds τ_j of each joint (``tau_i``, :attr:`Func.TORQUE`, read from the
-  array ``tau``), the mirror of the form ``tau``'s outputs.
+  array ``tau`` at the joint's entry of v, :meth:`~.links.LinkFrames.v_index`), the mirror of the
+  form ``tau``'s outputs; a floating base adds its six entries (the wrench on the base) there.
 * :class:`TreeLTDL` is Featherstone's LTDL factorisation (Rigid Body Dynamics Algorithms, §6.5):
   H = Lᵀ D L, L unit lower triangular with L_ki ≠ 0 only where i is an ancestor of k, so that a
   branch of the tree never fills in the other branches (in joint order, parents first, the
@@ -43,17 +41,12 @@ def open_tree(mech: Mechanism, form: str) -> None:
                          "dynamics use --form tau or closed", file="--form", element=mech.name)
 
 
-def velocity_size(lf: LinkFrames) -> int:
-    """The length of v (q̇, q̈ and τ) of the graph ``lf`` builds."""
-    return len(lf.qd)
-
-
 def torque_inputs(lf: LinkFrames) -> list[str]:
     """The joint force τ of each joint as an input (``tau_i``, read from the array ``tau`` at the
-    joint's entry of v), in the order of ``lf.qd``."""
-    codes = [f"tau_{k + 1}" for k in range(velocity_size(lf))]
-    for k, code in enumerate(codes):
-        lf.g.add_input(code, Func.TORQUE, k)
+    joint's entry of v), joint by joint as ``lf.qd``."""
+    codes = [f"tau_{lf.v_index(i0) + 1}" for i0 in range(lf.n)]
+    for i0, code in enumerate(codes):
+        lf.g.add_input(code, Func.TORQUE, lf.v_index(i0))
     return codes
 
 
