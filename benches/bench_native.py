@@ -26,6 +26,10 @@ For each robot:
   ``benches/native/pinocchio_impl.cpp``; the model is ``pinocchio.buildModelFromUrdf`` of a URDF
   file (the independent reference), or for a mechanism file the model of ``tests/reference.py``.
 
+With ``--casadi-kin-dyn PYTHON`` (the Python of a virtual environment with cmeel-casadi-kin-dyn),
+casadi_kin_dyn's ``aba`` (``benches/native/casadi_kin_dyn_aba.py``, URDF robots) is generated and
+timed too, and the table's CasADi column takes the faster forward dynamics.
+
 Both generated C files are compiled once per flag set (``--flags``; by default ``-O3
 -march=native``, the same with ``-ffp-contract=fast``, and ``-O2``, all with ``-std=c99``, which
 turns GCC's floating-point contraction off unless ``-ffp-contract=fast`` turns it back on) into one
@@ -36,8 +40,8 @@ between them.
 
 The harness first checks every implementation of every quantity against Pinocchio at 64 random
 states (relative difference at most ``--tol`` of max(1, max |reference|); forward dynamics takes
-the state's q̈ as its joint forces τ) and times only those that agree (the others are listed, with their error); then it times all of them interleaved, round
-robin, ``--samples`` rounds of about ``--batch-us`` µs each, q, q̇ and q̈ taken from a table of 128
+the state's q̈ as its joint forces τ) and times only those that agree (the others are listed, with
+their error); then it times all of them interleaved, round robin, ``--samples`` rounds of about ``--batch-us`` µs each, q, q̇ and q̈ taken from a table of 128
 states on every call, two entries of each output summed into a volatile sink; it reports the
 minimum and median ns per call (thread CPU time). The "empty" rows are the same loop around a
 function that does nothing; nothing is subtracted. Operations are counted by the paper's rules
