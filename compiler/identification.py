@@ -388,9 +388,9 @@ def rational_states(mech_or_graph: Mechanism | CalculatingGraph, count: int, see
     """``count`` random rational states: per revolute joint a rational point (s, c) of the unit
     circle, per prismatic joint a rational q, for a floating base a rational unit quaternion (the
     inverse stereographic image of a rational point of R³) and a rational position, and rational
-    q̇, q̈ (small numerators and denominators, so that exact arithmetic stays cheap). Each is
-    {"sc": {index: (s, c)}, "q": {index: q}, "qd": [...], "qdd": [...]}, indices 0-based positions
-    in q."""
+    q̇, q̈, τ (small numerators and denominators, so that exact arithmetic stays cheap). Each is
+    {"sc": {index: (s, c)}, "q": {index: q}, "qd": [...], "qdd": [...], "tau": [...]}, indices
+    0-based positions in q."""
     if isinstance(mech_or_graph, Mechanism):
         revolute = [jt.revolute for jt in mech_or_graph.joints]
         floating = mech_or_graph.floating
@@ -417,15 +417,17 @@ def rational_states(mech_or_graph: Mechanism | CalculatingGraph, count: int, see
                 q[oq + i] = small(2)
         qd = [small(1, 5) for _ in range(nv)]
         qdd = [small(1, 5) for _ in range(nv)]
-        out.append({"sc": sc, "q": q, "qd": qd, "qdd": qdd})
+        tau = [small(1, 5) for _ in range(nv)]
+        out.append({"sc": sc, "q": q, "qd": qd, "qdd": qdd, "tau": tau})
     return out
 
 
 def exact_values(graph: CalculatingGraph, states: Sequence[dict[str, object]]) -> list[list[flint.fmpq]]:
     """The graph's outputs at each state, exactly (python-flint rationals). The sines and cosines
     must be of coordinates (a formed graph, or one before ``trig`` makes angle sums), and every
-    parameter needs a value."""
-    from .errors import GraphError
+    parameter needs a value. A reciprocal of 0 is a :class:`~compiler.errors.ZeroDivisor` naming
+    it."""
+    from .errors import GraphError, ZeroDivisor
 
     order = graph.in_level_order(graph.live())
     steps = []
@@ -444,6 +446,8 @@ def exact_values(graph: CalculatingGraph, states: Sequence[dict[str, object]]) -
             if arg.func is not Func.COORDINATE:
                 raise GraphError(f"'{code}': exact evaluation takes sines and cosines of coordinates only")
             steps.append((code, 2, (arg.index, 0 if var.func is Func.SIN else 1)))
+        elif var.is_reciprocal:
+            steps.append((code, 4, var.arg))
         else:
             steps.append((code, 3, [(flint.fmpq(a.coef.numerator, a.coef.denominator), a.factors)
                                     for a in var.formula]))
@@ -466,6 +470,14 @@ def exact_values(graph: CalculatingGraph, states: Sequence[dict[str, object]]) -
                 index, which = data  # type: ignore[misc]
                 x = st["sc"][index][which]  # type: ignore[index]
                 vals[code] = flint.fmpq(x.numerator, x.denominator)
+            elif kind == 4:
+                x = vals[data]  # type: ignore[index]
+                if x is None:
+                    raise GraphError(f"'{code}' is the reciprocal of the angle '{data}'; exact evaluation "
+                                     "takes its sine and cosine only")
+                if x == 0:
+                    raise ZeroDivisor(code, str(data))
+                vals[code] = 1 / x
             else:
                 total = zero
                 for coef, factors in data:  # type: ignore[union-attr]
