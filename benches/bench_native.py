@@ -6,6 +6,8 @@ side in one process.
     python benches/bench_native.py --robots tests/fixtures/ur5.urdf --pipeline best --form tau
     python benches/bench_native.py --robots panda,xarm7 --form closed --form closed-links \
         --form-pipeline closed-links=recursive                      # NAME_model of the two forms
+    python benches/bench_native.py --base floating --robots solo12,anymal,hyq,talos \
+        --form tau,inertia,gravity,coriolis                         # floating bases (free-flyer)
 
 For each robot:
 
@@ -98,6 +100,8 @@ ROBOTS = {
     "panda": (ROOT / "tests" / "fixtures" / "panda_arm.urdf", "large"),
     "xarm7": (ERD / "xarm_description" / "urdf" / "xarm7.urdf", "large"),
     "solo12": (ROOT / "tests" / "fixtures" / "solo12.urdf", "best"),
+    "anymal": (ROOT / "tests" / "fixtures" / "anymal_b.urdf", "recursive"),
+    "hyq": (ERD / "hyq_description" / "robots" / "hyq_no_sensors.urdf", "recursive"),
     "talos": (ERD / "talos_data" / "robots" / "talos_reduced.urdf", "zero-one"),
 }
 """Short names, each with its file and the default pipeline (``large`` for the skew-axis arms,
@@ -130,20 +134,21 @@ PARTS = {"tau": (("tau",),), "H": (("H",),), "hG": (("hG", "g"),), "c": (("c",),
 prototype may give it."""
 
 
-def part_sizes(quantity: str, n: int, base: int = 0) -> list[int]:
-    """The lengths of the arrays of PARTS[quantity] (``base``: the base parameters' count)."""
-    return {"H": [n * n], "Cmat": [n * n], "model": [n * n, n ** 3, n], "Y": [10 * n * n],
+def part_sizes(quantity: str, n: int, base: int = 0, bodies: int | None = None) -> list[int]:
+    """The lengths of the arrays of PARTS[quantity] (``n`` the length of v, ``base`` the base
+    parameters' count, ``bodies`` those with inertial parameters: n, or n − 5 on a free-flyer)."""
+    return {"H": [n * n], "Cmat": [n * n], "model": [n * n, n ** 3, n], "Y": [10 * n * (bodies or n)],
             "Yb": [n * base]}.get(quantity, [n])
 
 
 # ------------------------------------------------------------------------------------ calcgraph
 def emit_calcgraph(path: Path, pipeline: str, out: Path, form: str | None, functions: str | None,
-                   form_pipelines: list[str] | None = None) -> dict:
+                   form_pipelines: list[str] | None = None, base: str | None = None) -> dict:
     """Run ``calcgraph emit`` into ``out``; its files, wall seconds and peak memory (MB).
     ``form_pipelines``: ``FORM=P`` pipelines of single forms, passed on as ``--pipeline FORM=P``
     where ``form`` (a comma list) builds FORM."""
-    cmd = [sys.executable, "-m", "calcgraph", "emit", str(path), "--pipeline", pipeline, "--target", "c",
-           "-o", str(out)]
+    cmd = [sys.executable, "-m", "calcgraph", "emit", str(path), *(["--pipeline", pipeline] if pipeline else []),
+           "--target", "c", "-o", str(out)]
     built = (form or "closed").split(",")
     for spec in form_pipelines or []:
         if spec.partition("=")[0] in built:
@@ -152,6 +157,8 @@ def emit_calcgraph(path: Path, pipeline: str, out: Path, form: str | None, funct
         cmd += ["--form", form]
     if functions is not None:
         cmd += ["--functions", functions]
+    if base is not None:
+        cmd += ["--base", base]
     log = out / "emit.log"
     t0 = time.perf_counter()
     with open(log, "w") as sink:  # a file, not a pipe: os.wait4 gives the child's own peak memory
@@ -213,6 +220,10 @@ def c_operations(source: str, function: str) -> dict[str, int]:
         raise KeyError(function)
     body = source[start.end():source.index("\n}", start.end())]
     counts = {"mult": 0, "add": 0, "sin": 0, "cos": 0, "other": 0}
+    for part in dict.fromkeys(re.findall(r"\b(cg_\w+_\d+)\s*\(", body)):  # a large function's parts
+        for k, v in c_operations(source, part).items():
+            counts[k] += v
+        body = re.sub(rf"\b{part}\s*\([^;]*;", ";", body)
     for st in body.split(";"):
         prev = None
         for tok in _TOKEN.findall(st):
@@ -258,18 +269,18 @@ def pinocchio_model(path: Path, mech: Mechanism) -> pin.Model:
     """Pinocchio's model: ``buildModelFromUrdf`` for a URDF file, else the model that
     tests/reference.py builds from the Mechanism. Gravity from the mechanism."""
     if path.suffix.lower() == ".urdf":
-        model = pin.buildModelFromUrdf(str(path))
+        model = pin.buildModelFromUrdf(str(path), *((pin.JointModelFreeFlyer(),) if mech.floating else ()))
     else:
         from reference import PinocchioReference
 
         ref = PinocchioReference(mech)
-        if ref.order != list(range(mech.n)):
+        if ref.order != list(range(mech.n)):  # (a floating base's free-flyer is joint 1 of both)
             raise SystemExit(f"bench_native: {path}: joints are not in depth-first order")
         model = ref.model
     model.gravity.linear = np.array([float(x) for x in mech.gravity])
-    if model.nq != model.nv or model.nv != mech.n:
+    if model.nq != mech.nq or model.nv != mech.nv:
         raise SystemExit(f"bench_native: {path}: Pinocchio's model has nq = {model.nq}, nv = {model.nv} "
-                         f"for {mech.n} joints (continuous joints are not supported here)")
+                         f"for nq = {mech.nq}, nv = {mech.nv} (continuous joints are not supported here)")
     return model
 
 
@@ -284,7 +295,7 @@ def write_model(model: pin.Model, out: Path, base_columns: list[int] | None = No
         lines.append("base_columns " + " ".join(map(str, base_columns)))
     for j in range(1, model.njoints):
         jm = model.joints[j]
-        kind = _JOINT_TYPES.get(jm.shortname())
+        kind = "FF" if jm.shortname() == "JointModelFreeFlyer" and j == 1 else _JOINT_TYPES.get(jm.shortname())
         if kind is None:
             raise SystemExit(f"bench_native: joint {model.names[j]}: unsupported type {jm.shortname()}")
         axis = np.zeros(3)
@@ -316,9 +327,10 @@ def _export(rows: list[dict]) -> list[str]:
 
 
 def calcgraph_adapters(cname: str, protos: dict[str, list[tuple[bool, str]]], n: int,
-                       form: str | None = None) -> tuple[str, list[dict]]:
+                       form: str | None = None, bodies: int | None = None) -> tuple[str, list[dict]]:
     """The C file that puts calcgraph's functions behind bench.h's interface, and the rows it lists
-    (quantity, implementation, via: the function called, with the emitted ``--form``)."""
+    (quantity, implementation, via: the function called, with the emitted ``--form``); ``n`` the
+    length of v."""
     tag = f" [--form {form}]" if form else ""
     lines = ['#include "bench.h"', f'#include "{cname}.h"', "", f"#define N {n}", "static const double zero[N];",
              "static double scratch[N * N * N + 10 * N * N + N];", ""]
@@ -332,7 +344,7 @@ def calcgraph_adapters(cname: str, protos: dict[str, list[tuple[bool, str]]], n:
             found = [next((a for a in names if a in outputs), None) for names in PARTS[quantity]]
             if None in found:
                 continue
-            offsets = np.cumsum([0] + part_sizes(quantity, n, 0))
+            offsets = np.cumsum([0] + part_sizes(quantity, n, 0, bodies))
             where = {a: f"out + {offsets[k]}" for k, a in enumerate(found)}
             call = [a if inp else where.get(a, "scratch") for inp, a in args]
             fn = f"cg_{func}_{quantity}"
@@ -404,17 +416,17 @@ def build_library(where: Path, label: str, flags: list[str], sources: list[Path]
 def prepare_robot(key: str, path: Path, pipeline: str, args, build: Path) -> dict:
     """Generate calcgraph's C (one emit per ``--form``), CasADi's C, Pinocchio's model file and the
     adapters, and compile them: per flag set, one library for each emit and one for CasADi."""
-    mech = load_mechanism(path)
+    mech = load_mechanism(path, args.base)
     where = build / re.sub(r"\W", "_", key)
     where.mkdir()
     emits, libs = [], []
     for k, form in enumerate(args.form):
         out = where / f"calcgraph{k}"
         out.mkdir()
-        emitted = emit_calcgraph(path, pipeline, out, form, args.functions, args.form_pipeline)
+        emitted = emit_calcgraph(path, pipeline, out, form, args.functions, args.form_pipeline, args.base)
         cname = emitted["header"].stem
         protos = prototypes(emitted["header"].read_text(), cname)
-        source, rows = calcgraph_adapters(cname, protos, mech.n, form)
+        source, rows = calcgraph_adapters(cname, protos, mech.nv, form, mech.n + mech.floating)
         (out / "impl.c").write_text(source)
         emits.append({**emitted, "form": form, "protos": protos, "rows": rows, "dir": out})
     # the Christoffel symbols (n³ of them) only beside a calcgraph NAME_model, the regressors
@@ -422,7 +434,7 @@ def prepare_robot(key: str, path: Path, pipeline: str, args, build: Path) -> dic
     regressor = any("regressor" in e["protos"] for e in emits)
     columns = list(grouping_rules(mech).columns) if regressor else None
     quantities = [x for x in sx_dynamics.QUANTITIES if (x != "model" or any("model" in e["protos"] for e in emits))
-                  and (x not in ("Y", "Yb") or regressor)]
+                  and (x not in ("Y", "Yb") or regressor) and not (x == "model" and mech.floating)]
     cas_dir = where / "casadi"
     cas_dir.mkdir()
     cas = emit_casadi(mech, "cas_" + re.sub(r"\W", "_", key), cas_dir, quantities, columns)
@@ -458,7 +470,8 @@ def measure_robot(prep: dict, args, harness: Path) -> dict:
         elif e["impl"] == "casadi":
             e["ops"] = cas["counts"][e["quantity"]]
             e["sx_instructions"] = cas["instructions"][e["quantity"]]
-    return {"robot": prep["key"], "mechanism": mech.name, "file": _shown_path(prep["path"]), "dof": mech.n,
+    return {"robot": prep["key"] + (" (floating)" if mech.floating else ""), "mechanism": mech.name,
+            "file": _shown_path(prep["path"]), "dof": mech.nv,
             "pipeline": prep["pipeline"],
             "emits": [{"form": e["form"], "functions": sorted(e["protos"]),
                        **{k: e[k] for k in ("seconds", "peak_mb", "command")}} for e in prep["emits"]],
@@ -559,12 +572,16 @@ def main(argv: list[str] | None = None) -> int:
                    help=f"comma-separated: {', '.join(ROBOTS)} or paths to .toml/.urdf files "
                         "(default: paper,ur5,panda,xarm7; talos needs --form)")
     p.add_argument("--pipeline", help="calcgraph pipeline for every robot (default: best for paper and "
-                                      "ur5, large for panda, xarm7 and files)")
+                                      "ur5, large for panda, xarm7 and files; with --base floating, each "
+                                      "form's own default)")
     p.add_argument("--form", action="append",
                    help="passed to calcgraph emit --form; repeat to emit (and time) several forms side by side")
     p.add_argument("--form-pipeline", action="append", metavar="FORM=P",
                    help="passed to calcgraph emit as --pipeline FORM=P: the pipeline of one form (repeat it)")
     p.add_argument("--functions", help="passed to calcgraph emit --functions")
+    p.add_argument("--base", choices=("fixed", "floating"),
+                   help="the robots' base (passed to calcgraph emit --base): floating models the root "
+                        "link as Pinocchio's free-flyer, in all three implementations")
     p.add_argument("--flags", default=",".join(FLAGS), help=f"comma-separated flag sets: {', '.join(FLAGS)}")
     p.add_argument("--samples", type=int, default=51, help="interleaved rounds (default 51)")
     p.add_argument("--batch-us", type=float, default=100.0, help="CPU µs per batch of calls (default 100)")
@@ -580,10 +597,11 @@ def main(argv: list[str] | None = None) -> int:
     robots = []
     for item in args.robots.split(","):
         if item in ROBOTS:
-            if item in NEEDS_FORM and args.form == [None]:
-                p.error(f"--robots: {item} needs --form (its closed form is far too large)")
+            if (item in NEEDS_FORM or args.base == "floating") and args.form == [None]:
+                p.error(f"--robots: {item} needs --form (" + ("a floating base has no closed form)"
+                        if args.base == "floating" else "its closed form is far too large)"))
             path, default = ROBOTS[item]
-            robots.append((item, path, args.pipeline or default))
+            robots.append((item, path, args.pipeline or (None if args.base == "floating" else default)))
         elif Path(item).is_file():
             robots.append((Path(item).stem, Path(item).resolve(), args.pipeline or "large"))
         else:

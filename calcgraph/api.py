@@ -23,12 +23,18 @@ from calcgraph.compiler.pipeline import (PassManager, Pipeline, parse_pipeline, 
 DEFAULT_PIPELINE = "zero-one"
 RECURSIVE_PIPELINE = "recursive"
 """The default pipeline of the forms other than closed (``calcgraph/pipelines/recursive.toml``)."""
+FLOATING_PIPELINE = "floating"
+"""The default pipeline of the recursive forms but tau on a floating base (``floating.toml``)."""
 
 
-def default_pipeline(form: str | None) -> str:
+def default_pipeline(form: str | None, floating: bool = False) -> str:
     """The pipeline a mechanism gets when none is given: zero-one for the closed form, the
-    ``recursive`` pipeline for the recursive forms."""
-    return DEFAULT_PIPELINE if (form or DEFAULT_FORM) == DEFAULT_FORM else RECURSIVE_PIPELINE
+    ``recursive`` pipeline for the recursive forms, and on a floating base ``floating`` for those
+    but tau (see the pipelines' files for what was measured)."""
+    form = form or DEFAULT_FORM
+    if form == DEFAULT_FORM:
+        return DEFAULT_PIPELINE
+    return FLOATING_PIPELINE if floating and form != "tau" else RECURSIVE_PIPELINE
 
 
 def named_pipelines() -> dict[str, str]:
@@ -166,7 +172,7 @@ def build(mech: Mechanism | str | Path, pipeline: Pipeline | str | None = None, 
     if pipeline is None and is_model_file(mech):
         pipeline = Pipeline(())  # a stored model is used as it is, unless a pipeline is given
     elif pipeline is None:
-        pipeline = default_pipeline(form)
+        pipeline = default_pipeline(form, isinstance(mech, Mechanism) and mech.floating)
     if not isinstance(pipeline, Pipeline):
         pipeline = resolve_pipeline(pipeline)
     if form is None and pipeline.form is not None and not is_model_file(mech):

@@ -36,6 +36,8 @@ void pin_model_reference(const double *q, const double *qd, const double *qdd, d
 void pin_regressor(const double *q, const double *qd, const double *qdd, double *out);
 void pin_base_regressor(const double *q, const double *qd, const double *qdd, double *out);
 int pin_base_count(void); /* the base columns the model file lists (0: no regressor rows) */
+int pin_bodies(void);     /* the bodies with inertial parameters (the joints, a free-flyer's included) */
+int pin_nq(void);         /* the length of q: nv, or nv + 1 for a free-flyer (its unit quaternion) */
 
 #ifdef __cplusplus
 }

@@ -71,16 +71,28 @@ double uniform(uint64_t &s, double lo, double hi)
     return lo + (hi - lo) * (double)(splitmix(s) >> 11) * 0x1.0p-53;
 }
 
-void states(int n, int count, uint64_t seed, std::vector<double> &q, std::vector<double> &qd, std::vector<double> &qdd)
+// `count` states: q of length nq (a free-flyer's q[3..6] a random unit quaternion when nq > n),
+// qd and qdd of length n.
+void states(int nq, int n, int count, uint64_t seed, std::vector<double> &q, std::vector<double> &qd,
+            std::vector<double> &qdd)
 {
-    q.resize((size_t)count * n);
-    qd.resize(q.size());
-    qdd.resize(q.size());
-    for (size_t k = 0; k < q.size(); ++k) {
+    q.resize((size_t)count * nq);
+    qd.resize((size_t)count * n);
+    qdd.resize(qd.size());
+    for (size_t k = 0; k < q.size(); ++k)
         q[k] = uniform(seed, -M_PI, M_PI);
+    for (size_t k = 0; k < qd.size(); ++k) {
         qd[k] = uniform(seed, -2.0, 2.0);
         qdd[k] = uniform(seed, -5.0, 5.0);
     }
+    if (nq > n)
+        for (int t = 0; t < count; ++t) {
+            double *x = &q[(size_t)t * nq + 3], norm = 0.0;
+            for (int k = 0; k < 4; ++k)
+                norm += x[k] * x[k];
+            for (int k = 0; k < 4; ++k)
+                x[k] /= std::sqrt(norm);
+        }
 }
 
 size_t out_size(const std::string &quantity, int n)
@@ -90,7 +102,7 @@ size_t out_size(const std::string &quantity, int n)
     if (quantity == "model")
         return (size_t)n * n + (size_t)n * n * n + n;
     if (quantity == "Y")
-        return (size_t)n * 10 * n;
+        return (size_t)n * 10 * pin_bodies();
     if (quantity == "Yb")
         return (size_t)n * pin_base_count();
     return (size_t)n;
@@ -143,6 +155,7 @@ int main(int argc, char **argv)
         std::fprintf(stderr, "harness: %s\n", error);
         return 2;
     }
+    const int nq = pin_nq();
     const int samples = std::atoi(argv[2]);
     const double batch_ns = std::atof(argv[3]) * 1e3;
     const double tol = std::atof(argv[4]);
@@ -183,7 +196,7 @@ int main(int argc, char **argv)
 
     // 1. verification
     std::vector<double> vq, vqd, vqdd;
-    states(n, VERIFY_STATES, 12345, vq, vqd, vqdd);
+    states(nq, n, VERIFY_STATES, 12345, vq, vqd, vqdd);
     size_t largest = 0;
     for (const Entry &e : entries)
         largest = std::max(largest, out_size(e.quantity, n));
@@ -193,7 +206,7 @@ int main(int argc, char **argv)
             continue;
         const size_t m = out_size(e.quantity, n);
         for (int t = 0; t < VERIFY_STATES; ++t) {
-            const double *q = &vq[(size_t)t * n], *qd = &vqd[(size_t)t * n], *qdd = &vqdd[(size_t)t * n];
+            const double *q = &vq[(size_t)t * nq], *qd = &vqd[(size_t)t * n], *qdd = &vqdd[(size_t)t * n];
             e.reference(q, qd, qdd, ref.data());
             e.fn(q, qd, qdd, e.out.data());
             double scale = 1.0, diff = 0.0;
@@ -209,7 +222,7 @@ int main(int argc, char **argv)
 
     // 2. timing
     std::vector<double> q, qd, qdd;
-    states(n, STATES, 777, q, qd, qdd);
+    states(nq, n, STATES, 777, q, qd, qdd);
     std::vector<Entry *> timed;
     for (Entry &e : entries)
         if (e.ok)
@@ -219,8 +232,8 @@ int main(int argc, char **argv)
         double *out = e.out.data(), acc = 0.0;
         const double t0 = cpu_ns();
         for (long it = 0; it < calls; ++it) {
-            const size_t k = (size_t)((it + offset) & (STATES - 1)) * n;
-            e.fn(&q[k], &qd[k], &qdd[k], out);
+            const size_t t = (size_t)((it + offset) & (STATES - 1));
+            e.fn(&q[t * nq], &qd[t * n], &qdd[t * n], out);
             acc += out[0] + out[last];
         }
         const double t = cpu_ns() - t0;

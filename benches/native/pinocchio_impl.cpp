@@ -9,7 +9,8 @@
 // The model is read from a small text file that bench_native.py writes from a pinocchio.Model
 // (pin.buildModelFromUrdf for a URDF robot): one line per joint, in Pinocchio's order,
 //   parent TYPE ax ay az  R00 R01 R02 R10 ... R22  px py pz  m cx cy cz  I00 I01 ... I22
-// TYPE is RX, RY, RZ, RU (revolute, unaligned axis), PX, PY, PZ or PU; R, p the joint placement in
+// TYPE is RX, RY, RZ, RU (revolute, unaligned axis), PX, PY, PZ, PU or FF (the free-flyer of a
+// floating base, the first joint only; its axis ignored); R, p the joint placement in
 // the parent joint's frame; m, c, I the body's mass, centre of mass and inertia about it. An
 // optional line "base_columns j1 j2 ..." lists the columns of the joint torque regressor that the
 // base regressor keeps.
@@ -32,7 +33,8 @@ namespace {
 
 pinocchio::Model g_model, g_model0;  // g_model0: the same model without gravity (for c alone)
 pinocchio::Data *g_data = nullptr, *g_data0 = nullptr;
-int g_n = 0;
+int g_n = 0;                         // nv
+int g_nq = 0;
 std::vector<int> g_columns;          // the base columns of the regressor (the model file's base_columns)
 Eigen::VectorXd g_q, g_v, g_a;       // computeJointTorqueRegressor's arguments (the library's instantiation)
 
@@ -99,6 +101,7 @@ int build(const char *path, pinocchio::Model &model, bool gravity, char *error, 
         else if (type == "PY") jm = pinocchio::JointModelPY();
         else if (type == "PZ") jm = pinocchio::JointModelPZ();
         else if (type == "PU") jm = pinocchio::JointModelPrismaticUnaligned(axis);
+        else if (type == "FF" && count == 0) jm = pinocchio::JointModelFreeFlyer();
         else {
             std::snprintf(error, (size_t)size, "%s: unknown joint type %s", path, type.c_str());
             return -1;
@@ -108,8 +111,9 @@ int build(const char *path, pinocchio::Model &model, bool gravity, char *error, 
         model.appendBodyToJoint(j, pinocchio::Inertia(m, c, I), pinocchio::SE3::Identity());
     }
     model.gravity.linear(gravity ? g : Eigen::Vector3d::Zero());
-    if (model.nq != model.nv) {
-        std::snprintf(error, (size_t)size, "%s: nq %d != nv %d", path, model.nq, model.nv);
+    const bool free_flyer = model.njoints > 1 && model.joints[1].shortname() == "JointModelFreeFlyer";
+    if (model.nq != model.nv + (free_flyer ? 1 : 0)) {
+        std::snprintf(error, (size_t)size, "%s: nq %d, nv %d", path, model.nq, model.nv);
         return -1;
     }
     return model.nv;
@@ -140,10 +144,21 @@ extern "C" int pin_load(const char *path, char *error, int size)
     g_data = new pinocchio::Data(g_model);  // never freed: one model per process
     g_data0 = new pinocchio::Data(g_model0);
     g_n = g_model.nv;
-    g_q.resize(g_n);
+    g_nq = g_model.nq;
+    g_q.resize(g_nq);
     g_v.resize(g_n);
     g_a.resize(g_n);
     return g_n;
+}
+
+extern "C" int pin_bodies(void)
+{
+    return (int)g_model.njoints - 1;
+}
+
+extern "C" int pin_nq(void)
+{
+    return g_nq;
 }
 
 extern "C" int pin_base_count(void)
@@ -156,13 +171,13 @@ extern "C" int pin_base_count(void)
 
 extern "C" void pin_tau(const double *q, const double *qd, const double *qdd, double *out)
 {
-    copy_out(pinocchio::rnea(g_model, *g_data, Vec(q, g_n), Vec(qd, g_n), Vec(qdd, g_n)), out);
+    copy_out(pinocchio::rnea(g_model, *g_data, Vec(q, g_nq), Vec(qd, g_n), Vec(qdd, g_n)), out);
 }
 
 extern "C" void pin_inertia(const double *q, const double *, const double *, double *out)
 {
     // crba (LOCAL convention, the faster one) fills the upper triangle; both halves are copied out
-    const Eigen::MatrixXd &M = pinocchio::crba(g_model, *g_data, Vec(q, g_n));
+    const Eigen::MatrixXd &M = pinocchio::crba(g_model, *g_data, Vec(q, g_nq));
     for (int k = 0; k < g_n; ++k)
         for (int i = 0; i <= k; ++i)
             out[i * g_n + k] = out[k * g_n + i] = M(i, k);
@@ -170,23 +185,23 @@ extern "C" void pin_inertia(const double *q, const double *, const double *, dou
 
 extern "C" void pin_gravity(const double *q, const double *, const double *, double *out)
 {
-    copy_out(pinocchio::computeGeneralizedGravity(g_model, *g_data, Vec(q, g_n)), out);
+    copy_out(pinocchio::computeGeneralizedGravity(g_model, *g_data, Vec(q, g_nq)), out);
 }
 
 extern "C" void pin_nle(const double *q, const double *qd, const double *, double *out)
 {
-    copy_out(pinocchio::nonLinearEffects(g_model, *g_data, Vec(q, g_n), Vec(qd, g_n)), out);
+    copy_out(pinocchio::nonLinearEffects(g_model, *g_data, Vec(q, g_nq), Vec(qd, g_n)), out);
 }
 
 extern "C" void pin_c(const double *q, const double *qd, const double *, double *out)
 {
     // nonLinearEffects of the same model with zero gravity: c(q, qd) alone
-    copy_out(pinocchio::nonLinearEffects(g_model0, *g_data0, Vec(q, g_n), Vec(qd, g_n)), out);
+    copy_out(pinocchio::nonLinearEffects(g_model0, *g_data0, Vec(q, g_nq), Vec(qd, g_n)), out);
 }
 
 extern "C" void pin_coriolis(const double *q, const double *qd, const double *, double *out)
 {
-    const Eigen::MatrixXd &C = pinocchio::computeCoriolisMatrix(g_model, *g_data, Vec(q, g_n), Vec(qd, g_n));
+    const Eigen::MatrixXd &C = pinocchio::computeCoriolisMatrix(g_model, *g_data, Vec(q, g_nq), Vec(qd, g_n));
     for (int i = 0; i < g_n; ++i)
         for (int k = 0; k < g_n; ++k)
             out[i * g_n + k] = C(i, k);
@@ -206,7 +221,7 @@ extern "C" void pin_model_reference(const double *q, const double *, const doubl
     for (int k = 0; k < n; ++k) {
         v = zero;
         v[k] = 1.0;
-        diag[k] = pinocchio::rnea(g_model0, *g_data0, Vec(q, n), Ref(v), Ref(zero));
+        diag[k] = pinocchio::rnea(g_model0, *g_data0, Vec(q, g_nq), Ref(v), Ref(zero));
     }
     for (int k = 0; k < n; ++k)
         for (int l = 0; l <= k; ++l) {
@@ -216,7 +231,7 @@ extern "C" void pin_model_reference(const double *q, const double *, const doubl
             } else {
                 v = zero;
                 v[k] = v[l] = 1.0;
-                c = 0.5 * (pinocchio::rnea(g_model0, *g_data0, Vec(q, n), Ref(v), Ref(zero)) - diag[k] - diag[l]);
+                c = 0.5 * (pinocchio::rnea(g_model0, *g_data0, Vec(q, g_nq), Ref(v), Ref(zero)) - diag[k] - diag[l]);
             }
             for (int i = 0; i < n; ++i)
                 C[(i * n + k) * n + l] = C[(i * n + l) * n + k] = c[i];
@@ -228,7 +243,7 @@ extern "C" void pin_model_reference(const double *q, const double *, const doubl
 // (Pinocchio has no base regressor of its own).
 static const Eigen::MatrixXd &regressor(const double *q, const double *qd, const double *qdd)
 {
-    std::memcpy(g_q.data(), q, sizeof(double) * (size_t)g_n);
+    std::memcpy(g_q.data(), q, sizeof(double) * (size_t)g_nq);
     std::memcpy(g_v.data(), qd, sizeof(double) * (size_t)g_n);
     std::memcpy(g_a.data(), qdd, sizeof(double) * (size_t)g_n);
     return pinocchio::computeJointTorqueRegressor(g_model, *g_data, g_q, g_v, g_a);

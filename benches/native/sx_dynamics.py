@@ -24,6 +24,13 @@ Frames follow ``tests/reference.py``: joint i's frame sits at the joint, oriente
 frame by q_i e_i. The mechanism's exact numbers become floats here.
 
 Every output is a flat vector in row-major order (H[i*n+k], Cmat[i*n+k], C[(i*n+k)*n+l]).
+
+A floating base (Pinocchio's free-flyer) is link 0: q = [position, quaternion x, y, z, w,
+joints], v = [linear, angular velocity in the base frame, joints]; the base's rotation is Eigen's
+formula of the quaternion, its origin's acceleration v̇ + ω × v (gravity subtracted, in the base
+frame), τ's first six entries the wrench on it, H's base block its composite, and the Coriolis
+matrix ½ ∂c/∂q̇ plus, in the base's columns k, ½ H_(:,base) (v_b × e_k) (so that Ḣ = C + Cᵀ, as
+Pinocchio's ``computeCoriolisMatrix``). The Christoffel ``model`` is not built for a floating base.
 """
 
 from __future__ import annotations
@@ -125,7 +132,27 @@ def _lin(a: float, c, b: float, s, k: float):
 
 
 def _joints(mech: Mechanism, q) -> list[_Joint]:
-    return [_Joint(mech, i, q) for i in range(mech.n)]
+    """The joints, their coordinates the last n entries of q (after a free-flyer's seven)."""
+    qj = list(q)[mech.nq - mech.n:]
+    return [_Joint(mech, i, qj) for i in range(mech.n)]
+
+
+class _Base:
+    """A floating base (link 0): its body, the rotation of its quaternion, gravity in its frame."""
+
+    def __init__(self, mech: Mechanism, q):
+        b = mech.base
+        self.mass = float(b.mass)
+        self.com = -_vec(b.to_origin)
+        self.inertia = _mat(b.inertia)
+        x, y, z, w = (q[k] for k in range(3, 7))
+        self.R = [[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                  [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                  [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]]
+
+    def gravity(self, g: np.ndarray) -> list:
+        """Rᵀ g: gravity in the base frame (zero entries of g drop out)."""
+        return [sum((self.R[r][k] * g[r] for r in range(3) if g[r] != 0.0), ca.SX(0)) for k in range(3)]
 
 
 def rnea(mech: Mechanism, q, qd, qdd, gravity: bool = True, theta=None) -> list:
@@ -138,9 +165,25 @@ def rnea(mech: Mechanism, q, qd, qdd, gravity: bool = True, theta=None) -> list:
     g = _vec(mech.gravity) if gravity else np.zeros(3)
     w, dw, a = [], [], []  # angular velocity and acceleration, linear acceleration of the origin
     force, moment = [], []
+    ov = mech.nv - mech.n
+    base_w, base_dw, base_a = zero, zero, [ca.SX(-x) for x in g]
+    if mech.floating:  # link 0: the twist and spatial acceleration of the free-flyer
+        base = _Base(mech, q)
+        v0, base_w, dv0, base_dw = qd[0:3], qd[3:6], qdd[0:3], qdd[3:6]
+        base_a = _add(_add(dv0, _cross(base_w, v0)), _scale(-1, base.gravity(g)))
+        if theta is not None:
+            m, h, I = _standard(theta, 0)
+            f0 = _add(_add(_scale(m, base_a), _cross(base_dw, h)), _cross(base_w, _cross(base_w, h)))
+            n0 = _add(_add(_smv(I, base_dw), _cross(base_w, _smv(I, base_w))), _cross(h, base_a))
+        else:
+            c = base.com
+            f0 = _scale(base.mass, _add(_add(base_a, _cross(base_dw, c)), _cross(base_w, _cross(base_w, c))))
+            n0 = _add(_add(_mv(base.inertia, base_dw), _cross(base_w, _mv(base.inertia, base_w))),
+                      _cross([ca.SX(x) for x in c], f0))
+    qd, qdd = qd[ov:], qdd[ov:]
     for i, jt in enumerate(joints):
         if jt.parent == BASE:
-            wp, dwp, ap = zero, zero, [ca.SX(-x) for x in g]
+            wp, dwp, ap = base_w, base_dw, base_a
         else:
             wp, dwp, ap = w[jt.parent], dw[jt.parent], a[jt.parent]
         r = jt.origin()
@@ -156,7 +199,7 @@ def rnea(mech: Mechanism, q, qd, qdd, gravity: bool = True, theta=None) -> list:
         dw.append(dwi)
         a.append(ai)
         if theta is not None:  # F = m a + α × h + ω × (ω × h), N = I α + ω × I ω + h × a
-            m, h, I = _standard(theta, i)
+            m, h, I = _standard(theta, i + (ov > 0))
             f = _add(_add(_scale(m, ai), _cross(dwi, h)), _cross(wi, _cross(wi, h)))
             force.append(f)
             moment.append(_add(_add(_smv(I, dwi), _cross(wi, _smv(I, wi))), _cross(h, ai)))
@@ -171,12 +214,15 @@ def rnea(mech: Mechanism, q, qd, qdd, gravity: bool = True, theta=None) -> list:
     for i in reversed(range(len(joints))):  # children come after their parents
         jt = joints[i]
         tau[i] = _dot(jt.axis, moment[i] if jt.revolute else force[i])
-        if jt.parent != BASE:
+        if jt.parent != BASE or mech.floating:
             f = jt.to_parent(force[i])
             m = _add(jt.to_parent(moment[i]), _cross(jt.origin(), f))
-            force[jt.parent] = _add(force[jt.parent], f)
-            moment[jt.parent] = _add(moment[jt.parent], m)
-    return tau
+            if jt.parent == BASE:
+                f0, n0 = _add(f0, f), _add(n0, m)
+            else:
+                force[jt.parent] = _add(force[jt.parent], f)
+                moment[jt.parent] = _add(moment[jt.parent], m)
+    return (f0 + n0 + tau) if mech.floating else tau
 
 
 def _standard(theta, i: int) -> tuple:
@@ -203,11 +249,19 @@ def crba(mech: Mechanism, q) -> list[list]:
     for jt in joints:
         cx = _skew(jt.com)
         inertia.append([[ca.SX(v) for v in row] for row in (jt.inertia - jt.mass * cx @ cx)])
+    if mech.floating:  # the base's body as the composite at index n (link 0)
+        base = _Base(mech, q)
+        mass.append(base.mass)
+        first.append([ca.SX(base.mass * x) for x in base.com])
+        cx = _skew(base.com)
+        inertia.append([[ca.SX(v) for v in row] for row in (base.inertia - base.mass * cx @ cx)])
     for i in reversed(range(n)):
         jt = joints[i]
         p = jt.parent
         if p == BASE:
-            continue
+            if not mech.floating:
+                continue
+            p = n
         r = jt.origin()
         h = jt.to_parent(first[i])
         ri = [jt.to_parent([inertia[i][a_][k] for a_ in range(3)]) for k in range(3)]  # columns of R I
@@ -219,7 +273,17 @@ def crba(mech: Mechanism, q) -> list[list]:
         for a_ in range(3):
             for b in range(3):
                 inertia[p][a_][b] = inertia[p][a_][b] + rir[a_][b] - pxp[a_][b] - pxh[a_][b] - pxh[b][a_]
-    H = [[ca.SX(0)] * n for _ in range(n)]
+    ov = mech.nv - n
+    H = [[ca.SX(0)] * (n + ov) for _ in range(n + ov)]
+    if mech.floating:  # [[M 1, −[h]×], [[h]×, I]] of the whole mechanism about the base origin
+        h, I = first[n], inertia[n]
+        hx = [[0, -h[2], h[1]], [h[2], 0, -h[0]], [-h[1], h[0], 0]]
+        for a_ in range(3):
+            H[a_][a_] = ca.SX(mass[n]) if not isinstance(mass[n], ca.SX) else mass[n]
+            for b in range(3):
+                H[a_][3 + b] = -hx[a_][b]
+                H[3 + b][a_] = -hx[a_][b]
+                H[3 + a_][3 + b] = I[a_][b]
     for i, jt in enumerate(joints):
         e = jt.axis
         if jt.revolute:  # the subtree's momentum for q̇_i = 1: (I e, e × h), as (moment, force)
@@ -228,14 +292,23 @@ def crba(mech: Mechanism, q) -> list[list]:
         else:
             mom = _cross(first[i], e)
             frc = _scale(mass[i], e)
-        H[i][i] = _dot(e, mom if jt.revolute else frc)
+        H[ov + i][ov + i] = _dot(e, mom if jt.revolute else frc)
         j = i
         while joints[j].parent != BASE:
             frc = joints[j].to_parent(frc)
             mom = _add(joints[j].to_parent(mom), _cross(joints[j].origin(), frc))
             j = joints[j].parent
-            H[i][j] = H[j][i] = _dot(joints[j].axis, mom if joints[j].revolute else frc)
+            H[ov + i][ov + j] = H[ov + j][ov + i] = _dot(joints[j].axis, mom if joints[j].revolute else frc)
+        if mech.floating:  # carried to the base: its six rows (force, then moment)
+            frc = joints[j].to_parent(frc)
+            mom = _add(joints[j].to_parent(mom), _cross(joints[j].origin(), frc))
+            for r, x in enumerate(frc + mom):
+                H[r][ov + i] = H[ov + i][r] = x
     return H
+
+
+def _zero(x) -> bool:
+    return isinstance(x, float) and x == 0.0
 
 
 def _skew(v: np.ndarray) -> np.ndarray:
@@ -253,10 +326,10 @@ def functions(mech: Mechanism, prefix: str, quantities=QUANTITIES, cse: bool = T
     """The CasADi Functions ``PREFIX_QUANTITY(q, qd, qdd) -> out`` (each takes all three inputs,
     and ignores those it does not need, as the benchmark calls every implementation); ``Yb``
     keeps the regressor's ``columns`` (default: those of calcgraph's grouping rules)."""
-    n = mech.n
-    q, qd, qdd = ca.SX.sym("q", n), ca.SX.sym("qd", n), ca.SX.sym("qdd", n)
+    nq, n, nb = mech.nq, mech.nv, mech.n + mech.floating  # n: the length of v; nb the bodies
+    q, qd, qdd = ca.SX.sym("q", nq), ca.SX.sym("qd", n), ca.SX.sym("qdd", n)
     zeros = [0.0] * n
-    qs, qds, qdds = [q[i] for i in range(n)], [qd[i] for i in range(n)], [qdd[i] for i in range(n)]
+    qs, qds, qdds = [q[i] for i in range(nq)], [qd[i] for i in range(n)], [qdd[i] for i in range(n)]
     built: dict[str, list] = {}
 
     def c_vector() -> list:
@@ -276,10 +349,10 @@ def functions(mech: Mechanism, prefix: str, quantities=QUANTITIES, cse: bool = T
         if what == "H":
             return [x for row in crba(mech, qs) for x in row]
         if what in ("Y", "Yb"):
-            theta = ca.SX.sym("theta", 10 * n)
+            theta = ca.SX.sym("theta", 10 * nb)
             Y = ca.jacobian(ca.vertcat(*rnea(mech, qs, qds, qdds, theta=theta)), theta)  # linear in θ
             if what == "Y":
-                cols = range(10 * n)
+                cols = range(10 * nb)
             else:
                 from calcgraph.compiler.identification import grouping_rules
 
@@ -288,8 +361,19 @@ def functions(mech: Mechanism, prefix: str, quantities=QUANTITIES, cse: bool = T
         c = ca.vertcat(*c_vector())
         dc = ca.jacobian(c, qd)  # ∂c_i/∂q̇_k = 2 Σ_l C^i_kl q̇_l
         if what == "Cmat":
-            return [0.5 * dc[i, k] for i in range(n) for k in range(n)]
+            C = [[0.5 * dc[i, k] for k in range(n)] for i in range(n)]
+            if mech.floating:  # + ½ H_(:,base) (v_b × e_k) in the base's columns k
+                H = crba(mech, qs)
+                v, w = qds[0:3], qds[3:6]
+                for k in range(6):
+                    e = [1.0 if m == k % 3 else 0.0 for m in range(3)]
+                    u = (_cross(w, e), [0.0] * 3) if k < 3 else (_cross(v, e), _cross(w, e))
+                    for i in range(n):
+                        C[i][k] += 0.5 * sum(H[i][m] * x for m, x in enumerate(u[0] + u[1]) if not _zero(x))
+            return [x for row in C for x in row]
         if what == "model":
+            if mech.floating:
+                raise ValueError("the Christoffel model is not built for a floating base")
             H = [x for row in crba(mech, qs) for x in row]
             C = []
             for i in range(n):
