@@ -69,6 +69,29 @@ def test_sx_dynamics_match_pinocchio(mech):
                                        err_msg=what)
 
 
+def test_sx_dynamics_of_a_floating_base_match_pinocchio():
+    """The free-flyer's SX Newton-Euler, CRBA, gravity, c, Coriolis matrix (Pinocchio's, with the
+    base columns' ½ H (v × e_k)) and regressor equal Pinocchio's at random unit quaternions."""
+    from test_floating import random_floating, states
+
+    mech = random_floating(21, 5, tree=True, prismatic=0.3, rotated=True)
+    ref = PinocchioReference(mech)
+    quantities = [q for q in sx_dynamics.QUANTITIES if q not in ("model", "Yb")]
+    fs = sx_dynamics.functions(mech, "f", quantities)
+    Q, V, A = states(mech, 3)
+    n = mech.nv
+    for q, v, a in zip(Q, V, A):
+        expected = {"tau": ref.rnea(q, v, a), "H": ref.H(q).ravel(), "hG": ref.hG(q), "nle": ref.nle(q, v),
+                    "c": ref.nle(q, v) - ref.hG(q), "Cmat": ref.coriolis_matrix(q, v).ravel(),
+                    "Y": ref.torque_regressor(q, v, a).ravel()}
+        for what, f in fs.items():
+            got = np.array(f(q, v, a)).ravel()
+            assert got.shape == expected[what].shape, what
+            np.testing.assert_allclose(got, expected[what], rtol=0,
+                                       atol=1e-10 * max(1, np.abs(expected[what]).max()), err_msg=what)
+    assert fs["H"].size1_in(0) == mech.nq and fs["H"].size1_in(1) == n
+
+
 def test_c_operations_count_calcgraph_c_as_the_graph():
     mech = random_mechanism(2, 3, prismatic=0.3)
     graph = build(mech, "zero-one").graph

@@ -283,3 +283,20 @@ def test_a_quaternion_that_is_not_unit_is_used_as_written():
     close(ours, theirs, "scaled quaternion")
     assert not np.allclose(ours, model_arrays(graph, Q)["hG"][0])
     assert math.isclose(x * x + y * y + z * z + w * w, 4.0)
+
+
+def test_floating_default_pipeline():
+    """The recursive forms but tau default to the ``floating`` pipeline on a floating base; its
+    models match Pinocchio and cost no more than ``recursive``'s."""
+    from calcgraph.api import build
+
+    mech, ref = ROBOTS["chain"]()
+    Q, V, A = states(mech, 2)
+    for form, key in (("inertia", "H"), ("gravity", "hG"), ("tau", "tau")):
+        result = build(mech, form=form)
+        assert (str(result.pipeline) == str(build(mech, "floating", form=form).pipeline)) == (form != "tau")
+        assert result.report.final.mult <= build(mech, "recursive", form=form).report.final.mult
+        arr = model_arrays(result.graph, Q, qd=V, qdd=A)[key]
+        for t in range(2):
+            theirs = {"H": ref.H, "hG": ref.hG}[key](Q[t]) if key != "tau" else ref.rnea(Q[t], V[t], A[t])
+            close(arr[t], theirs, f"{form} under its default pipeline")
