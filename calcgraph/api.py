@@ -43,7 +43,9 @@ def named_pipelines() -> dict[str, str]:
     return found
 
 
-def _looks_like_file(text: str) -> bool:
+def looks_like_file(text: str) -> bool:
+    """Whether a pipeline given as text names a file (a path with a directory part or a
+    ``.toml`` suffix) rather than a named pipeline or a one-line spec."""
     return text.endswith(".toml") or "/" in text or (os.sep != "/" and os.sep in text)
 
 
@@ -55,7 +57,7 @@ def resolve_pipeline(text: str | None) -> Pipeline:
     named = named_pipelines()
     if text in named:
         return pipeline_text_from_toml(named[text], f"pipeline '{text}'")
-    if _looks_like_file(text):
+    if looks_like_file(text):
         path = Path(text)
         if not path.is_file():
             raise InputError("no such pipeline file", file=text)
@@ -109,7 +111,7 @@ def restrict(graph: CalculatingGraph, codes: Sequence[str]) -> None:
     """Make the quantities ``codes`` the model's only outputs and drop what they do not need."""
     from calcgraph.compiler.graph import VarType
 
-    from .query import check_codes
+    from .codes import check_codes
 
     codes = check_codes(graph, dict.fromkeys(codes), "--only")
     if not codes:
@@ -249,7 +251,7 @@ def emit(model: Model, targets: str | Sequence[str] = "c", directory: str | Path
     (NAME_batch.py) and text. Without ``directory``, file name → text; with it, the files written
     into that existing directory, all or none, as ``calcgraph emit`` writes them (a file there
     of another mechanism, or not written by calcgraph, is not replaced), and their paths."""
-    from .emit import TARGETS, emit_files, write_targets
+    from .targets import TARGETS, emit_files, write_targets
 
     names = [targets] if isinstance(targets, str) else list(targets)
     unknown = [t for t in names if t not in TARGETS]

@@ -23,18 +23,13 @@ import numpy as np
 from calcgraph.compiler.errors import CalcgraphError, InputError, InputWarning
 from calcgraph.compiler.evaluate import model_arrays
 
-from calcgraph.compiler.mechanism import SYMBOLIC_CHOICES
-
 from . import __version__, compare, convert, draw, identify, query
 from .emit import add_parser as add_emit_parser
 from .api import build, dof, report, save
 from .study import cli as study_cli
 from .budget_options import add_budget_options, budget_of
 from .io import atomic_write
-
-
-FORM_HELP = ("the model form: closed (H, C, h^G; the default), closed-links (the same in link frames), "
-             "tau, inertia, gravity, coriolis or regressor (see calcgraph.compiler.forms)")
+from .options import FORM_HELP, PIPELINE_HELP, add_mechanism_options, one_form
 
 
 class _Parser(argparse.ArgumentParser):
@@ -65,20 +60,9 @@ def _save(graph, path: str) -> None:
 
 
 def _only(args: argparse.Namespace, graph) -> list[str] | None:
-    from .query import parse_codes
+    from .codes import parse_codes
 
     return None if args.only is None else parse_codes(args.only, graph, "--only")
-
-
-def one_form(text: str | None) -> str | None:
-    """The value of ``--form`` where a command takes one form: a known form's name, or None."""
-    from calcgraph.compiler.forms import get_form
-
-    if text is None:
-        return None
-    if "," in text:
-        raise InputError(f"this command takes one form, not '{text}'", file="--form")
-    return get_form(text).name
 
 
 def cmd_build(args: argparse.Namespace) -> int:
@@ -209,11 +193,10 @@ def make_parser() -> argparse.ArgumentParser:
                 "formed as calculating graphs and reduced by composable passes.")
     p.add_argument("--version", action="version", version=f"calcgraph {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    pipeline_help = "a pipeline TOML file, a named pipeline (paper, best, large, ...), a pipeline TOML file, or a one-line spec"
 
     b = sub.add_parser("build", help="form the model, run a pipeline, print the count of each stage")
     b.add_argument("mechanism", help="mechanism file (.toml or .urdf), or a model database (.db)")
-    b.add_argument("--pipeline", help=pipeline_help + " (default: zero-one)")
+    b.add_argument("--pipeline", help=PIPELINE_HELP + " (default: zero-one)")
     b.add_argument("--form", help=FORM_HELP)
     b.add_argument("--report", choices=("text", "json"), default="text")
     b.add_argument("--verify", action="store_true",
@@ -233,7 +216,7 @@ def make_parser() -> argparse.ArgumentParser:
     e.add_argument("--qdd", help="joint accelerations, for the form tau")
     e.add_argument("--sigma", help="the closing reaction R*, M* (6 numbers), for tau of a closed chain")
     e.add_argument("--form", help=FORM_HELP)
-    e.add_argument("--pipeline", help=pipeline_help)
+    e.add_argument("--pipeline", help=PIPELINE_HELP)
     e.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                    help="the value of a parameter without one (symbolic modelling); repeatable")
     e.add_argument("--params", action="append", default=[], metavar="FILE.toml",
@@ -247,7 +230,7 @@ def make_parser() -> argparse.ArgumentParser:
 
     pr = sub.add_parser("print", help="print the model, one expression per line in level order")
     pr.add_argument("mechanism", help="mechanism file (.toml or .urdf), or a model database (.db)")
-    pr.add_argument("--pipeline", help=pipeline_help)
+    pr.add_argument("--pipeline", help=PIPELINE_HELP)
     pr.add_argument("--form", help=FORM_HELP)
     pr.add_argument("-o", "--output", help="write to this file instead of stdout (- is stdout)")
     add_budget_options(pr)
@@ -261,16 +244,8 @@ def make_parser() -> argparse.ArgumentParser:
     study_cli.add_parser(sub)
     draw.add_parser(sub)
     identify.add_parser(sub)
-    for name in ("build", "eval", "print", "emit", "compare", "convert", "query", "base-params"):
-        sub.choices[name].add_argument(
-            "--strict", action="store_true",
-            help="refuse doubtful input (an inertia that no rigid body has) with exit status 2 "
-                 "instead of a warning")
-        sub.choices[name].add_argument(
-            "--symbolic", nargs="?", const="inertial", choices=SYMBOLIC_CHOICES,
-            help="symbolic modelling: every non-zero mass and inertia entry a parameter without a "
-                 "value, named m_3, J_3_xx, ...; --symbolic=all also every non-zero length "
-                 "(r_3_x: to_joint, p_3_x: from_parent) and gravity (g_z)")
+    for name in ("build", "eval", "print", "emit", "compare", "convert", "query", "base-params", "graph"):
+        add_mechanism_options(sub.choices[name])
     return p
 
 

@@ -10,18 +10,16 @@ mult + add + sin + cos, and gives each row's pipeline spec, so that any row can 
 from __future__ import annotations
 
 import argparse
-import itertools
 import json
-import math
 import os
-import random
 from pathlib import Path
 from typing import Any
 
-from calcgraph.compiler.pipeline import Pipeline
+from calcgraph.compiler.pipeline import orderings
 
 from . import rows as capped
 from .api import is_model_file, load_model, model_name, resolve_pipeline
+from .options import one_form
 
 
 def table_row(spec: str, row: dict[str, Any]) -> dict[str, Any]:
@@ -35,25 +33,6 @@ def table_row(spec: str, row: dict[str, Any]) -> dict[str, Any]:
         out["error_kind"] = row["error_kind"]
     out["peak_mb"] = round(row.get("peak_memory", 0) / 1e6, 1)
     return out
-
-
-def orderings(pipeline: Pipeline, limit: int, seed: int = 0) -> list[str]:
-    """Orderings of the pipeline's top-level passes and groups: all of them when there are at
-    most ``limit``, else the given order plus a seeded random sample."""
-    items = list(pipeline.items)
-    n = len(items)
-    if math.factorial(n) <= limit:
-        perms = list(itertools.permutations(range(n)))
-    else:
-        rng = random.Random(seed)
-        seen = {tuple(range(n))}
-        perms = [tuple(range(n))]
-        while len(perms) < limit:
-            p = tuple(rng.sample(range(n), n))
-            if p not in seen:
-                seen.add(p)
-                perms.append(p)
-    return [",".join(str(items[i]) for i in p) for p in perms]
 
 
 def rows_sorted(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -81,8 +60,6 @@ def format_table(mechanism: str, rows: list[dict[str, Any]]) -> str:
 def cmd_compare(args: argparse.Namespace) -> int:
     from calcgraph.compiler.errors import InputError
     from calcgraph.compiler.loading import load_mechanism
-
-    from .cli import one_form
 
     form = one_form(args.form)
     if args.max < 1:

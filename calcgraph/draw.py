@@ -103,7 +103,7 @@ def cmd_graph(args: argparse.Namespace) -> int:
         raise InputError(f"expected a positive number, got {args.max_nodes}", file="--max-nodes")
     if args.png and not shutil.which("dot"):  # refuse before the build
         render_png("", Path(args.png))
-    result = build(args.mechanism, args.pipeline)
+    result = build(args.mechanism, args.pipeline, symbolic=args.symbolic)
     dot = dot_text(result.graph, args.max_nodes, where=str(args.mechanism))
     if args.png:
         render_png(dot, Path(args.png))

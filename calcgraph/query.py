@@ -11,32 +11,15 @@ from __future__ import annotations
 
 import argparse
 import json
-from typing import Any, Iterable
+from typing import Any
 
 from calcgraph.compiler.counting import count
 from calcgraph.compiler.errors import InputError
 from calcgraph.compiler.graph import CalculatingGraph, VarType
 
+from .codes import check_codes, parse_codes  # noqa: F401
+
 KINDS = ("constant", "parameter", "coordinate", "formula")
-
-
-def check_codes(graph: CalculatingGraph, codes: Iterable[str], where: str) -> list[str]:
-    """The codes, each a variable of the graph (an error names every one that is not)."""
-    codes = list(codes)
-    unknown = [c for c in codes if c not in graph]
-    if unknown:
-        sample = ", ".join(graph.outputs[:3])
-        raise InputError(f"no variable {', '.join(repr(c) for c in unknown)} in the model "
-                         f"(its outputs are named like {sample})", file=where)
-    return codes
-
-
-def parse_codes(text: str, graph: CalculatingGraph, where: str) -> list[str]:
-    """Comma-separated variable codes, checked against the graph."""
-    codes = [c.strip() for c in text.split(",") if c.strip()]
-    if not codes:
-        raise InputError("expected one or more variable codes, such as H_1_1,hG_2", file=where)
-    return check_codes(graph, dict.fromkeys(codes), where)
 
 
 def needs(graph: CalculatingGraph, code: str) -> dict[str, Any]:

@@ -17,7 +17,9 @@ Passes never measure themselves: op counts, timing and verification are instrume
 
 from __future__ import annotations
 
+import itertools
 import math
+import random
 import re
 import time
 import typing
@@ -407,6 +409,25 @@ def _toml_items(tables: Any, file: str, where: str) -> tuple[Item, ...]:
         except InputError as exc:
             raise InputError(exc.message, file=file, element=element, key=exc.key) from None
     return tuple(items)
+
+
+def orderings(pipeline: Pipeline, limit: int, seed: int = 0) -> list[str]:
+    """Orderings of the pipeline's top-level passes and groups: all of them when there are at
+    most ``limit``, else the given order plus a seeded random sample."""
+    items = list(pipeline.items)
+    n = len(items)
+    if math.factorial(n) <= limit:
+        perms = list(itertools.permutations(range(n)))
+    else:
+        rng = random.Random(seed)
+        seen = {tuple(range(n))}
+        perms = [tuple(range(n))]
+        while len(perms) < limit:
+            p = tuple(rng.sample(range(n), n))
+            if p not in seen:
+                seen.add(p)
+                perms.append(p)
+    return [",".join(str(items[i]) for i in p) for p in perms]
 
 
 # ------------------------------------------------------------------------------------------------

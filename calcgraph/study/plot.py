@@ -29,7 +29,9 @@ def natural(text: str) -> list:
     return [int(t) if t.isdigit() else t for t in re.split(r"(\d+)", text)]
 
 
-def _pyplot():
+def pyplot():
+    """matplotlib's pyplot on the Agg backend, set up for the study's pictures (an InputError
+    where matplotlib is not installed)."""
     try:
         import matplotlib
     except ImportError:
@@ -177,7 +179,7 @@ def heatmap(plt: Any, rows: list[dict[str, Any]], form: str) -> Any:
 
 def write_plots(db: ResultsDB, out: Path, rows: Sequence[str] | None = None) -> list[Path]:
     """Write every picture of the study as PNG and SVG into ``out``; returns the files."""
-    plt = _pyplot()
+    plt = pyplot()
     if not out.is_dir():
         raise InputError("no such directory", file=str(out), key="-o")
     all_rows = db.rows()

@@ -12,7 +12,7 @@ from typing import Any, Iterable, Sequence
 from calcgraph.io import atomic_write
 
 from .db import ResultsDB
-from .plot import _pyplot, figures
+from .plot import figures, pyplot
 from .show import summary
 
 _CSS = """
@@ -65,7 +65,7 @@ _CAPTIONS = {
 
 def render(db: ResultsDB, rows: Sequence[str] | None = None) -> str:
     """The report's HTML text."""
-    plt = _pyplot()
+    plt = pyplot()
     s = summary(db)
     meta = db.meta()
     all_rows = db.rows()

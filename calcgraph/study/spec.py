@@ -48,7 +48,7 @@ from typing import Any, Mapping
 import attrs
 
 from calcgraph.compiler.errors import CalcgraphError, InputError
-from calcgraph.compiler.pipeline import (Group, Pipeline, make_pass, parse_pipeline, pipeline_from_toml,
+from calcgraph.compiler.pipeline import (Group, Pipeline, make_pass, orderings, parse_pipeline, pipeline_from_toml,
                                          pipeline_text_from_toml)
 from calcgraph.compiler.tomlfile import read_toml
 
@@ -263,12 +263,12 @@ def _unique_labels(mechanisms: list[_Mechanism]) -> None:
 def resolve_in(text: str, base: Path, where: str) -> tuple[Pipeline, str | None]:
     """A pipeline from a name, a file relative to ``base``, or a one-line spec, and its name (the
     named pipeline's, or the file's stem; None for a spec)."""
-    from calcgraph.api import _looks_like_file, named_pipelines
+    from calcgraph.api import looks_like_file, named_pipelines
 
     named = named_pipelines()
     if text in named:
         return pipeline_text_from_toml(named[text], f"pipeline '{text}'"), text
-    if _looks_like_file(text):
+    if looks_like_file(text):
         path = base / text
         if not path.is_file():
             raise InputError(f"no such pipeline file (relative to {base})", file=where)
@@ -277,8 +277,6 @@ def resolve_in(text: str, base: Path, where: str) -> tuple[Pipeline, str | None]
 
 
 def _pipeline(t: Mapping[str, Any], file: str, element: str, base: Path) -> list[_Pipeline]:
-    from calcgraph.compare import orderings
-
     err = _where(file, element)
     _check_keys(t, PIPELINE_KEYS, err)
     given = [k for k in ("spec", "permute") if k in t]

@@ -1,0 +1,37 @@
+"""Options that several commands share: what they mean and how their values are read (the
+command line stops here: what a library function takes is a typed value, never ``args``)."""
+
+from __future__ import annotations
+
+import argparse
+
+from calcgraph.compiler.errors import InputError
+from calcgraph.compiler.mechanism import SYMBOLIC_CHOICES
+
+FORM_HELP = ("the model form: closed (H, C, h^G; the default), closed-links (the same in link frames), "
+             "tau, inertia, gravity, coriolis or regressor (see calcgraph.compiler.forms)")
+PIPELINE_HELP = ("a named pipeline (paper, best, large, ...), a pipeline TOML file, or a one-line spec")
+MECHANISM_HELP = ("mechanism file (.toml or .urdf), a model database (.db), or the name of a bundled "
+                  "example (paper_6dof, ur5, ...: calcgraph examples)")
+
+
+def one_form(text: str | None) -> str | None:
+    """The value of ``--form`` where a command takes one form: a known form's name, or None."""
+    from calcgraph.compiler.forms import get_form
+
+    if text is None:
+        return None
+    if "," in text:
+        raise InputError(f"this command takes one form, not '{text}'", file="--form")
+    return get_form(text).name
+
+
+def add_mechanism_options(p: argparse.ArgumentParser) -> None:
+    """``--strict`` and ``--symbolic``: every command that reads a mechanism takes them."""
+    p.add_argument("--strict", action="store_true",
+                   help="refuse doubtful input (an inertia that no rigid body has) with exit status 2 "
+                        "instead of a warning")
+    p.add_argument("--symbolic", nargs="?", const="inertial", choices=SYMBOLIC_CHOICES,
+                   help="symbolic modelling: every non-zero mass and inertia entry a parameter without a "
+                        "value, named m_3, J_3_xx, ...; --symbolic=all also every non-zero length "
+                        "(r_3_x: to_joint, p_3_x: from_parent) and gravity (g_z)")
