@@ -1,19 +1,29 @@
 """calcgraph: closed-form dynamic models of robotic mechanisms as reduced calculating graphs.
 
-The library in a few calls (see README, "The library")::
+The library, one call per step (README, "The library"):
+
+    load(path)                     the mechanism of a TOML or URDF file (or of a bundled
+                                   example: load("paper_6dof"))
+    build(mech, pipeline)          formed and reduced: a BuildResult, with .graph, .pipeline,
+                                   .report (every stage), .form and .name
+    report(result)                 the stage table that `calcgraph build` prints
+    evaluate(model, q)             the outputs as numpy arrays: H, C, hG, ...
+    emit(model, targets, dir)      the code: file name -> text, or the files written into dir
+    save(model, path), open(path)  the model's database, and the model back with how it was made
+    resolve_pipeline(text)         a pipeline from its name (paper, best, ...), file or spec
+
+For example::
 
     import calcgraph
-    robot = calcgraph.load("examples/paper_6dof.toml")      # a mechanism (TOML or URDF)
-    model = calcgraph.build(robot, "paper")                  # formed and reduced, every stage recorded
-    print(calcgraph.report(model))                           # the stage table of `calcgraph build`
-    arrays = calcgraph.evaluate(model, [0.1, -0.2, 0.3, 0.4, -0.5, 0.6])   # H, C, hG as arrays
-    calcgraph.emit(model, ["c", "python"], "out/")          # code, as `calcgraph emit` writes it
-    calcgraph.save(model, "paper.db")                        # the model's database
-    again = calcgraph.open("paper.db")
+    model = calcgraph.build(calcgraph.load("paper_6dof"), "paper")
+    print(calcgraph.report(model))
+    arrays = calcgraph.evaluate(model, [0.1, -0.2, 0.3, 0.4, -0.5, 0.6])
+    calcgraph.save(model, "paper.db")
 
-This package ties the layers together: :mod:`calcgraph.compiler` (mechanisms, the calculating graph, model
-forming, pass infrastructure, evaluation), :mod:`calcgraph.passes` (the reductions) and :mod:`calcgraph.backends`
-(printers). The command line is :mod:`calcgraph.cli`.
+Every bad input is a calcgraph.compiler.errors.InputError whose message names the file, element
+and key. The layers: calcgraph.compiler (mechanisms, the calculating graph, forming, pipelines,
+evaluation, the store), calcgraph.passes (the reductions), calcgraph.backends (the printers);
+the command line is calcgraph.cli.
 """
 
 from __future__ import annotations
@@ -23,10 +33,11 @@ __version__ = "0.1.0"
 # the submodule calcgraph.emit (the emit subcommand) is loaded first, so that the function emit
 # below is what the name calcgraph.emit stays bound to (a submodule loaded later would replace it)
 from . import emit as _emit_command  # noqa: E402,F401
+
+del _emit_command
 from .api import (BuildResult, build, emit, evaluate, load, load_pipeline, open, report,  # noqa: E402,F401
                   resolve_pipeline, save)
 from .compiler.instruments import StageReport  # noqa: E402,F401
 
-__all__ = ["BuildResult", "StageReport", "build", "emit", "evaluate", "load", "load_pipeline",
-           "report", "resolve_pipeline", "save"]
-
+__all__ = ["build", "emit", "evaluate", "load", "report", "resolve_pipeline", "save"]  # not open: a star
+# import would hide the builtin; calcgraph.open is there all the same

@@ -6,7 +6,7 @@ import os
 import sqlite3
 import time
 from pathlib import Path
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
 
 import attrs
 
@@ -19,6 +19,11 @@ from calcgraph.compiler.mechanism import Mechanism, make_symbolic
 from calcgraph.compiler.loading import load_mechanism
 from calcgraph.compiler.pipeline import (PassManager, Pipeline, parse_pipeline, pipeline_from_toml,
                                          pipeline_text_from_toml)
+
+from .bundled import find
+
+if TYPE_CHECKING:
+    from calcgraph.compiler.store import History
 
 DEFAULT_PIPELINE = "zero-one"
 RECURSIVE_PIPELINE = "recursive"
@@ -58,10 +63,7 @@ def resolve_pipeline(text: str | None) -> Pipeline:
     if text in named:
         return pipeline_text_from_toml(named[text], f"pipeline '{text}'")
     if looks_like_file(text):
-        path = Path(text)
-        if not path.is_file():
-            raise InputError("no such pipeline file", file=text)
-        return pipeline_from_toml(path)
+        return pipeline_from_toml(Path(text))
     return parse_pipeline(text, where="--pipeline")
 
 
@@ -70,15 +72,49 @@ load_pipeline = resolve_pipeline
 
 @attrs.frozen
 class BuildResult:
+    """A formed and reduced model: what :func:`build` and :func:`open` return."""
+
     mechanism: Mechanism | None
     """None for a model read from its database (a ``.db`` file)."""
     graph: CalculatingGraph
     pipeline: Pipeline
+    """Every pass that made the model, from forming on (a stored model's, then the ones run on it)."""
     report: StageReport
+    """The report of every stage (a stored model's first, up to the stage "loaded")."""
 
     @property
     def name(self) -> str:
         return self.mechanism.name if self.mechanism is not None else model_name(self.graph)
+
+    @property
+    def form(self) -> str:
+        """The model form (closed, tau, ...: :mod:`calcgraph.compiler.forms`)."""
+        return form_of(self.graph)
+
+
+def history_of(result: "BuildResult") -> "History":
+    """What the store keeps of how ``result`` was made."""
+    from calcgraph.compiler.store import History
+
+    return History(str(result.pipeline), tuple(s.as_dict() for s in result.report.stages),
+                   tuple(result.report.notes))
+
+
+def _continued(history: "History", pipeline: Pipeline, report: StageReport) -> Pipeline:
+    """``pipeline`` after the one that made a stored model, whose stages and notes go into
+    ``report`` first."""
+    from calcgraph.compiler.instruments import Stage
+
+    report.stages.extend(Stage.from_dict(s) for s in history.stages)
+    report.notes.extend(history.notes)
+    if not history.pipeline:
+        return pipeline
+    try:
+        before = parse_pipeline(history.pipeline, where="the stored pipeline")
+    except InputError as exc:  # a pass of a package not installed here
+        report.note(f"the stored pipeline is not known here ({exc}); it ran: {history.pipeline}")
+        return pipeline
+    return attrs.evolve(pipeline, items=before.items + pipeline.items)
 
 
 def is_model_file(path: object) -> bool:
@@ -92,26 +128,36 @@ def model_name(graph: CalculatingGraph) -> str:
 
 def load_model(path: str | Path) -> CalculatingGraph:
     """The calculating graph stored in ``path`` by ``calcgraph build --save``, checked."""
+    return read_model(path)[0]
+
+
+def read_model(path: str | Path) -> tuple[CalculatingGraph, "History"]:
+    """The calculating graph stored in ``path`` and how it was made (its pipeline, the report
+    of every stage), checked: a database of another schema version, damaged (a row deleted,
+    added or changed) or not a model database is an InputError naming the file (and the table)."""
     from calcgraph.compiler import store
     from calcgraph.compiler.errors import GraphError
 
-    if not Path(path).is_file():
-        raise InputError("no such model database", file=str(path))
     try:
-        graph = store.load(path)
+        graph, history = store.read(path)
         graph.verify()
     except store.SchemaError as exc:
         raise InputError(f"model database of another version: {exc}", file=str(path)) from None
+    except store.DamagedError as exc:
+        raise InputError(f"a damaged model database: {exc}", file=str(path)) from None
+    except store.NotAModel as exc:
+        raise InputError(str(exc), file=str(path)) from None
     except (sqlite3.Error, KeyError, ValueError, TypeError, GraphError) as exc:
         raise InputError(f"not a calcgraph model database ({exc})", file=str(path)) from None
-    return graph
+    return graph, history
 
 
 def restrict(graph: CalculatingGraph, codes: Sequence[str]) -> None:
-    """Make the quantities ``codes`` the model's only outputs and drop what they do not need."""
+    """Make the quantities ``codes`` the model's only outputs and drop what they do not need; the
+    graph's meta records what it keeps and what it dropped (:func:`calcgraph.codes.mark_partial`)."""
     from calcgraph.compiler.graph import VarType
 
-    from .codes import check_codes
+    from .codes import check_codes, mark_partial
 
     codes = check_codes(graph, dict.fromkeys(codes), "--only")
     if not codes:
@@ -119,6 +165,7 @@ def restrict(graph: CalculatingGraph, codes: Sequence[str]) -> None:
     for c in codes:
         if graph[c].type != VarType.FORMULA:
             raise InputError(f"'{c}' is a basic quantity, not computed by a formula", file="--only")
+    mark_partial(graph, list(codes))
     graph.outputs = list(codes)
     graph.prune()
 
@@ -139,7 +186,7 @@ def load_source(mech: Mechanism | str | Path, symbolic: str | None = None) -> Me
             raise InputError("--symbolic applies to a mechanism file; a stored model keeps the "
                              "parameters it was formed with", file=str(mech))
         return Path(mech)  # type: ignore[arg-type]
-    mechanism = mech if isinstance(mech, Mechanism) else load_mechanism(mech)
+    mechanism = mech if isinstance(mech, Mechanism) else load_mechanism(find(mech))
     return make_symbolic(mechanism, symbolic) if symbolic else mechanism
 
 
@@ -151,46 +198,53 @@ def build(mech: Mechanism | str | Path, pipeline: Pipeline | str | None = None, 
     ``pipeline`` on it, recording every stage. ``mech`` may also be a stored model (a ``.db``
     file): then the pipeline continues from it, and ``form``, if given, must be the stored one.
     ``budget`` overrides the limits it sets of the pipeline's budget (see
-    :mod:`calcgraph.compiler.budget`); the budget covers forming and the passes. ``symbolic``
+    :mod:`calcgraph.compiler.budget`); the budget covers reading, forming and the passes. ``symbolic``
     makes the mechanism's numbers of that kind symbols (see :func:`load_source`). With ``only``
     (variable codes), those quantities are the model's outputs, and the rest is dropped before
     the pipeline runs: the analytical expression of a desired quantity (section 2.2.3)."""
-    mech = load_source(mech, symbolic)
+    stored = is_model_file(mech)
+    if stored and symbolic:
+        load_source(mech, symbolic)  # refused: a stored model keeps its parameters
     if form is not None:
         get_form(form)  # an unknown form is refused before anything runs
-    if pipeline is None and is_model_file(mech):
+    if pipeline is None and stored:
         pipeline = Pipeline(())  # a stored model is used as it is, unless a pipeline is given
     elif pipeline is None:
         pipeline = default_pipeline(form)
     if not isinstance(pipeline, Pipeline):
         pipeline = resolve_pipeline(pipeline)
-    if form is None and pipeline.form is not None and not is_model_file(mech):
+    if form is None and pipeline.form is not None and not stored:
         form = pipeline.form  # the form the pipeline's file says it is made for (scale: closed-links)
     ins: list[object] = []
     if verify:
         ins += [Invariants(), Verify()]
     ins += list(instruments)
     manager = PassManager(pipeline, ins, budget)
-    # the budget covers forming too: the watchdog stops a model too large to form (exit 2)
+    # the budget covers reading and forming too: the watchdog stops a model too large (exit 2)
     with watched(Meter(manager.budget)) as meter:
         t0 = time.perf_counter()
-        if is_model_file(mech):
-            graph = load_model(mech)  # type: ignore[arg-type]
+        if stored:
+            meter.where = "reading the model database"
+            graph, history = read_model(mech)  # type: ignore[arg-type]
             if form is not None and form != form_of(graph):
                 raise InputError(f"the model in {mech} is of the form '{form_of(graph)}', not '{form}'",
                                  file="--form")
             mechanism = None
             report = StageReport("loaded", time.perf_counter() - t0)
+            made_by = _continued(history, pipeline, report)
         else:
-            mechanism = mech if isinstance(mech, Mechanism) else load_mechanism(mech)
+            meter.where = "reading the mechanism"
+            mechanism = load_source(mech, symbolic)  # type: ignore[assignment]
+            meter.where = "forming the model"
             t0 = time.perf_counter()
-            graph = form_model(mechanism, form or DEFAULT_FORM)
+            graph = form_model(mechanism, form or DEFAULT_FORM)  # type: ignore[arg-type]
             report = StageReport("formed", time.perf_counter() - t0)
+            made_by = pipeline
         if only is not None:
             restrict(graph, only)
         manager.instruments.insert(0, report)
         manager.run(graph, meter)
-    return BuildResult(mechanism, graph, pipeline, report)
+    return BuildResult(mechanism, graph, made_by, report)
 
 
 # ------------------------------------------------------------------------------------------------
@@ -212,14 +266,16 @@ def _graph(model: Model) -> CalculatingGraph:
 def load(path: str | Path, symbolic: str | None = None) -> Mechanism:
     """The mechanism of a file: a mechanism file (TOML) or a URDF file, checked (an InputError
     names the file, the element and the key of what is wrong); with ``symbolic`` (``"inertial"``
-    or ``"all"``) its numbers of that kind as symbols."""
-    mechanism = load_mechanism(path)
+    or ``"all"``) its numbers of that kind as symbols. A name such as ``"paper_6dof"``, where no
+    such file is, is the bundled example (:mod:`calcgraph.bundled`)."""
+    mechanism = load_mechanism(find(path))
     return make_symbolic(mechanism, symbolic) if symbolic else mechanism
 
 
 def open(path: str | Path) -> BuildResult:  # noqa: A001 - calcgraph.open, as the CLI takes a .db
     """The model stored by :func:`save` (or ``calcgraph build --save``) in the database ``path``,
-    checked, as :func:`build` returns it (its report has the one stage "loaded")."""
+    checked, as :func:`build` returns it: its form, the pipeline that made it, and the report of
+    every stage that made it, then the stage "loaded"."""
     if not is_model_file(path):
         raise InputError("a stored model is a .db file", file=str(path))
     return build(path)
@@ -235,12 +291,15 @@ def evaluate(model: Model, q, params: dict[str, float] | None = None, **inputs) 
 
     from calcgraph.compiler.evaluate import model_arrays
 
+    from .codes import refuse_missing, shown_arrays
+
     graph = _graph(model)
     n = int(graph.meta.get("dof", len(graph.coordinates())))  # type: ignore[call-overload]
     Q = np.asarray(q, dtype=float)
     if Q.ndim not in (1, 2) or Q.shape[-1] != n:
         raise InputError(f"q has the shape {Q.shape}; the model has {n} coordinates: give n values or "
                          f"an N×{n} array", file="q")
+    refuse_missing(graph, shown_arrays(graph), "evaluating " + " and ".join(shown_arrays(graph)), "model")
     arrays = model_arrays(graph, np.atleast_2d(Q), params, **inputs)
     return arrays if Q.ndim == 2 else {k: v[0] for k, v in arrays.items()}
 
@@ -261,23 +320,25 @@ def emit(model: Model, targets: str | Sequence[str] = "c", directory: str | Path
     return emit_files(graph, names) if directory is None else write_targets(graph, names, directory)
 
 
-def save(model: Model, path: str | Path, key: str | None = None) -> Path:
+def save(model: Model, path: str | Path, option: str | None = None) -> Path:
     """Store the model in the SQLite database ``path`` (the paper's EMOC schema,
-    :mod:`calcgraph.compiler.store`), written to a temporary file and renamed: an existing
-    regular file is replaced, anything else (a link, a device, a directory) is refused."""
+    :mod:`calcgraph.compiler.store`), with how it was made (the pipeline and the report of every
+    stage, for what :func:`build` or :func:`open` returned), written to a temporary file and
+    renamed: an existing regular file is replaced, anything else (a link, a device, a directory)
+    is refused. ``option`` names the command-line option that gave ``path`` in errors."""
     from calcgraph.compiler import store
 
     from .io import check_target
 
     target = Path(path)
     if not target.parent.is_dir():
-        raise InputError("the directory does not exist", file=str(target.parent), key=key)
-    check_target(target, key)
+        raise InputError(f"the directory {target.parent} does not exist", file=str(target), option=option)
+    check_target(target, option)
     try:
-        store.save(_graph(model), target)
+        store.save(_graph(model), target, history_of(model) if isinstance(model, BuildResult) else None)
     except (OSError, sqlite3.Error) as exc:
         raise InputError(f"cannot write the database: {getattr(exc, 'strerror', None) or exc}",
-                         file=str(target), key=key) from None
+                         file=str(target), option=option) from None
     return target
 
 

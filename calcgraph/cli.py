@@ -22,6 +22,7 @@ import numpy as np
 
 from calcgraph.compiler.errors import CalcgraphError, InputError, InputWarning
 from calcgraph.compiler.evaluate import model_arrays
+from calcgraph.compiler.numbers import read_float
 
 from . import __version__, compare, convert, draw, identify, query
 from .emit import add_parser as add_emit_parser
@@ -29,12 +30,17 @@ from .api import build, dof, report, save
 from .study import cli as study_cli
 from .budget_options import add_budget_options, budget_of
 from .io import atomic_write
-from .options import FORM_HELP, PIPELINE_HELP, add_mechanism_options, one_form
+from .codes import refuse_missing, shown_arrays, with_partial_note
+from .options import FORM_HELP, MECHANISM_HELP, PIPELINE_HELP, add_input_option, add_mechanism_options, max_input_of, one_form
 
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # exit 2 with one line, as for every bad input
         self.exit(2, f"calcgraph: error: {message}\n")
+
+    def print_help(self, file=None) -> None:  # noqa: ANN001 - argparse's signature
+        """The help, where a write that fails is an error (argparse's own would be silent)."""
+        (file or sys.stdout).write(self.format_help())
 
 
 def _parse_q(text: str, n: int, option: str = "--q") -> np.ndarray:
@@ -45,7 +51,7 @@ def _parse_q(text: str, n: int, option: str = "--q") -> np.ndarray:
     values = []
     for p in parts:
         try:
-            v = float(p)
+            v = read_float(p)
         except ValueError:
             raise InputError(f"'{p}' is not a number", file=option) from None
         if not math.isfinite(v):
@@ -54,9 +60,9 @@ def _parse_q(text: str, n: int, option: str = "--q") -> np.ndarray:
     return np.array(values)
 
 
-def _save(graph, path: str) -> None:
+def _save(result, path: str) -> None:
     """The model's database (section 3), written by :func:`calcgraph.api.save`."""
-    save(graph, path, key="--save")
+    save(result, path, option="--save")
 
 
 def _only(args: argparse.Namespace, graph) -> list[str] | None:
@@ -72,7 +78,7 @@ def cmd_build(args: argparse.Namespace) -> int:
     result = build(args.mechanism, args.pipeline, form=one_form(args.form), verify=args.verify,
                    budget=budget_of(args), symbolic=args.symbolic, only=only)
     if args.save:
-        _save(result.graph, args.save)
+        _save(result, args.save)
     if form_of(result.graph) == "regressor":
         from calcgraph.compiler.forms.regressor import zero_columns
 
@@ -90,20 +96,24 @@ def parameter_values(pairs: Sequence[str], files: Sequence[str], graph) -> dict[
     from calcgraph.compiler.tomlfile import read_toml
     from calcgraph.compiler.mechanism import IDENTIFIER
 
-    given: dict[str, tuple[float, str]] = {}
+    given: dict[str, tuple[float, str]] = {}  # name -> (value, where it was given: a file or --param)
     for file in files:
-        data = read_toml(file, "a parameter file", key="--params")
+        data = read_toml(file, "a parameter file", option="--params")
         for name, value in data.items():
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise InputError(f"expected a number, got {type(value).__name__}", file=file, key=name)
-            given[name] = (float(value), f"{file}: key '{name}'")
+            try:
+                given[name] = (float(value), file)
+            except OverflowError:  # an integer of hundreds of digits
+                raise InputError(f"{str(value)[:12]}... ({len(str(value))} digits) is too large for a "
+                                 "floating-point number", file=file, key=name) from None
     for pair in pairs:
         name, sep, text = pair.partition("=")
         name = name.strip()
         if not sep or not IDENTIFIER.match(name):
             raise InputError(f"expected NAME=VALUE, got {pair!r}", file="--param")
         try:
-            given[name] = (float(text), f"--param {name}")
+            given[name] = (read_float(text), "--param")
         except ValueError:
             raise InputError(f"'{text.strip()}' is not a number", file="--param", key=name) from None
     known = set(free_parameters(graph, graph)) | set(graph.meta.get("theta", ()))
@@ -111,8 +121,7 @@ def parameter_values(pairs: Sequence[str], files: Sequence[str], graph) -> dict[
         if name not in known:
             names = ", ".join(sorted(known)) or "none: the model is numeric"
             raise InputError(f"'{name}' is not a parameter of the model without a value (they are: "
-                             f"{names})", file=where.split(": key")[0] if ": key" in where else "--param",
-                             key=name)
+                             f"{names})", file=where, key=name)
         if not math.isfinite(value):
             raise InputError(f"{value} is not a finite number", file=where, key=name)
     return {name: value for name, (value, _) in given.items()}
@@ -125,6 +134,10 @@ def cmd_eval(args: argparse.Namespace) -> int:
     form = one_form(args.form)
     given = {"qd": args.qd, "qdd": args.qdd, "sigma": args.sigma}
     result = build(args.mechanism, args.pipeline, form=form, budget=budget_of(args), symbolic=args.symbolic)
+    if args.only is None:  # a partial model (build --only): its arrays, whole, or nothing
+        shown = shown_arrays(result.graph)
+        refuse_missing(result.graph, shown, f"evaluating {' and '.join(shown)}", str(args.mechanism),
+                       f"; evaluate what it keeps with --only {','.join(result.graph.outputs)}")
     q = _parse_q(args.q, dof(result))
     params = parameter_values(args.param, args.params, result.graph)
     evaluator = Evaluator(result.graph, params, _only(args, result.graph))
@@ -166,7 +179,7 @@ def cmd_print(args: argparse.Namespace) -> int:
 
     result = build(args.mechanism, args.pipeline, form=one_form(args.form), budget=budget_of(args),
                    symbolic=args.symbolic)
-    text = print_text(result.graph)
+    text = with_partial_note(print_text(result.graph), result.graph)
     if args.output and args.output != "-":
         atomic_write(Path(args.output), text)
     else:
@@ -195,10 +208,11 @@ def make_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     b = sub.add_parser("build", help="form the model, run a pipeline, print the count of each stage")
-    b.add_argument("mechanism", help="mechanism file (.toml or .urdf), or a model database (.db)")
+    b.add_argument("mechanism", help=MECHANISM_HELP)
     b.add_argument("--pipeline", help=PIPELINE_HELP + " (default: zero-one)")
     b.add_argument("--form", help=FORM_HELP)
-    b.add_argument("--report", choices=("text", "json"), default="text")
+    b.add_argument("--report", choices=("text", "json"), default="text",
+                   help="the stage table as text (default), or the same stages as JSON")
     b.add_argument("--verify", action="store_true",
                    help="check every output at random configurations before and after each pass")
     b.add_argument("--save", metavar="FILE.db",
@@ -210,7 +224,7 @@ def make_parser() -> argparse.ArgumentParser:
     b.set_defaults(func=cmd_build)
 
     e = sub.add_parser("eval", help="evaluate the model (H, C and h^G, or a form's outputs) at one state")
-    e.add_argument("mechanism", help="mechanism file (.toml or .urdf), or a model database (.db)")
+    e.add_argument("mechanism", help=MECHANISM_HELP)
     e.add_argument("--q", required=True, help="joint coordinates Q1,...,Qn (rad or m)")
     e.add_argument("--qd", help="joint velocities, for the forms tau and coriolis")
     e.add_argument("--qdd", help="joint accelerations, for the form tau")
@@ -224,12 +238,12 @@ def make_parser() -> argparse.ArgumentParser:
     e.add_argument("--only", metavar="CODES",
                    help="evaluate only these quantities (comma-separated codes, such as "
                    "H_2_3,hG_2), by bottom-up navigation, and say how many variables it took")
-    e.add_argument("--json", action="store_true")
+    e.add_argument("--json", action="store_true", help="print the arrays (or the --only values) as JSON")
     add_budget_options(e)
     e.set_defaults(func=cmd_eval)
 
     pr = sub.add_parser("print", help="print the model, one expression per line in level order")
-    pr.add_argument("mechanism", help="mechanism file (.toml or .urdf), or a model database (.db)")
+    pr.add_argument("mechanism", help=MECHANISM_HELP)
     pr.add_argument("--pipeline", help=PIPELINE_HELP)
     pr.add_argument("--form", help=FORM_HELP)
     pr.add_argument("-o", "--output", help="write to this file instead of stdout (- is stdout)")
@@ -237,6 +251,9 @@ def make_parser() -> argparse.ArgumentParser:
     pr.set_defaults(func=cmd_print)
     ps = sub.add_parser("passes", help="list the passes and their options")
     ps.set_defaults(func=cmd_passes)
+    ex = sub.add_parser("examples", help="list the bundled examples (a command takes their names, such as "
+                        "paper_6dof, where no such file is here) and where they are")
+    ex.set_defaults(func=cmd_examples)
     convert.add_parser(sub)
     add_emit_parser(sub)
     compare.add_parser(sub)
@@ -246,6 +263,7 @@ def make_parser() -> argparse.ArgumentParser:
     identify.add_parser(sub)
     for name in ("build", "eval", "print", "emit", "compare", "convert", "query", "base-params", "graph"):
         add_mechanism_options(sub.choices[name])
+        add_input_option(sub.choices[name])
     return p
 
 
@@ -292,7 +310,14 @@ def _terminated(signum, frame) -> None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = make_parser()
-    args = parser.parse_args(join_negative_values(sys.argv[1:] if argv is None else argv))
+    try:
+        args = parser.parse_args(join_negative_values(sys.argv[1:] if argv is None else argv))
+    except SystemExit as exc:  # --help, --version or a usage error: what it printed must be out too
+        if _flush_stdout():
+            raise SystemExit(1) from None
+        raise exc
+    except OSError as exc:  # the help could not be written
+        raise SystemExit(_output_failed(exc)) from None
     main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _terminated) if main_thread else None
     try:
@@ -303,11 +328,15 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from calcgraph.compiler.files import input_limit
+
     try:
-        with warnings.catch_warnings():
+        with warnings.catch_warnings(), input_limit(max_input_of(args)):
             warnings.simplefilter("error" if getattr(args, "strict", False) else "always", InputWarning)
             warnings.showwarning = _warn
-            return int(args.func(args) or 0)
+            _bundled(args)
+            status = int(args.func(args) or 0)
+        return _flush_stdout() or status
     except CalcgraphError as exc:
         print(f"calcgraph: error: {exc}", file=sys.stderr)
         return 2
@@ -315,11 +344,55 @@ def _run(args: argparse.Namespace) -> int:
         return 143
     except KeyboardInterrupt:
         return 130
-    except BrokenPipeError:  # the reader went away (calcgraph print ... | head): stop quietly
-        import os
+    except OSError as exc:  # stdout: a full disk, a closed pipe (files are InputErrors)
+        return _output_failed(exc)
 
+
+def _bundled(args: argparse.Namespace) -> None:
+    """A mechanism or study named like a bundled example (``paper_6dof``), where no such file is
+    here, is that example (:mod:`calcgraph.bundled`)."""
+    from .bundled import find
+
+    if getattr(args, "mechanism", None) is not None:
+        args.mechanism = str(find(args.mechanism))
+    if getattr(args, "study", None) is not None and getattr(args, "study_command", None) == "run":
+        args.study = str(find(args.study, "study"))
+
+
+def cmd_examples(args: argparse.Namespace) -> int:
+    from .bundled import examples
+
+    rows = examples()
+    width = max(len(n) for n in rows)
+    for name, (kind, path) in rows.items():
+        print(f"{name:<{width}}  {kind:<9}  {path}")
+    return 0
+
+
+def _flush_stdout() -> int:
+    """Flush stdout: 0, or 1 after saying why it could not be written."""
+    try:
+        sys.stdout.flush()
+    except OSError as exc:
+        return _output_failed(exc)
+    return 0
+
+
+def _output_failed(exc: OSError) -> int:
+    """One line for output that could not be written, exit status 1; stdout goes to /dev/null
+    from here, so that nothing fails again as the interpreter exits."""
+    import os
+
+    if isinstance(exc, BrokenPipeError):
+        why = "the reader closed the pipe; the output is cut short"
+    else:
+        why = f"cannot write: {exc.strerror or exc}; the output is incomplete"
+    print(f"calcgraph: error: {exc.filename or 'stdout'}: {why}", file=sys.stderr)
+    try:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 141
+    except (OSError, ValueError):  # stdout is not a file (a test's capture): nothing to silence
+        pass
+    return 1
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -15,11 +15,12 @@ import os
 from pathlib import Path
 from typing import Any
 
-from calcgraph.compiler.pipeline import orderings
+from calcgraph.compiler.files import max_input
+from calcgraph.compiler.pipeline import MAX_ORDERINGS, orderings
 
 from . import rows as capped
 from .api import is_model_file, load_model, model_name, resolve_pipeline
-from .options import one_form
+from .options import MECHANISM_HELP, one_form
 
 
 def table_row(spec: str, row: dict[str, Any]) -> dict[str, Any]:
@@ -62,8 +63,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from calcgraph.compiler.loading import load_mechanism
 
     form = one_form(args.form)
-    if args.max < 1:
-        raise InputError(f"expected a positive number of orderings, got {args.max}", file="--max")
+    if not 1 <= args.max <= MAX_ORDERINGS:
+        raise InputError(f"expected from 1 to {MAX_ORDERINGS} orderings, got {str(args.max)[:20]}", file="--max")
     capped.check_workers(args.jobs)
     if is_model_file(args.mechanism):  # bad input stops here, before any worker starts
         name = model_name(load_model(args.mechanism))
@@ -84,6 +85,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     # each row's passes stop at a budget below its caps (keeping the cheapest model seen), so that
     # the caps catch only what the budget's polls miss
     extra["budget"] = {"seconds": limits.seconds * 0.8, "memory": int(limits.memory * 0.6)}
+    extra["max_input"] = max_input()  # the row reads the mechanism again, within the same limit
     jobs = [(s, {"mechanism": source, "pipeline": s, "verify": args.verify, **extra}, limits) for s in specs]
     rows: list[dict[str, Any]] = []
     capped.run_local(jobs, workers, lambda spec, row: rows.append(table_row(spec, row)))
@@ -97,7 +99,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 def add_parser(sub: Any) -> None:
     c = sub.add_parser("compare", help="run several pipelines, or orderings of one, and rank them")
-    c.add_argument("mechanism", help="mechanism file (.toml or .urdf), or a model database (.db)")
+    c.add_argument("mechanism", help=MECHANISM_HELP)
     c.add_argument("--pipelines", nargs="+", required=True, metavar="PIPELINE",
                    help="named pipelines, pipeline files, or one-line specs")
     c.add_argument("--permute", action="store_true",
@@ -108,7 +110,7 @@ def add_parser(sub: Any) -> None:
     c.add_argument("--form", help="the model form (default: closed)")
     c.add_argument("--memory", default="2GB",
                    help="memory cap of each row's process, such as 2GB or 500MB (default 2GB)")
-    c.add_argument("--timeout", default=capped.DEFAULT_SECONDS, type=float, metavar="SECONDS",
+    c.add_argument("--timeout", default=capped.DEFAULT_SECONDS, metavar="SECONDS",
                    help="time cap of each row's process, in seconds (default 600)")
-    c.add_argument("--json", action="store_true")
+    c.add_argument("--json", action="store_true", help="print the table's rows as JSON")
     c.set_defaults(func=cmd_compare)

@@ -194,6 +194,7 @@ def add_parser(subparsers) -> None:  # type: ignore[no-untyped-def]
     """Register the ``convert`` subcommand."""
     c = subparsers.add_parser("convert", help="write the mechanism file (TOML) equivalent to a "
                               "URDF file")
-    c.add_argument("mechanism", help="URDF file (or a mechanism file, to normalise it)")
+    c.add_argument("mechanism", help="URDF file (or a mechanism file, to normalise it; or the name of a "
+                   "bundled example, such as ur5)")
     c.add_argument("-o", "--output", help="write to this file instead of stdout (- is stdout)")
     c.set_defaults(func=cmd_convert)

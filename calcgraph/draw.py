@@ -19,6 +19,7 @@ from calcgraph.compiler.errors import InputError
 from calcgraph.compiler.graph import CalculatingGraph, VarType
 
 from .io import atomic_write
+from .options import MECHANISM_HELP
 
 DEFAULT_MAX_NODES = 400
 
@@ -82,18 +83,18 @@ def render_png(dot: str, path: Path) -> None:
     exe = shutil.which("dot")
     if exe is None:
         raise InputError("Graphviz's dot is not installed (apt-get install graphviz); use --dot for the text",
-                         file=str(path), key="--png")
+                         file=str(path), option="--png")
     proc = subprocess.run([exe, "-Tpng"], input=dot.encode(), capture_output=True, timeout=300)
     if proc.returncode != 0:
         raise InputError(f"dot failed: {proc.stderr.decode(errors='replace').strip()[:300]}", file=str(path),
-                         key="--png")
+                         option="--png")
     tmp = path.with_name(f".{path.name}.tmp")
     try:
         tmp.write_bytes(proc.stdout)
         tmp.replace(path)
     except OSError as exc:
         tmp.unlink(missing_ok=True)
-        raise InputError(f"cannot write: {exc.strerror}", file=str(path), key="--png") from None
+        raise InputError(f"cannot write: {exc.strerror}", file=str(path), option="--png") from None
 
 
 def cmd_graph(args: argparse.Namespace) -> int:
@@ -117,7 +118,7 @@ def cmd_graph(args: argparse.Namespace) -> int:
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``graph`` on the CLI's subparsers."""
     g = sub.add_parser("graph", help="draw the calculating graph of a small model (Graphviz dot), by level")
-    g.add_argument("mechanism", help="mechanism file (.toml or .urdf), or a model database (.db)")
+    g.add_argument("mechanism", help=MECHANISM_HELP)
     g.add_argument("--pipeline", help="a named pipeline, a pipeline TOML file, or a one-line spec "
                    "(default: zero-one)")
     g.add_argument("--dot", action="store_true", help="print the dot text (the default without --png)")

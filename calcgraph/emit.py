@@ -20,7 +20,9 @@ from calcgraph.compiler.graph import CalculatingGraph, Func
 
 from .api import build, is_model_file, resolve_pipeline
 from .budget_options import add_budget_options, budget_of
-from .targets import TARGETS, Plan, check_replaceable, emit_files, emit_text, plan, write_targets  # noqa: F401
+from .options import MECHANISM_HELP
+from .targets import (TARGETS, Plan, check_replaceable, emit_files, emit_text, needs_whole, plan,  # noqa: F401
+                      write_targets)
 
 def forms_of(text: str | None) -> list[str]:
     """The forms of ``--form`` (a comma list; default: closed), each known."""
@@ -98,7 +100,8 @@ def cmd_emit(args: argparse.Namespace) -> int:
                              file="--functions")
     graphs = build_forms(args.mechanism, forms, pipelines, form_given=args.form is not None,
                          budget=budget_of(args), symbolic=args.symbolic)
-    for path in write_targets(plan(graphs, functions), args.target, out):
+    where = "--functions" if functions is not None else str(args.mechanism)
+    for path in write_targets(plan(graphs, functions, where, needs_whole(args.target)), args.target, out):
         print(path)
     return 0
 
@@ -106,7 +109,7 @@ def cmd_emit(args: argparse.Namespace) -> int:
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Register ``emit`` on the CLI's subparsers."""
     p = subparsers.add_parser("emit", help="write the model as C, Python, NumPy or text code")
-    p.add_argument("mechanism", help="mechanism file (.toml or .urdf), or a model database (.db)")
+    p.add_argument("mechanism", help=MECHANISM_HELP)
     p.add_argument("--pipeline", action="append", metavar="[FORM=]P",
                    help="a named pipeline (paper, best, large, recursive, ...), a pipeline TOML file, or a "
                    "one-line spec, for every form, or FORM=P for one form; repeat for several (default: "

@@ -104,13 +104,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     """Register ``base-params`` on the CLI's subparsers."""
     p = subparsers.add_parser("base-params", help="the base inertial parameters, by the grouping "
                               "rules and numerically, as combinations of the standard ones")
-    p.add_argument("mechanism", help="mechanism file (.toml or .urdf)")
+    p.add_argument("mechanism", help="mechanism file (.toml or .urdf), or the name of a bundled example")
     p.add_argument("--method", choices=("rules", "numeric"), default="rules",
                    help="whose columns and combinations to print (both are always computed and "
                    "compared): the grouping rules (default) or QR with column pivoting")
     p.add_argument("--samples", type=int, default=24, metavar="N",
                    help="random states the numerical method stacks Y at (default 24)")
     p.add_argument("--seed", type=int, default=0, help="seed of the random states")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--json", action="store_true", help="print the base parameters as JSON")
     p.set_defaults(func=cmd_base_params)
     return p

@@ -20,18 +20,33 @@ _UMASK = os.umask(0)
 os.umask(_UMASK)
 
 
-def check_target(path: Path, key: str | None = None) -> None:
-    """Refuse (an InputError naming it, and the option ``key`` if given) to write over what is
-    not a regular file."""
+def check_target(path: Path, option: str | None = None) -> None:
+    """Refuse (an InputError naming it, and the ``option`` that gave it if given) to write over
+    what is not a regular file."""
     path = Path(path)
     if path.is_symlink():
         raise InputError("is a symbolic link: not replaced (name the file itself, or remove the "
-                         "link)", file=str(path), key=key)
+                         "link)", file=str(path), option=option)
     if path.is_dir():
-        raise InputError("is a directory", file=str(path), key=key)
+        raise InputError("is a directory", file=str(path), option=option)
     if path.exists() and not path.is_file():
         raise InputError("is not a regular file (a device, a FIFO or a socket): not replaced; "
-                         "write to stdout instead (-o - or no -o)", file=str(path), key=key)
+                         "write to stdout instead (-o - or no -o)", file=str(path), option=option)
+
+
+def make_directory(path: Path, option: str | None = None) -> Path:
+    """The directory ``path``, made (one level) if it does not exist; an InputError naming it (and
+    the ``option`` that gave it) if it cannot be."""
+    path = Path(path)
+    if path.is_dir():
+        return path
+    if path.exists() or path.is_symlink():
+        raise InputError("is not a directory", file=str(path), option=option)
+    try:
+        path.mkdir()
+    except OSError as exc:
+        raise InputError(f"cannot make the directory: {exc.strerror}", file=str(path), option=option) from None
+    return path
 
 
 def atomic_write(path: Path, text: str) -> None:

@@ -5,7 +5,9 @@ from __future__ import annotations
 
 import argparse
 
+from calcgraph.compiler.budget import parse_memory
 from calcgraph.compiler.errors import InputError
+from calcgraph.compiler.files import DEFAULT_MAX_INPUT, format_size
 from calcgraph.compiler.mechanism import SYMBOLIC_CHOICES
 
 FORM_HELP = ("the model form: closed (H, C, h^G; the default), closed-links (the same in link frames), "
@@ -35,3 +37,16 @@ def add_mechanism_options(p: argparse.ArgumentParser) -> None:
                    help="symbolic modelling: every non-zero mass and inertia entry a parameter without a "
                         "value, named m_3, J_3_xx, ...; --symbolic=all also every non-zero length "
                         "(r_3_x: to_joint, p_3_x: from_parent) and gravity (g_z)")
+
+
+def add_input_option(p: argparse.ArgumentParser) -> None:
+    """``--max-input``: every command that reads a file takes it (:mod:`calcgraph.compiler.files`)."""
+    p.add_argument("--max-input", metavar="SIZE",
+                   help="the largest input file to read (mechanism, URDF, pipeline, parameter, study or "
+                        f"database file), such as 200MB (default {format_size(DEFAULT_MAX_INPUT)})")
+
+
+def max_input_of(args: argparse.Namespace) -> int | None:
+    """The value of ``--max-input`` in bytes, or None where it is not given."""
+    value = getattr(args, "max_input", None)
+    return None if value is None else parse_memory(value, "--max-input")

@@ -17,7 +17,7 @@ from calcgraph.compiler.counting import count
 from calcgraph.compiler.errors import InputError
 from calcgraph.compiler.graph import CalculatingGraph, VarType
 
-from .codes import check_codes, parse_codes  # noqa: F401
+from .codes import check_codes, dropped, parse_codes, partial_note  # noqa: F401
 
 KINDS = ("constant", "parameter", "coordinate", "formula")
 
@@ -104,20 +104,24 @@ def cmd_query(args: argparse.Namespace) -> int:
     else:
         (code,) = check_codes(graph, [args.code], "query")
         doc = needs(graph, code) if args.action == "needs" else uses(graph, code)
-    print(json.dumps(doc, indent=2) if args.json else format_text(args.action, doc))
+    note = partial_note(graph)
+    if note is not None:  # what uses and levels count is the partial model's
+        doc["partial"] = {"keeps": list(graph.meta.get("only") or graph.outputs), "dropped": len(dropped(graph))}
+    text = format_text(args.action, doc) + (f"\n(a partial model: {note})" if note else "")
+    print(json.dumps(doc, indent=2) if args.json else text)
     return 0
 
 
 def add_parser(sub: Any) -> None:
     q = sub.add_parser("query", help="navigate the model: what a quantity needs, what uses a "
                        "variable, the levels")
-    q.add_argument("mechanism", help="a model database (.db), or a mechanism file (.toml, .urdf) "
-                   "formed and reduced by --pipeline")
+    q.add_argument("mechanism", help="a model database (.db), or a mechanism file (.toml, .urdf, or a "
+                   "bundled example's name) formed and reduced by --pipeline")
     q.add_argument("action", choices=("needs", "uses", "levels"),
                    help="needs CODE: the variables it needs, level by level, and its cost; uses "
                    "CODE: the outputs that depend on it; levels: a histogram of the levels")
     q.add_argument("code", nargs="?", help="a variable code, such as H_2_3 or S_2")
     q.add_argument("--pipeline", help="for a mechanism file: the pipeline to reduce it with "
                    "(default: zero-one)")
-    q.add_argument("--json", action="store_true")
+    q.add_argument("--json", action="store_true", help="print the answer as JSON")
     q.set_defaults(func=cmd_query)

@@ -29,11 +29,14 @@ import sys
 import tempfile
 import threading
 import time
+from fractions import Fraction
 from pathlib import Path
 from typing import Any, Callable, Iterable, Mapping
 
 import attrs
 
+from calcgraph.compiler.budget import MAX_BYTES
+from calcgraph.compiler.budget import parse_seconds as budget_seconds
 from calcgraph.compiler.errors import InputError
 
 _UNITS = {"b": 1, "kb": 10**3, "mb": 10**6, "gb": 10**9, "tb": 10**12,
@@ -47,32 +50,34 @@ DEFAULT_SECONDS = 600.0
 
 
 def parse_size(text: object, where: str = "--memory", key: str | None = None) -> int:
-    """Bytes from ``"2GB"``, ``"512MB"``, ``"1.5GiB"`` (k/m/g alone are binary, as ``ulimit``)."""
+    """Bytes from ``"2GB"``, ``"512MB"``, ``"1.5GiB"`` (k/m/g alone are binary, as ``ulimit``), at
+    most :data:`calcgraph.compiler.budget.MAX_BYTES`."""
     m = _SIZE.match(str(text)) if isinstance(text, str) else None
     if m is None or m.group(2).lower() not in _UNITS:
-        raise InputError(f"expected a size with a unit such as 2GB or 512MB, got {text!r}", file=where, key=key)
-    value = float(m.group(1)) * _UNITS[m.group(2).lower()]
+        raise InputError(f"expected a size with a unit such as 2GB or 512MB, got {text!r}"[:160], file=where, key=key)
+    value = Fraction(m.group(1)) * _UNITS[m.group(2).lower()]
     if value < 1:
         raise InputError(f"a memory cap must be positive, got {text!r}", file=where, key=key)
+    if value > MAX_BYTES:
+        raise InputError(f"a memory cap of {text[:20]}{'...' if len(text) > 20 else ''} is more than any "
+                         "machine has (at most 1 EiB, 2**60 bytes)", file=where, key=key)
     return int(value)
 
 
 def parse_seconds(value: object, where: str = "--timeout", key: str | None = None) -> float:
-    """A positive, finite number of seconds."""
-    if isinstance(value, str):
-        try:
-            value = float(value)
-        except ValueError:
-            pass
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not (0 < value < 1e9):
-        raise InputError(f"expected a positive number of seconds, got {value!r}", file=where, key=key)
-    return float(value)
+    """A positive, finite number of seconds (:func:`calcgraph.compiler.budget.parse_seconds`)."""
+    return budget_seconds(value, where, key)
+
+
+MAX_WORKERS = 1024
+"""The most worker processes ``--jobs`` may ask for."""
 
 
 def check_workers(jobs: int, where: str = "--jobs") -> int:
-    """A number of worker processes: 0 (one per core) or more."""
-    if jobs < 0:
-        raise InputError(f"expected a number of workers >= 0 (0: one per core), got {jobs}", file=where)
+    """A number of worker processes: 0 (one per core) to :data:`MAX_WORKERS`."""
+    if not 0 <= jobs <= MAX_WORKERS:
+        raise InputError(f"expected a number of workers from 0 (one per core) to {MAX_WORKERS}, got "
+                         f"{str(jobs)[:20]}", file=where)
     return jobs
 
 
@@ -115,14 +120,16 @@ def _mechanism_source(source: Mapping[str, Any], tmp: Path) -> Any:
 def run_row(job: Mapping[str, Any]) -> dict[str, Any]:
     """Build one row in this process: ``job`` has ``mechanism`` (``{"path"}``, ``{"text", "file"}``
     or ``{"random": {...}}``), ``pipeline`` (a spec), ``form``, ``verify``, ``budget``
-    (``{"seconds", "memory"}``, optional) and ``symbolic`` (optional, as ``build`` takes it).
+    (``{"seconds", "memory"}``, optional), ``symbolic`` (optional, as ``build`` takes it) and
+    ``max_input`` (optional: the input limit in bytes, :mod:`calcgraph.compiler.files`).
     Returns the row's stages, final count and build seconds; raises what the build raises."""
     from calcgraph import __version__
     from calcgraph.api import build
     from calcgraph.compiler.budget import Budget
+    from calcgraph.compiler.files import input_limit
 
     form = job.get("form")  # None: the default form, or a stored model's own
-    with tempfile.TemporaryDirectory(prefix="calcgraph-row-") as tmp:
+    with tempfile.TemporaryDirectory(prefix="calcgraph-row-") as tmp, input_limit(job.get("max_input")):
         source = _mechanism_source(job["mechanism"], Path(tmp))
         limits = job.get("budget")  # the row's budget (compiler.budget), below its caps
         budget = None if limits is None else Budget(limits.get("seconds"), limits.get("memory"))

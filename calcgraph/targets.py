@@ -23,6 +23,7 @@ from calcgraph.compiler.errors import InputError
 from calcgraph.compiler.forms import form_of
 from calcgraph.compiler.graph import CalculatingGraph
 
+from .codes import missing, refuse_missing, with_partial_note
 from .io import atomic_write_many
 
 Plan = list[tuple[CalculatingGraph, str]]
@@ -35,7 +36,7 @@ def emit_text(plan: Plan) -> dict[str, str]:
     graphs = list({id(g): g for g, _ in plan}.values())
     parts = []
     for g in graphs:
-        text = print_text(g)
+        text = with_partial_note(print_text(g), g)
         if len(graphs) > 1:
             functions = ", ".join(f for h, f in plan if h is g)
             text = f"# the form {form_of(g)} ({functions})\n" + text
@@ -59,19 +60,50 @@ def weighted(printer: CodePrinter, function: str) -> int:
     return c.mult + c.add + TRIG_COST * (c.sin + c.cos)
 
 
-def plan(graphs: list[CalculatingGraph], functions: list[str] | None = None, where: str = "--functions") -> Plan:
+def reads(printer: CodePrinter, function: str) -> tuple[str, ...]:
+    """The arrays of outputs that ``function``, as ``printer``'s graph gives it
+    (:meth:`calcgraph.backends.CodePrinter.how`), reads: its own, or H, C and h^G for τ by
+    eq. (1), C for the Coriolis matrix from the Christoffel symbols."""
+    how = printer.how(function)
+    if how == "eq1":
+        return ("H", "C", "hG")
+    if how == "christoffel":
+        return ("C",)
+    return FUNCTIONS[function].arrays
+
+
+def _whole(printer: CodePrinter, function: str) -> bool:
+    """Whether the graph gives ``function`` without a quantity ``build --only`` dropped."""
+    return printer.how(function) is not None and not missing(printer.graph, reads(printer, function))
+
+
+def needs_whole(targets: list[str]) -> bool:
+    """Whether the targets compute functions (c, python, numpy), which a partial model gives only
+    where they need nothing it dropped; the text target prints any model as it is."""
+    return any(t != "text" for t in targets)
+
+
+def plan(graphs: list[CalculatingGraph], functions: list[str] | None = None, where: str = "--functions",
+         whole: bool = True) -> Plan:
     """Each function of ``functions`` (default: the natural ones of every graph, in the order of
     :data:`calcgraph.backends.FUNCTIONS`) with the graph that gives it cheapest. A function
-    that none of the graphs gives is an input error naming it."""
+    that none of the graphs gives, or (with ``whole``) gives only with a quantity that
+    ``build --only`` dropped, is an input error naming it (and what is missing)."""
     printers = [CodePrinter(g) for g in graphs]
     if functions is None:
         wanted = {f for p in printers for f in p.natural()}
         functions = [f for f in FUNCTIONS if f in wanted]
+        # of a partial model (build --only), the functions that need nothing it dropped, if any
+        if whole:
+            functions = [f for f in functions if any(_whole(p, f) for p in printers)] or functions[:1]
     out: Plan = []
     for f in functions:
         if f not in FUNCTIONS:
             raise InputError(f"unknown function '{f}' (known: {', '.join(FUNCTIONS)})", file=where)
-        able = [p for p in printers if p.how(f) is not None]
+        given = [p for p in printers if p.how(f) is not None]
+        able = [p for p in given if _whole(p, f)] if whole else given
+        if given and not able:
+            refuse_missing(given[0].graph, reads(given[0], f), f"'{f}'", where)
         if not able:
             arrays = " and ".join(FUNCTIONS[f].arrays)
             built = ", ".join(form_of(g) for g in graphs)
@@ -93,7 +125,7 @@ def plan(graphs: list[CalculatingGraph], functions: list[str] | None = None, whe
 def emit_files(model: CalculatingGraph | Plan, targets: list[str]) -> dict[str, str]:
     """File name → text for every target in ``targets``, of one graph's default functions or of a
     :func:`plan`."""
-    steps = plan([model]) if isinstance(model, CalculatingGraph) else model
+    steps = plan([model], whole=needs_whole(targets)) if isinstance(model, CalculatingGraph) else model
     files: dict[str, str] = {}
     for t in dict.fromkeys(targets):
         files.update(TARGETS[t](steps))

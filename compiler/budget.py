@@ -14,8 +14,9 @@ the passes poll it as they go:
   ends the run (the CLI exits 2 naming the pass and the budget). So does a ``MemoryError``.
 * :func:`watched` is the backstop for code that does not poll (forming the model) or that is
   stuck in one long step: a timer samples the clock and the resident set size ten times a
-  second and interrupts the run with :class:`BudgetExceeded` once memory passes
-  :data:`HARD_FACTOR` times the ceiling, or time the deadline plus :data:`HARD_GRACE` seconds.
+  second and interrupts the run with :class:`BudgetExceeded` once memory passes the ceiling
+  (:data:`HARD_FACTOR` times it while a pass, which polls, runs), or time the deadline plus
+  :data:`HARD_GRACE` seconds.
 * :func:`fits` before building a structure whose size is known in advance (the expansions of
   ``expand``, the pair tables of the extraction): a pass that would pass the term limit builds
   something smaller instead (or nothing) and says so. The term limit bounds one structure of one
@@ -25,16 +26,19 @@ the passes poll it as they go:
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 import re
 import signal
 import threading
 import time
+from fractions import Fraction
 from typing import Iterator
 
 import attrs
 
 from .errors import CalcgraphError, InputError
+from .numbers import read_float
 
 RSS_EVERY = 0.02
 """Seconds between two readings of the resident set size."""
@@ -45,8 +49,10 @@ about 1 KB (1.35 million pairs of one 1,642-term expression took 1.28 GB), a pol
 the expansions some tens of bytes."""
 
 HARD_FACTOR = 1.25
-"""The watchdog (:func:`watched`) interrupts a run whose resident memory passes this multiple of
-the ceiling: the passes' own polls stop them at the ceiling, this catches what they miss."""
+"""While a pass runs, the watchdog (:func:`watched`) interrupts it once its resident memory passes
+this multiple of the ceiling: the pass's own polls stop it at the ceiling with a valid graph, this
+catches what they miss. Where nothing polls (forming the model, the instruments between passes),
+no valid graph could be kept anyway, and the watchdog interrupts at the ceiling itself."""
 
 HARD_GRACE = 10.0
 """Seconds past the deadline after which the watchdog interrupts a run."""
@@ -55,20 +61,51 @@ _UNITS = {"": 1, "b": 1, "k": 1 << 10, "kb": 1 << 10, "kib": 1 << 10, "m": 1 << 
           "mib": 1 << 20, "g": 1 << 30, "gb": 1 << 30, "gib": 1 << 30}
 
 
+MAX_BYTES = 1 << 60
+"""The largest size any limit may give: 1 EiB (a size past it is refused, not rounded or overflowed)."""
+
+
 def parse_memory(value: object, where: str = "--budget-memory") -> int:
-    """Bytes from ``2GB``, ``500 MB``, ``1.5g`` or a plain number of bytes (binary units)."""
+    """Bytes from ``2GB``, ``500 MB``, ``1.5g`` or a plain number of bytes (binary units), at
+    most :data:`MAX_BYTES`."""
     if isinstance(value, bool):
         raise InputError(f"expected a size such as 2GB or 500MB, got {value!r}", file=where)
     if isinstance(value, (int, float)):
-        n = float(value)
+        n = Fraction(value) if math.isfinite(value) else Fraction(-1 if math.isnan(value) else MAX_BYTES + 1)
     else:
         m = re.fullmatch(r"\s*([0-9]*\.?[0-9]+)\s*([A-Za-z]*)\s*", str(value))
         if not m or m.group(2).lower() not in _UNITS:
-            raise InputError(f"expected a size such as 2GB or 500MB, got {value!r}", file=where)
-        n = float(m.group(1)) * _UNITS[m.group(2).lower()]
+            raise InputError(f"expected a size such as 2GB or 500MB, got {_brief(value)}", file=where)
+        n = Fraction(m.group(1)) * _UNITS[m.group(2).lower()]
     if not n > 0:
-        raise InputError(f"expected a positive size, got {value!r}", file=where)
+        raise InputError(f"expected a positive size, got {_brief(value)}", file=where)
+    if n > MAX_BYTES:
+        raise InputError(f"{_brief(value)} is more than any machine has (at most 1 EiB, 2**60 bytes)",
+                         file=where)
     return int(n)
+
+
+def _brief(value: object) -> str:
+    """A value as a message quotes it: at most about 40 characters of it."""
+    text = repr(value)
+    return text if len(text) <= 40 else f"{text[:20]}...{text[-8:]} ({len(text)} characters)"
+
+
+def parse_seconds(value: object, where: str, key: str | None = None, element: str | None = None) -> float:
+    """A positive, finite number of seconds (at most :data:`MAX_SECONDS`), from a number or its text."""
+    if isinstance(value, str):
+        try:
+            value = read_float(value)
+        except ValueError:
+            pass
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not (0 < value <= MAX_SECONDS):
+        raise InputError(f"expected a positive number of seconds (at most {MAX_SECONDS:g}), got {_brief(value)}",
+                         file=where, element=element, key=key)
+    return float(value)
+
+
+MAX_SECONDS = 1e9
+"""The longest time any limit may give (31 years): a number past it is refused."""
 
 
 def format_memory(n: float) -> str:
@@ -125,10 +162,8 @@ class Budget:
         if unknown:
             raise InputError("unknown key", file=file, element="budget", key=sorted(unknown)[0])
         seconds = table.get("seconds")
-        if seconds is not None and (isinstance(seconds, bool) or not isinstance(seconds, (int, float))
-                                    or not seconds > 0):
-            raise InputError("expected a positive number of seconds", file=file, element="budget",
-                             key="seconds")
+        if seconds is not None:
+            seconds = parse_seconds(seconds, file, "seconds", "budget")
         terms = table.get("terms")
         if terms is not None and (isinstance(terms, bool) or not isinstance(terms, int) or terms < 1):
             raise InputError("expected a positive integer", file=file, element="budget", key="terms")
@@ -267,16 +302,15 @@ def watched(meter: Meter, every: float = 0.1) -> Iterator[Meter]:
         with installed(meter):
             yield meter
         return
-    hard_memory = None if b.memory is None else b.memory * HARD_FACTOR
     hard_deadline = None if meter.deadline is None else meter.deadline + HARD_GRACE
 
     def alarm(signum: int, frame: object) -> None:
         if hard_deadline is not None and time.monotonic() > hard_deadline:
             raise BudgetExceeded("time", f"{b.seconds:g} s", f"{time.monotonic() - meter.start:.1f} s",
                                  meter.where)
-        if hard_memory is not None:
+        if b.memory is not None:
             rss = resident_bytes()
-            if rss > hard_memory:
+            if rss > b.memory * (HARD_FACTOR if meter.where.startswith("pass ") else 1.0):
                 raise BudgetExceeded("memory", format_memory(b.memory or 0), format_memory(rss),
                                      meter.where)
 

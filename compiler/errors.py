@@ -15,20 +15,24 @@ class InputError(CalcgraphError):
     """Bad input: a mechanism file, a URDF file, a pipeline spec, a command-line value.
 
     ``file`` is the path (or a description such as ``--q``), ``element`` the table, joint or tag
-    that is wrong, ``key`` the key or attribute within it.
+    that is wrong, ``key`` the key or attribute within it; ``option`` the command-line option that
+    gave the file, if one did (``-o DIR: not a directory``).
     """
 
     def __init__(self, message: str, *, file: str | None = None, element: str | None = None,
-                 key: str | None = None):
+                 key: str | None = None, option: str | None = None):
         super().__init__(message)
         self.message = message
         self.file = file
         self.element = element
         self.key = key
+        self.option = option
 
     def __str__(self) -> str:
         where = []
-        if self.file:
+        if self.option:
+            where.append(f"{self.option} {self.file}" if self.file else self.option)
+        elif self.file:
             where.append(str(self.file))
         if self.element:
             where.append(self.element)

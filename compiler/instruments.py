@@ -39,6 +39,16 @@ class Stage:
             d["per_parameter_set"] = self.per_parameter_set.as_dict()
         return d
 
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> "Stage":
+        """The stage :meth:`as_dict` gave (counts it does not hold are 0)."""
+        def counts(c: dict[str, Any]) -> OpCount:
+            return OpCount(**{f.name: int(c.get(f.name, 0)) for f in attrs.fields(OpCount)})
+
+        sub, per = d.get("subgraph"), d.get("per_parameter_set")
+        return cls(str(d["name"]), counts(d), float(d.get("seconds", 0.0)),
+                   None if sub is None else counts(sub), None if per is None else counts(per))
+
 
 def stage(name: str, graph: CalculatingGraph, seconds: float) -> Stage:
     """The row of the model as it stands after a pass (or as formed)."""

@@ -8,6 +8,7 @@ only to evaluate or to emit code.
 from __future__ import annotations
 
 import math
+import re
 from decimal import Decimal
 from fractions import Fraction
 from typing import Sequence
@@ -23,6 +24,14 @@ IDENTITY: Mat3 = ((ONE, ZERO, ZERO), (ZERO, ONE, ZERO), (ZERO, ZERO, ONE))
 MAX_MAGNITUDE = 10**15
 """The largest magnitude of an input number: far beyond any mechanism's (SI units), and small
 enough that squares and products of them stay finite in double precision."""
+
+
+_DECIMAL = re.compile(r"[+-]?([0-9]+\.?[0-9]*|\.[0-9]+)([eE][+-]?[0-9]+)?")
+"""A number written as text: digits, an optional point and exponent."""
+
+
+class TooLarge(ValueError):
+    """A number beyond ±:data:`MAX_MAGNITUDE`."""
 
 
 def exact(value: object) -> Fraction:
@@ -41,24 +50,33 @@ def exact(value: object) -> Fraction:
         if not value.is_finite():
             raise ValueError(f"{value} is not a finite number")
         if value.adjusted() > 20:  # no Fraction of a huge exponent: it is out of range anyway
-            raise ValueError(f"{value} is too large (the limit is ±{MAX_MAGNITUDE:.0e})")
+            raise TooLarge(f"{value} is too large (the limit is ±{MAX_MAGNITUDE:.0e})")
         return _bounded(Fraction(value), value)
     if isinstance(value, float):
         if not math.isfinite(value):
             raise ValueError(f"{value} is not a finite number")
         return exact(Decimal(repr(value)))
     if isinstance(value, str):
-        try:
-            d = Decimal(value.strip())
-        except Exception as exc:  # decimal.InvalidOperation
-            raise ValueError(f"'{value}' is not a number") from exc
-        return exact(d)
+        # a decimal as mechanism files write it: not Decimal's '1_0' (10), 'Infinity' or other digits than 0-9
+        if not _DECIMAL.fullmatch(value.strip()):
+            raise ValueError(f"'{value}' is not a number")
+        return exact(Decimal(value.strip()))
     raise TypeError(f"{type(value).__name__} is not a number")
+
+
+def read_float(text: str) -> float:
+    """A number written on the command line (``--q 0.1,-2e-3``) as a float: a decimal as
+    :func:`exact` reads one, or ``inf`` / ``nan`` (which callers refuse by name); a ValueError
+    for anything else, such as Python's ``1_0``."""
+    t = text.strip()
+    if _DECIMAL.fullmatch(t) or t.lower().lstrip("+-") in ("inf", "infinity", "nan"):
+        return float(t)
+    raise ValueError(f"'{t}' is not a number")
 
 
 def _bounded(x: Fraction, value: object) -> Fraction:
     if abs(x) > MAX_MAGNITUDE:
-        raise ValueError(f"{value} is too large (the limit is ±{MAX_MAGNITUDE:.0e})")
+        raise TooLarge(f"{value} is too large (the limit is ±{MAX_MAGNITUDE:.0e})")
     return x
 
 

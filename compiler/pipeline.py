@@ -33,9 +33,17 @@ from .budget import Budget, BudgetExceeded, Meter
 from .counting import count
 from .errors import InputError
 from .graph import CalculatingGraph
-from .tomlfile import parse_toml, read_text
+from .files import read_text
+from .tomlfile import parse_toml
 
 _NAME = re.compile(r"^[a-z][a-z0-9]*(-[a-z0-9]+)*$")
+
+MAX_DEPTH = 32
+"""The deepest nesting of groups (``repeat{times=2}(fixpoint(...))``) a pipeline may have."""
+MAX_TOKENS = 100_000
+"""The most tokens (names, options, punctuation) a one-line pipeline spec may have."""
+MAX_INT = 2**63 - 1
+"""The largest integer option or group count: what a 64-bit integer holds."""
 
 ENTRY_POINT_GROUP = "calcgraph.passes"
 """Packages that provide passes name a sequence of pass classes in this entry-point group;
@@ -177,9 +185,9 @@ def _coerce(value: Any, hint: Any, pname: str, key: str, where: str) -> Any:
         raise bad("true or false")
     # a pass's numeric options are counts, limits, costs and seeds: never negative, always finite
     if hint is int:
-        if isinstance(value, int) and not isinstance(value, bool) and value >= 0:
+        if isinstance(value, int) and not isinstance(value, bool) and 0 <= value <= MAX_INT:
             return value
-        raise bad("an integer ≥ 0")
+        raise bad(f"an integer ≥ 0 (at most {MAX_INT})")
     if hint is float:
         if isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) and value >= 0:
             return float(value)
@@ -256,6 +264,7 @@ class _Parser:
         self.text = text
         self.where = where
         self.toks: list[tuple[str, str, int]] = []
+        self.depth = 0
         pos = 0
         while pos < len(text):
             if text[pos:].strip() == "":
@@ -265,13 +274,18 @@ class _Parser:
                 raise self.error(f"unexpected character {text[pos:].lstrip()[:1]!r}", pos)
             kind = m.lastgroup or ""
             self.toks.append((kind, m.group(kind), m.start(kind)))
+            if len(self.toks) > MAX_TOKENS:
+                raise InputError(f"a pipeline spec of more than {MAX_TOKENS} names, options and signs",
+                                 file=self.where)
             pos = m.end()
         self.i = 0
 
     def error(self, msg: str, pos: int | None = None) -> InputError:
         if pos is None:
             pos = self.toks[self.i][2] if self.i < len(self.toks) else len(self.text)
-        return InputError(f"malformed pipeline spec at column {pos + 1}: {msg} in '{self.text}'", file=self.where)
+        where = (f"in '{self.text}'" if len(self.text) <= 200 else
+                 f"near '...{self.text[max(0, pos - 40):pos + 40]}...' ({len(self.text)} characters)")
+        return InputError(f"malformed pipeline spec at column {pos + 1}: {msg} {where}", file=self.where)
 
     def peek(self) -> tuple[str, str, int] | None:
         return self.toks[self.i] if self.i < len(self.toks) else None
@@ -333,10 +347,14 @@ class _Parser:
             if extra:
                 raise self.error(f"unknown option '{sorted(extra)[0]}' of group '{name}' (expected '{key}')", pos)
             count = opts.get(key, 10 if name == "fixpoint" else None)
-            if not isinstance(count, int) or isinstance(count, bool) or count < 1:
-                raise self.error(f"group '{name}' needs {key}=N with N a positive integer", pos)
+            if not isinstance(count, int) or isinstance(count, bool) or not 1 <= count <= MAX_INT:
+                raise self.error(f"group '{name}' needs {key}=N with N a positive integer (at most {MAX_INT})", pos)
+            if self.depth >= MAX_DEPTH:
+                raise self.error(f"groups nested more than {MAX_DEPTH} deep", pos)
             self.take("(")
+            self.depth += 1
             items = self.pipeline(closing=")")
+            self.depth -= 1
             self.take(")")
             return Group(name, count, items)
         if not _NAME.match(name):
@@ -385,9 +403,11 @@ def pipeline_text_from_toml(text: str, file: str) -> Pipeline:
     return Pipeline(_toml_items(data["pass"], file, "pass"), budget, form)
 
 
-def _toml_items(tables: Any, file: str, where: str) -> tuple[Item, ...]:
+def _toml_items(tables: Any, file: str, where: str, depth: int = 0) -> tuple[Item, ...]:
     if not isinstance(tables, list) or not tables or not all(isinstance(t, dict) for t in tables):
         raise InputError("expected one or more tables", file=file, key=where)
+    if depth > MAX_DEPTH:
+        raise InputError(f"groups nested more than {MAX_DEPTH} deep", file=file, key=where)
     items: list[Item] = []
     for n, t in enumerate(tables, start=1):
         element = f"{where} #{n}"
@@ -397,9 +417,10 @@ def _toml_items(tables: Any, file: str, where: str) -> tuple[Item, ...]:
             if extra:
                 raise InputError("unknown key in a group", file=file, element=element, key=sorted(extra)[0])
             count = t[kind]
-            if not isinstance(count, int) or isinstance(count, bool) or count < 1:
-                raise InputError("expected a positive integer", file=file, element=element, key=kind)
-            items.append(Group(kind, count, _toml_items(t.get("pass"), file, f"{element}.pass")))
+            if not isinstance(count, int) or isinstance(count, bool) or not 1 <= count <= MAX_INT:
+                raise InputError(f"expected a positive integer (at most {MAX_INT})", file=file, element=element,
+                                 key=kind)
+            items.append(Group(kind, count, _toml_items(t.get("pass"), file, f"{element}.pass", depth + 1)))
             continue
         if "name" not in t:
             raise InputError("missing key", file=file, element=element, key="name")
@@ -411,9 +432,16 @@ def _toml_items(tables: Any, file: str, where: str) -> tuple[Item, ...]:
     return tuple(items)
 
 
+MAX_ORDERINGS = 10_000
+"""The most orderings :func:`orderings` gives (``compare --max``, a study's ``max``)."""
+
+
 def orderings(pipeline: Pipeline, limit: int, seed: int = 0) -> list[str]:
     """Orderings of the pipeline's top-level passes and groups: all of them when there are at
-    most ``limit``, else the given order plus a seeded random sample."""
+    most ``limit``, else the given order plus a seeded random sample (``limit`` at most
+    :data:`MAX_ORDERINGS`)."""
+    if not 1 <= limit <= MAX_ORDERINGS:
+        raise InputError(f"expected from 1 to {MAX_ORDERINGS} orderings, got {str(limit)[:20]}", file="--max")
     items = list(pipeline.items)
     n = len(items)
     if math.factorial(n) <= limit:

@@ -42,9 +42,10 @@ from typing import Sequence
 import attrs
 
 from .errors import InputError, InputWarning
+from .files import read_bytes
 from .mechanism import (BASE, DEFAULT_GRAVITY, UNIT_TOLERANCE, Joint, JointType, Mechanism,
                         Where, check_physical, inertia_tensor)
-from .numbers import IDENTITY, ZERO, Mat3, Vec3, exact, matmul, matvec, rotation_from_rpy, transpose
+from .numbers import IDENTITY, ZERO, Mat3, TooLarge, Vec3, exact, matmul, matvec, rotation_from_rpy, transpose
 
 MOVABLE = {"revolute": JointType.REVOLUTE, "continuous": JointType.REVOLUTE,
            "prismatic": JointType.PRISMATIC}
@@ -159,6 +160,8 @@ def _numbers(where: Where, key: str, text: str | None, count: int, default: Vec3
     for s in parts:
         try:
             out.append(exact(s))
+        except TooLarge as exc:  # beyond the magnitude of any mechanism's
+            raise where.error(str(exc), key) from None
         except (TypeError, ValueError):
             raise where.error(f"malformed number {s!r}", key) from None
     return tuple(out)  # type: ignore[return-value]
@@ -276,14 +279,7 @@ def rational_unit(d: Sequence[float], max_denominator: int = 10**12) -> Vec3:
 
 def _parse(path: Path) -> ET.Element:
     file = str(path)
-    try:
-        data = path.read_bytes()
-    except FileNotFoundError:
-        raise InputError("no such file", file=file) from None
-    except IsADirectoryError:
-        raise InputError("is a directory, not a URDF file", file=file) from None
-    except OSError as exc:
-        raise InputError(f"cannot read: {exc.strerror}", file=file) from None
+    data = read_bytes(path, "a URDF file")
     try:
         root = ET.fromstring(data)
     except ET.ParseError as exc:

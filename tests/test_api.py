@@ -38,7 +38,8 @@ def test_readme_example_runs(tmp_path, monkeypatch, capsys):
     for k in ("H", "C", "hG"):
         np.testing.assert_allclose(scope["arrays"][k], ref[k][0], rtol=0, atol=1e-12)
         np.testing.assert_allclose(calcgraph.evaluate(again, q)[k], ref[k][0], rtol=0, atol=1e-12)
-    assert [s.name for s in again.report.stages] == ["loaded"]
+    assert [s.name for s in again.report.stages] == [s.name for s in model.report.stages] + ["loaded"]
+    assert str(again.pipeline) == str(model.pipeline) and again.form == model.form == "closed"
 
 
 def test_api_calls(paper_path, tmp_path):

@@ -126,11 +126,13 @@ def test_a_stored_model_is_input_everywhere(saved_model, paper_path, tmp_path, c
         np.testing.assert_allclose(from_db[k], from_mech[k], rtol=1e-12, atol=1e-12)
 
     assert main(["build", str(saved_model), "--report", "json"]) == 0
-    stages = json.loads(capsys.readouterr().out)["stages"]
-    assert [s["name"] for s in stages] == ["loaded"]
+    doc = json.loads(capsys.readouterr().out)  # the stages that made it, then "loaded"
+    assert [s["name"] for s in doc["stages"]] == ["formed", "zero-one", "loaded"]
+    assert doc["pipeline"] == "zero-one" and doc["form"] == "closed"
     assert main(["build", str(saved_model), "--pipeline", "trig,cse", "--report", "json"]) == 0
-    stages = json.loads(capsys.readouterr().out)["stages"]
-    assert [s["name"] for s in stages] == ["loaded", "trig", "cse"]
+    doc = json.loads(capsys.readouterr().out)
+    assert [s["name"] for s in doc["stages"]] == ["formed", "zero-one", "loaded", "trig", "cse"]
+    assert doc["pipeline"] == "zero-one,trig,cse"
 
     assert main(["print", str(saved_model)]) == 0
     assert capsys.readouterr().out.startswith("# industrial-6dof: 4261 mult / 2334 add")

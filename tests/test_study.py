@@ -297,7 +297,7 @@ def test_an_unwritable_output_exits_2_and_creates_nothing(tmp_path, existing, ca
     a_file = tmp_path / "plain.txt"
     a_file.write_text("x")
     assert main(["study", "run", str(study), "-o", str(a_file)]) == 2
-    assert f"{a_file}: key '-o': not a directory" in capsys.readouterr().err
+    assert f"-o {a_file}: not a directory" in capsys.readouterr().err
     assert main(["study", "run", str(study), "-o", str(tmp_path / "no" / "such")]) == 2
     assert "neither it nor its parent directory exists" in capsys.readouterr().err
     assert not (tmp_path / "no").exists() and a_file.read_text() == "x"
@@ -366,6 +366,20 @@ def test_study_plot_writes_png_and_svg_of_each_picture(tiny_run, tmp_path, capsy
     capsys.readouterr()
     assert main(["study", "plot", str(out), "-o", str(pics), "--rows", "zzzz"]) == 2
     assert "--rows: key 'zzzz': matches no row" in capsys.readouterr().err
+
+
+def test_study_plot_makes_its_output_directory(tiny_run, tmp_path, capsys):
+    """``-o`` that does not exist yet is made (it had to exist, and was called "key '-o'")."""
+    _, out, _ = tiny_run
+    assert main(["study", "plot", str(out), "-o", str(tmp_path / "new")]) == 0
+    capsys.readouterr()
+    assert len(list((tmp_path / "new").glob("*.svg"))) == 3
+    (tmp_path / "plain").write_text("x")
+    for target, words in ((tmp_path / "plain", "is not a directory"),
+                          (tmp_path / "no" / "such", "cannot make the directory: No such file or directory")):
+        assert main(["study", "plot", str(out), "-o", str(target)]) == 2
+        err = capsys.readouterr().err
+        assert err == f"calcgraph: error: -o {target}: {words}\n"
 
 
 def test_study_report_is_one_self_contained_page_that_chromium_shows_without_errors(tiny_run, tmp_path):

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any, Sequence
 
 from calcgraph.compiler.errors import InputError
+from calcgraph.io import make_directory
 
 from .db import ResultsDB
 from .show import best, groups, pareto
@@ -178,13 +179,13 @@ def heatmap(plt: Any, rows: list[dict[str, Any]], form: str) -> Any:
 
 
 def write_plots(db: ResultsDB, out: Path, rows: Sequence[str] | None = None) -> list[Path]:
-    """Write every picture of the study as PNG and SVG into ``out``; returns the files."""
+    """Write every picture of the study as PNG and SVG into ``out`` (made if it does not exist);
+    returns the files."""
     plt = pyplot()
-    if not out.is_dir():
-        raise InputError("no such directory", file=str(out), key="-o")
     all_rows = db.rows()
     if not any(r["status"] == "ok" for r in all_rows):
         raise InputError("the study has no finished row to draw", file=str(db.path))
+    make_directory(out, "-o")
     files: list[Path] = []
     try:
         for stem, fig in figures(plt, db, rows):

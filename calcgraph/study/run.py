@@ -24,15 +24,15 @@ def check_output(directory: Path, study: Study) -> Path:
     Nothing is created or changed here."""
     target = directory / results.FILENAME
     if directory.exists() and not directory.is_dir():
-        raise InputError("not a directory", file=str(directory), key="-o")
+        raise InputError("not a directory", file=str(directory), option="-o")
     probe = directory if directory.is_dir() else directory.parent
     if not probe.is_dir():
-        raise InputError("neither it nor its parent directory exists", file=str(directory), key="-o")
+        raise InputError("neither it nor its parent directory exists", file=str(directory), option="-o")
     try:
         with tempfile.NamedTemporaryFile(dir=probe, prefix=".calcgraph-probe-"):
             pass
     except OSError as exc:
-        raise InputError(f"cannot write here: {exc.strerror}", file=str(probe), key="-o") from None
+        raise InputError(f"cannot write here: {exc.strerror}", file=str(probe), option="-o") from None
     if target.exists():
         if not target.is_file():
             raise InputError("not a regular file", file=str(target))

@@ -37,6 +37,7 @@ interruption) builds only the rows that its results database does not hold. Caps
 
 from __future__ import annotations
 
+import fnmatch
 import glob as globbing
 import hashlib
 import itertools
@@ -48,18 +49,23 @@ from typing import Any, Mapping
 import attrs
 
 from calcgraph.compiler.errors import CalcgraphError, InputError
-from calcgraph.compiler.pipeline import (Group, Pipeline, make_pass, orderings, parse_pipeline, pipeline_from_toml,
-                                         pipeline_text_from_toml)
+from calcgraph.compiler.pipeline import (MAX_ORDERINGS, Group, Pipeline, make_pass, orderings, parse_pipeline,
+                                         pipeline_from_toml, pipeline_text_from_toml)
+from calcgraph.compiler.files import max_input, read_text
 from calcgraph.compiler.tomlfile import read_toml
 
 from .. import rows as capped
 
 TOP_KEYS = ("name", "description", "forms", "verify", "limits", "mechanism", "pipeline")
-MECHANISM_KEYS = ("path", "glob", "random", "name", "limits")
+MECHANISM_KEYS = ("path", "glob", "from_root", "random", "name", "limits")
 PIPELINE_KEYS = ("spec", "permute", "max", "seed", "grid", "label", "limits")
 LIMIT_KEYS = ("memory", "seconds")
 MAX_ROWS = 100_000
-MAX_PERMUTATIONS = 10_000
+MAX_PERMUTATIONS = MAX_ORDERINGS
+MAX_GLOB_MATCHES = 1_000
+"""The most paths one ``glob`` may match."""
+MAX_GLOB_ENTRIES = 100_000
+"""The most directory entries one ``glob`` may look at before it gives up."""
 
 
 @attrs.frozen
@@ -145,7 +151,8 @@ def study_from_dict(data: Mapping[str, Any], file: str, base: Path) -> Study:
                                            "verify": verify}, sort_keys=True).encode()).hexdigest()[:16]
         if ident in rows:  # the same build named twice (an ordering that is the given order) runs once
             continue
-        job = {"mechanism": dict(m.payload), "pipeline": p.spec, "form": form, "verify": verify}
+        job = {"mechanism": dict(m.payload), "pipeline": p.spec, "form": form, "verify": verify,
+               "max_input": max_input()}
         rows[ident] = Row(ident, m.label, m.source, p.label, p.spec, form, limits, job)
         if len(rows) > MAX_ROWS:
             raise err(f"names more than {MAX_ROWS} rows")
@@ -220,9 +227,14 @@ def _mechanism(t: Mapping[str, Any], file: str, element: str, base: Path) -> lis
     pattern = t[key]
     if not isinstance(pattern, str) or not pattern:
         raise err(f"expected a path, got {pattern!r}", key)
+    from_root = t.get("from_root", False)
+    if not isinstance(from_root, bool):
+        raise err(f"expected true or false, got {from_root!r}", "from_root")
+    if "from_root" in t and key != "glob":
+        raise err("'from_root' belongs to a glob", "from_root")
     if key == "glob":
-        found = sorted(Path(p) for p in globbing.glob(str(base / pattern), recursive=True)
-                       if Path(p).suffix.lower() in (".toml", ".urdf") and Path(p).is_file())
+        found = [p for p in bounded_glob(base, pattern, err, from_root=from_root)
+                 if p.suffix.lower() in (".toml", ".urdf") and p.is_file()]
         if not found:
             raise err(f"matches no .toml or .urdf file (relative to {base})", key)
         if label is not None and len(found) > 1:
@@ -231,7 +243,7 @@ def _mechanism(t: Mapping[str, Any], file: str, element: str, base: Path) -> lis
         found = [base / pattern]
         if found[0].suffix.lower() not in (".toml", ".urdf"):
             raise err("a mechanism file is .toml or .urdf", key)
-        if not found[0].is_file():
+        if not found[0].exists():
             raise err(f"no such file (relative to {base})", key)
     out = []
     for p in found:
@@ -239,11 +251,68 @@ def _mechanism(t: Mapping[str, Any], file: str, element: str, base: Path) -> lis
             mech = load_mechanism(p)
         except CalcgraphError as exc:
             raise err(str(exc), key) from None
-        text = p.read_text(encoding="utf-8")
+        text = read_text(p, "a mechanism file")
         payload = {"text": text, "file": p.name}
         digest = hashlib.sha256((p.suffix.lower() + "\0" + text).encode()).hexdigest()
         out.append(_Mechanism(label or mech.name, _relative(p, base), payload, digest, limits))
     return out
+
+
+def bounded_glob(base: Path, pattern: str, err, *, from_root: bool = False) -> list[Path]:
+    """The paths that ``pattern`` (relative to ``base``, or absolute) matches, sorted, as
+    ``glob.glob(..., recursive=True)`` finds them (``*``, ``?``, ``[...]`` within a name, ``**`` any
+    number of directories; a name starting with a dot only where the pattern says so), with
+    bounds: at most :data:`MAX_GLOB_MATCHES` paths and :data:`MAX_GLOB_ENTRIES` directory entries
+    looked at, and no walk from the root of the file system unless ``from_root`` (``**`` follows
+    no symbolic link to a directory). ``err(message, key)`` makes the error of a bound passed."""
+    parts = Path(base, pattern).parts
+    literal = 0
+    while literal < len(parts) and not globbing.has_magic(parts[literal]):
+        literal += 1
+    start = Path(*parts[:literal]) if literal else Path(".")
+    rest = parts[literal:]
+    if not rest:
+        return [start] if os.path.lexists(start) else []
+    if not from_root and Path(os.path.realpath(start)) == Path(os.path.realpath(start)).parent:
+        raise err(f"the pattern walks the file system from its root ({start}); give a path below it, "
+                  "or from_root = true to walk it anyway", "glob")
+    max_matches, max_entries = MAX_GLOB_MATCHES, MAX_GLOB_ENTRIES
+    found: set[Path] = set()
+    seen = 0
+    stack = [(start, 0)]
+    while stack:
+        directory, i = stack.pop()
+        if i == len(rest):
+            found.add(directory)
+            if len(found) > max_matches:
+                raise err(f"matches more than {max_matches} paths; narrow it", "glob")
+            continue
+        part = rest[i]
+        if not globbing.has_magic(part):
+            if os.path.lexists(directory / part):
+                stack.append((directory / part, i + 1))
+            continue
+        if part == "**":
+            stack.append((directory, i + 1))  # no directory at all
+        try:
+            with os.scandir(directory) as entries:
+                for entry in entries:
+                    seen += 1
+                    if seen > max_entries:
+                        raise err(f"looked at more than {max_entries} directory entries without finishing; "
+                                  "narrow it", "glob")
+                    if entry.name.startswith(".") and not part.startswith("."):
+                        continue
+                    if part == "**":
+                        if entry.is_dir(follow_symlinks=False):
+                            stack.append((Path(entry.path), i))
+                        elif i + 1 == len(rest):  # a trailing ** matches the files too
+                            stack.append((Path(entry.path), i + 1))
+                    elif fnmatch.fnmatch(entry.name, part):
+                        stack.append((Path(entry.path), i + 1))
+        except (NotADirectoryError, FileNotFoundError, PermissionError):
+            continue
+    return sorted(found)
 
 
 def _relative(p: Path, base: Path) -> str:
