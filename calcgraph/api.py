@@ -291,7 +291,7 @@ def evaluate(model: Model, q, params: dict[str, float] | None = None, **inputs) 
 
     from calcgraph.compiler.evaluate import model_arrays
 
-    from .codes import refuse_missing, shown_arrays
+    from .codes import check_whole_arrays
 
     graph = _graph(model)
     n = int(graph.meta.get("dof", len(graph.coordinates())))  # type: ignore[call-overload]
@@ -299,7 +299,7 @@ def evaluate(model: Model, q, params: dict[str, float] | None = None, **inputs) 
     if Q.ndim not in (1, 2) or Q.shape[-1] != n:
         raise InputError(f"q has the shape {Q.shape}; the model has {n} coordinates: give n values or "
                          f"an N×{n} array", file="q")
-    refuse_missing(graph, shown_arrays(graph), "evaluating " + " and ".join(shown_arrays(graph)), "model")
+    check_whole_arrays(graph, "model")
     arrays = model_arrays(graph, np.atleast_2d(Q), params, **inputs)
     return arrays if Q.ndim == 2 else {k: v[0] for k, v in arrays.items()}
 

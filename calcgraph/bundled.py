@@ -42,7 +42,10 @@ def find(text: str | Path, kind: str = "mechanism") -> str | Path:
     """``text`` as it is where it names an existing path or has a directory part; else the
     bundled example of that name and ``kind`` (``mechanism`` or ``study``), if there is one."""
     name = str(text)
-    if Path(name).exists() or Path(name).name != name or not name:
+    try:
+        if Path(name).exists() or Path(name).name != name or not name:
+            return text
+    except OSError:  # a name too long for the file system: the reader says so
         return text
     stem = Path(name).stem if Path(name).suffix in SUFFIXES[kind] else name
     found = examples().get(stem)

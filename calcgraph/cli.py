@@ -30,8 +30,9 @@ from .api import build, dof, report, save
 from .study import cli as study_cli
 from .budget_options import add_budget_options, budget_of
 from .io import atomic_write
-from .codes import refuse_missing, shown_arrays, with_partial_note
-from .options import FORM_HELP, MECHANISM_HELP, PIPELINE_HELP, add_input_option, add_mechanism_options, max_input_of, one_form
+from .codes import check_whole_arrays, with_partial_note
+from .options import (FORM_HELP, MECHANISM_HELP, PIPELINE_HELP, add_input_option, add_mechanism_options,
+                      max_input_of, one_form)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -135,9 +136,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
     given = {"qd": args.qd, "qdd": args.qdd, "sigma": args.sigma}
     result = build(args.mechanism, args.pipeline, form=form, budget=budget_of(args), symbolic=args.symbolic)
     if args.only is None:  # a partial model (build --only): its arrays, whole, or nothing
-        shown = shown_arrays(result.graph)
-        refuse_missing(result.graph, shown, f"evaluating {' and '.join(shown)}", str(args.mechanism),
-                       f"; evaluate what it keeps with --only {','.join(result.graph.outputs)}")
+        check_whole_arrays(result.graph, str(args.mechanism))
     q = _parse_q(args.q, dof(result))
     params = parameter_values(args.param, args.params, result.graph)
     evaluator = Evaluator(result.graph, params, _only(args, result.graph))
@@ -344,8 +343,11 @@ def _run(args: argparse.Namespace) -> int:
         return 143
     except KeyboardInterrupt:
         return 130
-    except OSError as exc:  # stdout: a full disk, a closed pipe (files are InputErrors)
-        return _output_failed(exc)
+    except OSError as exc:
+        if exc.filename is not None and not isinstance(exc, BrokenPipeError):  # a file named on the command line
+            print(f"calcgraph: error: {str(exc.filename)[:200]}: {exc.strerror or exc}", file=sys.stderr)
+            return 2
+        return _output_failed(exc)  # stdout: a full disk, a closed pipe
 
 
 def _bundled(args: argparse.Namespace) -> None:

@@ -109,6 +109,14 @@ def refuse_missing(graph: CalculatingGraph, arrays: Iterable[str], what: str, wh
                          file=where)
 
 
+def check_whole_arrays(graph: CalculatingGraph, where: str) -> None:
+    """Refuse (an InputError naming them) to evaluate arrays of which ``build --only`` dropped an
+    entry: they would show it as 0."""
+    shown = shown_arrays(graph)
+    refuse_missing(graph, shown, f"evaluating {' and '.join(shown)}", where,
+                   f"; evaluate what it keeps with --only {','.join(graph.outputs)}")
+
+
 def _listed(codes: list[str], most: int = 4) -> str:
     """``H_1_1, H_1_2, H_1_3 and 149 more``."""
     if len(codes) <= most:

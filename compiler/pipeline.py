@@ -44,6 +44,8 @@ MAX_TOKENS = 100_000
 """The most tokens (names, options, punctuation) a one-line pipeline spec may have."""
 MAX_INT = 2**63 - 1
 """The largest integer option or group count: what a 64-bit integer holds."""
+MAX_FLOAT = 1e300
+"""The largest number option (a ratio, a growth): finite, with room to multiply it."""
 
 ENTRY_POINT_GROUP = "calcgraph.passes"
 """Packages that provide passes name a sequence of pass classes in this entry-point group;
@@ -189,9 +191,9 @@ def _coerce(value: Any, hint: Any, pname: str, key: str, where: str) -> Any:
             return value
         raise bad(f"an integer ≥ 0 (at most {MAX_INT})")
     if hint is float:
-        if isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) and value >= 0:
+        if isinstance(value, (int, float)) and not isinstance(value, bool) and value >= 0 and value <= MAX_FLOAT:
             return float(value)
-        raise bad("a finite number ≥ 0")
+        raise bad(f"a finite number ≥ 0 (at most {MAX_FLOAT:g})")
     if hint is str:
         if isinstance(value, str):
             return value
