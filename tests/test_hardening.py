@@ -112,6 +112,7 @@ def test_4_sizes_of_400_digits(tmp_path, paper_path, capsys):
                         (["build", p, "--budget-terms", BIG], ["--budget-terms"]),
                         (["build", p, "--budget-terms", "1_0"], ["--budget-terms"]),
                         (["build", p, "--pipeline", f"expand{{max-terms={BIG}}}"], ["max-terms", "at most"]),
+                        (["build", p, "--pipeline", f"expand{{max-growth={BIG}}}"], ["max-growth", "at most"]),
                         (["build", p, "--pipeline", f"repeat{{times={BIG}}}(cse)"], ["times=N"]),
                         (["compare", p, "--pipelines", "best", "--permute", "--max", BIG], ["--max"]),
                         (["compare", p, "--pipelines", "best", "--jobs", BIG], ["--jobs"])):
@@ -165,6 +166,15 @@ def test_8_output_that_cannot_be_written(tmp_path, paper_path):
         r = subprocess.run([sys.executable, "-m", "calcgraph", "--help"], stdout=full, stderr=subprocess.PIPE,
                            text=True, timeout=120)
     assert r.returncode == 1 and "No space left on device" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_a_file_name_too_long(tmp_path, paper_path, capsys):
+    """A name longer than the file system takes, as input or output: exit 2 naming it."""
+    long = str(tmp_path / ("x" * 300))
+    for argv in (["build", long], ["build", str(paper_path), "--save", long + ".db"],
+                 ["print", str(paper_path), "-o", long], ["emit", str(paper_path), "--target", "c", "-o", long]):
+        assert main(argv) == 2, argv
+        _one_line(capsys, "x" * 100)
 
 
 def _study(tmp_path: Path, table: str) -> Path:
