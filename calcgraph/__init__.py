@@ -11,6 +11,8 @@ The library, one call per step (README, "The library"):
     emit(model, targets, dir)      the code: file name -> text, or the files written into dir
     save(model, path), open(path)  the model's database, and the model back with how it was made
     resolve_pipeline(text)         a pipeline from its name (paper, best, ...), file or spec
+    from_pinocchio_q(mech, q)      calcgraph's q from Pinocchio's (continuous joints as cos, sin),
+    to_pinocchio_q(mech, q)        and back
 
 For example::
 
@@ -35,9 +37,9 @@ __version__ = "0.1.0"
 from . import emit as _emit_command  # noqa: E402,F401
 
 del _emit_command
-from .api import (BuildResult, build, emit, evaluate, load, load_pipeline, open, report,  # noqa: E402,F401
-                  resolve_pipeline, save)
+from .api import (BuildResult, build, emit, evaluate, from_pinocchio_q, load, load_pipeline,  # noqa: E402,F401
+                  open, report, resolve_pipeline, save, to_pinocchio_q)
 from .compiler.instruments import StageReport  # noqa: E402,F401
 
-__all__ = ["build", "emit", "evaluate", "load", "report", "resolve_pipeline", "save"]  # not open: a star
-# import would hide the builtin; calcgraph.open is there all the same
+__all__ = ["build", "emit", "evaluate", "from_pinocchio_q", "load", "report", "resolve_pipeline", "save",
+           "to_pinocchio_q"]  # not open: a star import would hide the builtin; calcgraph.open is there all the same

@@ -71,14 +71,15 @@ def pipeline_form(values: list[str] | None) -> str | None:
 
 
 def build_forms(mechanism, forms: list[str], pipelines: dict[str, str | None], *, form_given: bool = True,
-                budget: Budget | None = None, symbolic: str | None = None) -> list[CalculatingGraph]:
+                budget: Budget | None = None, symbolic: str | None = None,
+                base: str | None = None) -> list[CalculatingGraph]:
     """The graph of each form, each reduced by its pipeline (a stored model without ``form_given``
     is built in the form it has)."""
     graphs = []
     for form in forms:
         stored = is_model_file(mechanism)
         result = build(mechanism, pipelines[form], form=None if stored and not form_given else form,
-                       budget=budget, symbolic=symbolic)
+                       budget=budget, symbolic=symbolic, base=base)
         graphs.append(without_reaction(result.graph))
     return graphs
 
@@ -99,7 +100,7 @@ def cmd_emit(args: argparse.Namespace) -> int:
             raise InputError(f"unknown function '{unknown[0] if unknown else ''}' (known: {', '.join(FUNCTIONS)})",
                              file="--functions")
     graphs = build_forms(args.mechanism, forms, pipelines, form_given=args.form is not None,
-                         budget=budget_of(args), symbolic=args.symbolic)
+                         budget=budget_of(args), symbolic=args.symbolic, base=args.base)
     where = "--functions" if functions is not None else str(args.mechanism)
     for path in write_targets(plan(graphs, functions, where, needs_whole(args.target)), args.target, out):
         print(path)

@@ -8,7 +8,7 @@ import argparse
 from calcgraph.compiler.budget import parse_memory
 from calcgraph.compiler.errors import InputError
 from calcgraph.compiler.files import DEFAULT_MAX_INPUT, format_size
-from calcgraph.compiler.mechanism import SYMBOLIC_CHOICES
+from calcgraph.compiler.mechanism import BASES, SYMBOLIC_CHOICES
 
 FORM_HELP = ("the model form: closed (H, C, h^G; the default), closed-links (the same in link frames), "
              "tau, inertia, gravity, coriolis or regressor (see calcgraph.compiler.forms)")
@@ -29,7 +29,7 @@ def one_form(text: str | None) -> str | None:
 
 
 def add_mechanism_options(p: argparse.ArgumentParser) -> None:
-    """``--strict`` and ``--symbolic``: every command that reads a mechanism takes them."""
+    """``--strict``, ``--symbolic`` and ``--base``: every command that reads a mechanism takes them."""
     p.add_argument("--strict", action="store_true",
                    help="refuse doubtful input (an inertia that no rigid body has) with exit status 2 "
                         "instead of a warning")
@@ -37,6 +37,11 @@ def add_mechanism_options(p: argparse.ArgumentParser) -> None:
                    help="symbolic modelling: every non-zero mass and inertia entry a parameter without a "
                         "value, named m_3, J_3_xx, ...; --symbolic=all also every non-zero length "
                         "(r_3_x: to_joint, p_3_x: from_parent) and gravity (g_z)")
+    p.add_argument("--base", choices=BASES,
+                   help="the mechanism's base: fixed (a URDF's root link bolted to the world; the default) "
+                        "or floating (the root link is Pinocchio's free-flyer: q = [position, quaternion "
+                        "x, y, z, w, joints], v = [linear, angular velocity in the base frame, joints]); "
+                        "overrides a mechanism file's base key")
 
 
 def add_input_option(p: argparse.ArgumentParser) -> None:
