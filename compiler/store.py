@@ -11,10 +11,16 @@ The tables follow the paper's EMOC model:
 * ``multiply(code, ser_num, factor, exponent)``: the connection of an *expadd* to its factors.
 * ``anavar(code, ser_num, factor, exponent)``: the connection of an *anaadd* to its factors.
 * ``outputs(position, code)`` and ``meta(key, value)``: the model's outputs in order, and what it
-  is (``meta``'s values are JSON: the mechanism's name, its joints, θ's order as ``theta``, ...).
+  is (``meta``'s values are JSON: the mechanism's name, its joints, θ's order as ``theta``, what a
+  partial model keeps and dropped as ``only`` and ``dropped``, ...).
+* ``stage(position, name, report)`` and ``meta``'s ``pipeline`` and ``notes``: how the model was
+  made (:class:`History`): the report's row of every stage, the passes since forming, the notes.
+* ``digest(tbl, rows, sha256)``: the row count and digest of every other table.
 
 The file carries its schema version (SQLite's ``user_version``, :data:`SCHEMA_VERSION`); a file of
-another version is refused with the version named. A model is written to a temporary file in the
+another version than :data:`READABLE` is refused with the version named. On load the digests are
+checked (:func:`check_digests`), then the rows against each other (:func:`check_rows`,
+:func:`check_levels`): a damaged file raises :class:`DamagedError` naming the table. A model is written to a temporary file in the
 target's directory, synced, then renamed over the target, so that an interrupted save (even
 ``kill -9``) leaves the previous model intact.
 """

@@ -30,7 +30,7 @@ from .numbers import format_exact
 from .poly import poly_from_factors
 
 _TERM = re.compile(r"\s*([+-])?\s*([^+-]+)")
-_NUM = re.compile(r"^\d+(\.\d+)?(/\d+)?$")
+_NUM = re.compile(r"^[0-9]+(\.[0-9]+)?(/[0-9]+)?$")
 
 
 def _monomial(coef: Fraction, factors: list[tuple[str, int]]) -> str:

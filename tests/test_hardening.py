@@ -134,7 +134,7 @@ def test_5_groups_nested_3000_deep(tmp_path, paper_path, capsys):
     (tmp_path / "deep.toml").write_text(nested + "[[pass" + ".pass" * 40 + "]]\nname = \"cse\"\n")
     assert main(["build", str(paper_path), "--pipeline", str(tmp_path / "deep.toml")]) == 2
     _one_line(capsys, "deep.toml", "nested more than 32 deep")
-    assert main(["build", str(paper_path), "--pipeline", "repeat{times=2}(" * 5 + "zero-one" + ")" * 5]) == 0
+    assert main(["build", str(paper_path), "--pipeline", "repeat{times=1}(" * 32 + "zero-one" + ")" * 32]) == 0
 
 
 @pytest.mark.parametrize("value", ["-5", "nan", "inf", "0", BIG])

@@ -35,6 +35,7 @@ from pathlib import Path
 from typing import Any, Iterator
 
 from calcgraph.compiler.errors import InputError
+from calcgraph.compiler.files import check_input
 
 SCHEMA_VERSION = "1"
 FILENAME = "results.db"
@@ -70,6 +71,7 @@ def _connect(path: Path) -> sqlite3.Connection:
 def check(path: Path, name: str | None = None) -> None:
     """Refuse, without changing it, a file that is not a calcgraph results database, or (with
     ``name``) one that holds another study."""
+    check_input(path, "a results database")  # a regular file within the input limit
     try:
         con = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
         try:
