@@ -291,12 +291,7 @@ def test_the_stage_table_has_a_div_column_only_where_the_model_divides(paper_pat
 def test_emit_takes_fd_from_the_cheaper_of_the_two_forms(paper_path, tmp_path):
     from calcgraph.emit import build_forms, plan
 
-    class Args:
-        form = "fd,fd-crba"
-        symbolic = None
-        budget_seconds = budget_memory = budget_terms = None
-
-    graphs = build_forms(str(paper_path), list(FD), {f: "zero-one,cse" for f in FD}, Args())
+    graphs = build_forms(str(paper_path), list(FD), {f: "zero-one,cse" for f in FD})
     (graph, function), = plan(graphs, ["fd"])
     from calcgraph.backends._code import CodePrinter
 
