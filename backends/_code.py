@@ -189,6 +189,14 @@ FUNCTIONS: dict[str, Function] = {f.name: f for f in (
              "the base regressor Yb (n x b), tau = Yb theta_b, theta_b the base parameters"),
     Function("fd", ("q", "qd", "tau"), ("qdd",), "forward dynamics qdd = H^-1 (tau - qd^T C qd - h^G)"),
     Function("minv", ("q",), ("Minv",), "the inverse Minv = H^-1 of the inertia matrix"),
+    Function("tau_derivatives", ("q", "qd", "qdd"), ("dtau_dq", "dtau_dqd"),
+             "the derivatives dtau/dq and dtau/dqd (n x n)"),
+    Function("fd_derivatives", ("q", "qd", "tau"), ("dqdd_dq", "dqdd_dqd", "Minv"),
+             "the derivatives dqdd/dq, dqdd/dqd (n x n) and dqdd/dtau = H^-1 of forward dynamics"),
+    Function("gravity_derivatives", ("q",), ("dhG_dq",), "the derivative dh^G/dq (n x n)"),
+    Function("inertia_derivatives", ("q",), ("dH_dq",), "the derivatives dH/dq_k (n x n x n)"),
+    Function("coriolis_derivatives", ("q", "qd"), ("dCmat_dq", "dCmat_dqd"),
+             "the derivatives dCmat/dq and dCmat/dqd of the Coriolis matrix (n x n x n)"),
 )}
 """Every function a program target may emit, in the order it emits them."""
 

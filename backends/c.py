@@ -337,7 +337,7 @@ class CPrinter(CodePrinter):
     """C99: ``const double`` temporaries, row-major output arrays, restrict pointers."""
 
     reserved: ClassVar[frozenset[str]] = C99_KEYWORDS | MATH_H | frozenset(
-        "q qd qdd sigma k theta H C hG g tau Cmat B Y Yb Minv cg_sincos cg_sincos_libm cg_sincos2 cg_sincos2_libm cg_sincos4 cg_sin "
+        "q qd qdd sigma k theta H C hG g tau Cmat B Y Yb Minv dtau_dq dtau_dqd dqdd_dq dqdd_dqd dhG_dq dH_dq dCmat_dq dCmat_dqd cg_sincos cg_sincos_libm cg_sincos2 cg_sincos2_libm cg_sincos4 cg_sin "
         "cg_cos cg_table cg_store2 cg_w CG_INLINE CG_COLD CG_PART CG_RESTRICT CALCGRAPH_LIBM_TRIG "
         "CALCGRAPH_NO_SIMD".split())
     reserved_prefixes: ClassVar[tuple[str, ...]] = ("cg_", "CG_", "CALCGRAPH_")
@@ -378,7 +378,11 @@ class CPrinter(CodePrinter):
         "model": ("q", "H", "C", "hG"), "inertia": ("q", "H"), "tau": ("q", "qd", "qdd", "tau"),
         "gravity": ("q", "g"), "coriolis": ("q", "qd", "Cmat"), "closure": ("q", "B"),
         "regressor": ("q", "qd", "qdd", "Y"), "base_regressor": ("q", "qd", "qdd", "Yb"),
-        "fd": ("q", "qd", "tau", "qdd"), "minv": ("q", "Minv")}
+        "fd": ("q", "qd", "tau", "qdd"), "minv": ("q", "Minv"),
+        "tau_derivatives": ("q", "qd", "qdd", "dtau_dq", "dtau_dqd"),
+        "fd_derivatives": ("q", "qd", "tau", "dqdd_dq", "dqdd_dqd", "Minv"),
+        "gravity_derivatives": ("q", "dhG_dq"), "inertia_derivatives": ("q", "dH_dq"),
+        "coriolis_derivatives": ("q", "qd", "dCmat_dq", "dCmat_dqd")}
     """The arrays each function takes: its inputs (read: q, qd, qdd, tau) and the arrays it fills."""
     PARAMS: ClassVar[dict[tuple[str, str], str]] = {("gravity", "hG"): "g"}
     """The argument that an array goes to where it is not named after the array (NAME_gravity(q, g))."""
@@ -690,6 +694,14 @@ def _symbolic(plan: "list[tuple[CPrinter, str]]") -> "CPrinter | None":
     return next(iter(found.values()), None)
 
 
+def _flat(shape: tuple[int, ...]) -> str:
+    """The row-major index of an entry of an array of ``shape``: ``i*m+j``, ``(i*m+j)*p+k``."""
+    expr = "i"
+    for size, index in zip(shape[1:], "jkl"):
+        expr = f"{expr}*{size}+{index}" if expr == "i" else f"({expr})*{size}+{index}"
+    return expr
+
+
 def c_header(plan: "list[tuple[CPrinter, str]]") -> str:
     """``NAME.h`` of the functions of ``plan``, (printer, function) each."""
     first, sym = plan[0][0], _symbolic(plan)
@@ -700,7 +712,7 @@ def c_header(plan: "list[tuple[CPrinter, str]]") -> str:
              + ", hG[i], tau[i], Cmat[i*n+k]" + (", B[i*6+j]" if closed else "")
              + (", qdd[i]" if any(f == "fd" for _, f in plan) else "")
              + (", Minv[i*n+k]" if any(f == "minv" for _, f in plan) else "")
-             + "".join(f", {a}[i*{p.shape(a)[1]}+j]" for p, f in plan for a in p.ARRAYS.get(f, ())
+             + "".join(f", {a}[{_flat(p.shape(a))}]" for p, f in plan for a in p.ARRAYS.get(f, ())
                        if a in p.layout.declared) + ".",
              *_described(plan), *_divisions(plan), " */",
              f"#ifndef {first.guard}", f"#define {first.guard}", "",

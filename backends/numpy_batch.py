@@ -40,7 +40,10 @@ class NumpyPrinter(PythonPrinter):
                                       "gravity": "Q, out=None", "closure": "Q, out=None",
                                       "tau": "Q, Qd, Qdd, out=None", "coriolis": "Q, Qd, out=None",
                                       "regressor": "Q, Qd, Qdd, out=None", "base_regressor": "Q, Qd, Qdd, out=None",
-                                      "fd": "Q, Qd, Tau, out=None", "minv": "Q, out=None"}
+                                      "fd": "Q, Qd, Tau, out=None", "minv": "Q, out=None",
+                                      "tau_derivatives": "Q, Qd, Qdd, out=None", "fd_derivatives": "Q, Qd, Tau, out=None",
+                                      "gravity_derivatives": "Q, out=None", "inertia_derivatives": "Q, out=None",
+                                      "coriolis_derivatives": "Q, Qd, out=None"}
     docs: ClassVar[dict[str, str]] = {
         "model": "H (N, n, n), C (N, n, n, n) with C[j, i, k, l] = C^i_kl, and h^G (N, n) at the "
                  "configurations Q (N, n).",
@@ -57,6 +60,15 @@ class NumpyPrinter(PythonPrinter):
               "by pivots: where one is 0 the row is infinite or NaN (numpy warns).",
         "minv": "H^-1 (N, n, n) at the configurations Q (N, n). It divides by pivots: where one is 0 the "
                 "matrix is infinite or NaN (numpy warns).",
+        "tau_derivatives": "dtau/dq and dtau/dqd (N, n, n) at the rows of Q, Qd = q' and Qdd = q'' (for a "
+                           "floating base, dq along the tangent space, as Pinocchio's).",
+        "fd_derivatives": "dqdd/dq, dqdd/dqd and dqdd/dtau = H^-1 (N, n, n) at the rows of Q, Qd = q' and Tau, "
+                          "the joint forces (for a floating base, dq along the tangent space). It divides by "
+                          "pivots: where one is 0 the row is infinite or NaN (numpy warns).",
+        "gravity_derivatives": "dh^G/dq (N, n, n) at the configurations Q (N, n).",
+        "inertia_derivatives": "dH/dq (N, n, n, n) at the configurations Q (N, n): [j, a, b, k] the derivative "
+                               "of H_ab by q_k.",
+        "coriolis_derivatives": "dCmat/dq and dCmat/dqd (N, n, n, n) at the rows of Q and Qd = q'.",
     }
     docs = {k: v + "\n\n    out: what an earlier call returned for as many configurations, to be filled "
             "again in place.\n    " for k, v in docs.items()}

@@ -35,7 +35,10 @@ class PythonPrinter(CodePrinter):
     imports: ClassVar[tuple[str, ...]] = ("from math import cos, sin", "", "import numpy as np")
     args: ClassVar[dict[str, str]] = {"model": "q", "inertia": "q", "gravity": "q", "closure": "q",
                                       "tau": "q, qd, qdd", "coriolis": "q, qd", "regressor": "q, qd, qdd",
-                                      "base_regressor": "q, qd, qdd", "fd": "q, qd, tau", "minv": "q"}
+                                      "base_regressor": "q, qd, qdd", "fd": "q, qd, tau", "minv": "q",
+                                      "tau_derivatives": "q, qd, qdd", "fd_derivatives": "q, qd, tau",
+                                      "gravity_derivatives": "q", "inertia_derivatives": "q",
+                                      "coriolis_derivatives": "q, qd"}
     docs: ClassVar[dict[str, str]] = {
         "model": "H (n, n), C (n, n, n) with C[i, k, l] = C^i_kl, and h^G (n,) at the configuration q.",
         "inertia": "H (n, n) at the configuration q.",
@@ -52,6 +55,16 @@ class PythonPrinter(CodePrinter):
               "target).",
         "minv": "H^-1 (n, n) at the configuration q. It divides by pivots: where one is 0 the result is "
                 "infinite or NaN (ZeroDivisionError in this target).",
+        "tau_derivatives": "dtau/dq and dtau/dqd (n, n) at q, q' = qd and q'' = qdd: [i, k] the derivative of "
+                           "tau_i (for a floating base, dq along the tangent space, as Pinocchio's).",
+        "fd_derivatives": "dqdd/dq, dqdd/dqd (n, n) and dqdd/dtau = H^-1 (n, n) at q, q' = qd and the joint "
+                          "forces tau (for a floating base, dq along the tangent space, as Pinocchio's). It "
+                          "divides by pivots: where one is 0 the result is infinite or NaN (ZeroDivisionError "
+                          "in this target).",
+        "gravity_derivatives": "dh^G/dq (n, n) at the configuration q: [i, k] the derivative of h^G_i.",
+        "inertia_derivatives": "dH/dq (n, n, n) at the configuration q: [i, j, k] the derivative of H_ij by q_k.",
+        "coriolis_derivatives": "dCmat/dq and dCmat/dqd (n, n, n) of the Coriolis matrix at q and q' = qd: "
+                                "[i, j, k] the derivative of Cmat_ij.",
     }
 
     def function_names(self) -> set[str]:

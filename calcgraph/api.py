@@ -30,15 +30,20 @@ RECURSIVE_PIPELINE = "recursive"
 """The default pipeline of the forms other than closed (``calcgraph/pipelines/recursive.toml``)."""
 FLOATING_PIPELINE = "floating"
 """The default pipeline of the recursive forms but tau on a floating base (``floating.toml``)."""
+DERIVATIVES_PIPELINE = "derivatives"
+"""The default pipeline of the derivative forms, transformations of a form's graph (``derivatives.toml``)."""
 
 
 def default_pipeline(form: str | None, floating: bool = False) -> str:
     """The pipeline a mechanism gets when none is given: zero-one for the closed form, the
     ``recursive`` pipeline for the recursive forms, and on a floating base ``floating`` for those
-    but tau (see the pipelines' files for what was measured)."""
+    but tau; ``derivatives`` for the derivative forms (see the pipelines' files for what was
+    measured)."""
     form = form or DEFAULT_FORM
     if form == DEFAULT_FORM:
         return DEFAULT_PIPELINE
+    if get_form(form).base is not None:
+        return DERIVATIVES_PIPELINE
     return FLOATING_PIPELINE if floating and form != "tau" else RECURSIVE_PIPELINE
 
 

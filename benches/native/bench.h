@@ -4,7 +4,10 @@
  * not need are ignored, and out receives the quantity row-major (H[i*n+k], Cmat[i*n+k],
  * C[(i*n+k)*n+l] for the Christoffel symbols of NAME_model, after H, followed by hG; the
  * regressor Y[i*10n+j] and the base regressor Yb[i*b+j], the base columns of Y). Forward dynamics
- * (quantity fd) takes the joint forces tau in the place of qdd and fills q''; Minv fills H^-1[i*n+k]. */
+ * (quantity fd) takes the joint forces tau in the place of qdd and fills q''; Minv fills H^-1[i*n+k].
+ * The derivatives: dtau fills dtau/dq then dtau/dqd (n x n each, [i*n+k] = d tau_i / d x_k); dfd
+ * (tau in the place of qdd) fills dqdd/dq, dqdd/dqd and H^-1. A floating base's dq is along the
+ * tangent space, as Pinocchio's. */
 #ifndef BENCH_NATIVE_H
 #define BENCH_NATIVE_H
 
@@ -16,7 +19,7 @@ typedef void (*bench_fn)(const double *q, const double *qd, const double *qdd, d
 
 /* One implementation of one quantity, as a generated library (impl_ROBOT.c) lists them. */
 struct bench_impl {
-    const char *quantity; /* tau, H, hG, nle, c, Cmat, model, Y, Yb, fd, Minv, empty */
+    const char *quantity; /* tau, H, hG, nle, c, Cmat, model, Y, Yb, fd, Minv, dtau, dfd, empty */
     const char *impl;     /* calcgraph, casadi, empty */
     const char *via;      /* the function called, e.g. "NAME_tau" */
     bench_fn fn;
@@ -38,6 +41,8 @@ void pin_regressor(const double *q, const double *qd, const double *qdd, double 
 void pin_base_regressor(const double *q, const double *qd, const double *qdd, double *out);
 void pin_aba(const double *q, const double *qd, const double *tau, double *out); /* tau: the third array */
 void pin_minverse(const double *q, const double *qd, const double *qdd, double *out);
+void pin_rnea_derivatives(const double *q, const double *qd, const double *qdd, double *out); /* dtau/dq, dtau/dv */
+void pin_aba_derivatives(const double *q, const double *qd, const double *tau, double *out);  /* dqdd/dq, dqdd/dv, Minv */
 int pin_base_count(void); /* the base columns the model file lists (0: no regressor rows) */
 int pin_bodies(void);     /* the bodies with inertial parameters (the joints, a free-flyer's included) */
 int pin_nq(void);         /* the length of q: nv, or nv + 1 for a free-flyer (its unit quaternion) */

@@ -7,7 +7,7 @@
 // interface of bench.h. Everything runs in this one process:
 //
 // 1. verification: every implementation of every quantity against Pinocchio at VERIFY_STATES random
-//    states (q, qd, qdd; forward dynamics reads qdd as the joint forces tau); the largest difference relative to max(1, max |reference|) must be at most
+//    states (q, qd, qdd; forward dynamics and its derivatives read qdd as the joint forces tau); the largest difference relative to max(1, max |reference|) must be at most
 //    TOL, or the implementation is not timed (and the output says so);
 // 2. timing, interleaved: SAMPLES rounds, each round one batch of calls of every implementation, in
 //    an order that rotates from round to round; a batch takes about BATCH_US of CPU time, cycles
@@ -99,6 +99,10 @@ size_t out_size(const std::string &quantity, int n)
 {
     if (quantity == "H" || quantity == "Cmat" || quantity == "Minv")
         return (size_t)n * n;
+    if (quantity == "dtau")
+        return (size_t)2 * n * n;
+    if (quantity == "dfd")
+        return (size_t)3 * n * n;
     if (quantity == "model")
         return (size_t)n * n + (size_t)n * n * n + n;
     if (quantity == "Y")
@@ -121,6 +125,8 @@ bench_fn reference_of(const std::string &quantity)
     if (quantity == "Yb") return pin_base_regressor;
     if (quantity == "fd") return pin_aba;
     if (quantity == "Minv") return pin_minverse;
+    if (quantity == "dtau") return pin_rnea_derivatives;
+    if (quantity == "dfd") return pin_aba_derivatives;
     return nullptr;
 }
 
@@ -167,7 +173,8 @@ int main(int argc, char **argv)
         {"tau", "rnea", pin_tau}, {"H", "crba", pin_inertia}, {"hG", "computeGeneralizedGravity", pin_gravity},
         {"nle", "nonLinearEffects", pin_nle}, {"c", "nonLinearEffects (gravity 0)", pin_c},
         {"Cmat", "computeCoriolisMatrix", pin_coriolis}, {"fd", "aba", pin_aba},
-        {"Minv", "computeMinverse", pin_minverse}};
+        {"Minv", "computeMinverse", pin_minverse}, {"dtau", "computeRNEADerivatives", pin_rnea_derivatives},
+        {"dfd", "computeABADerivatives", pin_aba_derivatives}};
     for (const auto &p : pin)
         entries.emplace_back(p.quantity, "pinocchio", p.via, "wheel", p.fn, p.fn);
     if (pin_base_count() > 0) {  // the regressors, when the model file lists the base columns

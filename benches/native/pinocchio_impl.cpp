@@ -20,6 +20,8 @@
 #include <pinocchio/algorithm/crba.hpp>
 #include <pinocchio/algorithm/regressor.hpp>
 #include <pinocchio/algorithm/aba.hpp>
+#include <pinocchio/algorithm/rnea-derivatives.hpp>
+#include <pinocchio/algorithm/aba-derivatives.hpp>
 
 #include <cstdio>
 #include <cstring>
@@ -211,13 +213,13 @@ extern "C" void pin_coriolis(const double *q, const double *qd, const double *, 
 // aba's q'' for the joint forces tau, which the harness passes as its third array (qdd)
 extern "C" void pin_aba(const double *q, const double *qd, const double *tau, double *out)
 {
-    copy_out(pinocchio::aba(g_model, *g_data, Vec(q, g_n), Vec(qd, g_n), Vec(tau, g_n)), out);
+    copy_out(pinocchio::aba(g_model, *g_data, Vec(q, g_nq), Vec(qd, g_n), Vec(tau, g_n)), out);
 }
 
 extern "C" void pin_minverse(const double *q, const double *, const double *, double *out)
 {
     // computeMinverse fills the upper triangle; both halves are copied out
-    const auto &M = pinocchio::computeMinverse(g_model, *g_data, Vec(q, g_n));
+    const auto &M = pinocchio::computeMinverse(g_model, *g_data, Vec(q, g_nq));
     for (int k = 0; k < g_n; ++k)
         for (int i = 0; i <= k; ++i)
             out[i * g_n + k] = out[k * g_n + i] = M(i, k);
@@ -281,4 +283,33 @@ extern "C" void pin_base_regressor(const double *q, const double *qd, const doub
     for (int i = 0; i < g_n; ++i)
         for (int j = 0; j < b; ++j)
             out[i * b + j] = Y(i, g_columns[(size_t)j]);
+}
+
+// The analytical derivatives (Carpentier and Mansard, RSS 2018), each copied out row-major as
+// bench.h lays them out: computeRNEADerivatives' dtau/dq then dtau/dv (n x n each);
+// computeABADerivatives' dqdd/dq, dqdd/dv and Minv (its upper triangle, both halves copied out).
+static void copy_matrix(const Eigen::MatrixXd &M, double *out)
+{
+    for (int i = 0; i < g_n; ++i)
+        for (int k = 0; k < g_n; ++k)
+            out[i * g_n + k] = M(i, k);
+}
+
+extern "C" void pin_rnea_derivatives(const double *q, const double *qd, const double *qdd, double *out)
+{
+    pinocchio::computeRNEADerivatives(g_model, *g_data, Vec(q, g_nq), Vec(qd, g_n), Vec(qdd, g_n));
+    copy_matrix(g_data->dtau_dq, out);
+    copy_matrix(g_data->dtau_dv, out + g_n * g_n);
+}
+
+extern "C" void pin_aba_derivatives(const double *q, const double *qd, const double *tau, double *out)
+{
+    pinocchio::computeABADerivatives(g_model, *g_data, Vec(q, g_nq), Vec(qd, g_n), Vec(tau, g_n));
+    copy_matrix(g_data->ddq_dq, out);
+    copy_matrix(g_data->ddq_dv, out + g_n * g_n);
+    double *Minv = out + 2 * g_n * g_n;
+    const Eigen::MatrixXd &M = g_data->Minv;
+    for (int k = 0; k < g_n; ++k)
+        for (int i = 0; i <= k; ++i)
+            Minv[i * g_n + k] = Minv[k * g_n + i] = M(i, k);
 }

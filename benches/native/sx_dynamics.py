@@ -18,7 +18,12 @@ algorithm for H(q), and CasADi's algorithmic differentiation for the rest:
   each link's standard parameters θ (m, m·c, I about the joint's origin, Pinocchio's order) as
   SX symbols; ``Yb``: its base columns (``columns``);
 * ``fd``: forward dynamics q̈(q, q̇, τ) by the articulated-body algorithm (Featherstone's, spatial
-  vectors in joint frames, 6×6 products of SX matrices), τ passed as the third input (``qdd``).
+  vectors in joint frames, 6×6 products of SX matrices), τ passed as the third input (``qdd``);
+* ``dtau``: CasADi's Jacobian of the Newton–Euler τ, ∂τ/∂q then ∂τ/∂q̇ (row-major, n × n each);
+  ``dfd``: of the articulated-body q̈, ∂q̈/∂q, ∂q̈/∂q̇ and ∂q̈/∂τ = H⁻¹. For a floating base ∂/∂q is
+  along the tangent space, as Pinocchio's: the Jacobian with respect to δ of the dynamics at
+  q ⊕ δ (the base's position moved by R δ_v, its quaternion by quat ⊗ (δ_ω/2, 1), the joints by
+  δ), at δ = 0 (:func:`tangent_jacobian`).
 
 Frames follow ``tests/reference.py``: joint i's frame sits at the joint, oriented as link i
 (Q_i = Q_parent · R(rpy) · Rot(e_i, q_i)); its placement in the parent joint's frame is
@@ -42,7 +47,7 @@ import numpy as np
 
 from calcgraph.compiler.mechanism import BASE, Mechanism
 
-QUANTITIES = ("tau", "H", "hG", "nle", "c", "Cmat", "model", "Y", "Yb", "fd")
+QUANTITIES = ("tau", "H", "hG", "nle", "c", "Cmat", "model", "Y", "Yb", "fd", "dtau", "dfd")
 """What :func:`functions` builds, in this order."""
 
 
@@ -390,6 +395,26 @@ def _outer_cross(p, h) -> list[list]:
     return [[p[b] * h[a] - (d if a == b else 0) for b in range(3)] for a in range(3)]
 
 
+def tangent_jacobian(mech: Mechanism, f, q, nv: int) -> ca.SX:
+    """∂f(q ⊕ δ)/∂δ at δ = 0, ``f`` a function of q's entries (a list) giving a list of SX: the
+    Jacobian in q itself for a fixed base; for a floating base the base's position moves by
+    R δ_v and its quaternion (x, y, z, w) by quat ⊗ (δ_ω/2, 1), as Pinocchio's integrate does to
+    first order."""
+    qs = [q[i] for i in range(q.shape[0])]
+    if not mech.floating:
+        return ca.jacobian(ca.vertcat(*f(qs)), q)
+    d = ca.SX.sym("delta", nv)
+    x, y, z, w = qs[3:7]
+    R = _Base(mech, qs).R
+    p = [qs[r] + sum(R[r][k] * d[k] for k in range(3)) for r in range(3)]
+    a, b, c = 0.5 * d[3], 0.5 * d[4], 0.5 * d[5]  # quat ⊗ (a, b, c, 1)
+    quat = [w * a + x + y * c - z * b, w * b + y + z * a - x * c, w * c + z + x * b - y * a,
+            w - x * a - y * b - z * c]
+    moved = p + quat + [qs[7 + k] + d[6 + k] for k in range(nv - 6)]
+    J = ca.jacobian(ca.vertcat(*f(moved)), d)
+    return ca.substitute(J, d, ca.DM.zeros(nv))
+
+
 def functions(mech: Mechanism, prefix: str, quantities=QUANTITIES, cse: bool = True,
               columns=None) -> dict[str, ca.Function]:
     """The CasADi Functions ``PREFIX_QUANTITY(q, qd, qdd) -> out`` (each takes all three inputs,
@@ -419,6 +444,15 @@ def functions(mech: Mechanism, prefix: str, quantities=QUANTITIES, cse: bool = T
             return [x for row in crba(mech, qs) for x in row]
         if what == "fd":
             return aba(mech, qs, qds, qdds)
+        if what == "dtau":
+            dq = tangent_jacobian(mech, lambda x: rnea(mech, x, qds, qdds), q, n)
+            dv = ca.jacobian(ca.vertcat(*rnea(mech, qs, qds, qdds)), qd)
+            return [dq[i, k] for i in range(n) for k in range(n)] + [dv[i, k] for i in range(n) for k in range(n)]
+        if what == "dfd":  # τ is the third input
+            dq = tangent_jacobian(mech, lambda x: aba(mech, x, qds, qdds), q, n)
+            acc = ca.vertcat(*aba(mech, qs, qds, qdds))
+            dv, dt = ca.jacobian(acc, qd), ca.jacobian(acc, qdd)
+            return [M[i, k] for M in (dq, dv, dt) for i in range(n) for k in range(n)]
         if what in ("Y", "Yb"):
             theta = ca.SX.sym("theta", 10 * nb)
             Y = ca.jacobian(ca.vertcat(*rnea(mech, qs, qds, qdds, theta=theta)), theta)  # linear in θ

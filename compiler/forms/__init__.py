@@ -41,6 +41,7 @@ beside the forms with the kinds of output they give. Neither needs a change here
 
 from __future__ import annotations
 
-from .registry import DEFAULT_FORM, FORMS, Form, Former, form_model, form_of, get_form, register  # noqa: F401
+from .registry import DEFAULT_FORM, FORMS, Form, Former, form_model, form_of, get_form, register, register_form  # noqa: F401
 
 from . import closed, tau, inertia, gravity, coriolis, regressor, closed_links, fd, minv  # noqa: E402,F401,I001  (they register themselves, in this order)
+from . import transformations  # noqa: E402,F401,I001  (the derivatives of the forms above, registered after them)

@@ -26,6 +26,12 @@ class Form:
     closed_chain: tuple[str, ...] = ()
     floating: bool = False
     """Whether the form models a floating base (Pinocchio's free-flyer)."""
+    base: str | None = None
+    """The form whose graph this one transforms (:mod:`.transformations`), None for a form of the
+    mechanism itself."""
+    specialise: "Callable[[str], Form] | None" = attrs.field(default=None, repr=False, eq=False)
+    """For a transformation that takes an argument, ``NAME:ARG``: the form of that argument (an
+    input error naming what is wrong with it)."""
 
     def outputs(self, mech: Mechanism | None = None) -> tuple[str, ...]:
         """The kinds of output of this form's graph for ``mech``."""
@@ -50,8 +56,52 @@ class Form:
         return graph
 
 
-FORMS: dict[str, Form] = {}
-"""Every registered form, by name."""
+class FormTable(dict):
+    """Every registered form, by name (the keys, in the order they were registered); a
+    transformation's form of an argument, ``NAME:ARG``, is found too (made on first use), so that
+    ``in``, ``[]`` and ``get`` know it wherever a form is looked up."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.made: dict[str, Form] = {}
+
+    def resolve(self, name: str, where: str = "--form") -> Form:
+        """The form ``name``; an unknown one is an input error that lists the known ones, and a bad
+        argument of a transformation one that says what is wrong with it."""
+        if dict.__contains__(self, name):
+            return dict.__getitem__(self, name)
+        if name in self.made:
+            return self.made[name]
+        head, sep, arg = str(name).partition(":")
+        form = dict.get(self, head)
+        if not sep or form is None or form.specialise is None:
+            raise InputError(f"unknown form '{name}' (known: {', '.join(self)})", file=where)
+        try:
+            made = form.specialise(arg)
+        except InputError as exc:
+            raise InputError(exc.message, file=where) from None
+        self.made[name] = made
+        return made
+
+    def __missing__(self, name: str) -> Form:
+        try:
+            return self.resolve(name)
+        except InputError:
+            raise KeyError(name) from None
+
+    def __contains__(self, name: object) -> bool:
+        try:
+            self.resolve(name)  # type: ignore[arg-type]
+            return True
+        except (InputError, TypeError):
+            return False
+
+    def get(self, name, default=None):  # type: ignore[override]
+        return self[name] if name in self else default
+
+
+FORMS: FormTable = FormTable()
+"""Every registered form, by name (and the forms of a transformation's argument, ``NAME:ARG``)."""
 
 DEFAULT_FORM = "closed"
 
@@ -62,20 +112,23 @@ def register(name: str, summary: str, gives: Iterable[str], closed_chain: Iterab
     (``floating``: it models a floating base too)."""
 
     def wrap(former: Former) -> Former:
-        if name in FORMS:
-            raise ValueError(f"form '{name}' is registered twice")
-        FORMS[name] = Form(name, summary, tuple(gives), former, tuple(closed_chain), floating)
+        register_form(Form(name, summary, tuple(gives), former, tuple(closed_chain), floating))
         return former
 
     return wrap
 
 
+def register_form(form: Form) -> None:
+    """Register ``form`` under its name (a transformation, :mod:`.transformations`, builds its
+    :class:`Form` itself)."""
+    if dict.__contains__(FORMS, form.name):
+        raise ValueError(f"form '{form.name}' is registered twice")
+    dict.__setitem__(FORMS, form.name, form)
+
+
 def get_form(name: str, where: str = "--form") -> Form:
     """The form called ``name``; an unknown name is an input error that lists the known ones."""
-    try:
-        return FORMS[name]
-    except KeyError:
-        raise InputError(f"unknown form '{name}' (known: {', '.join(FORMS)})", file=where) from None
+    return FORMS.resolve(name, where)
 
 
 def form_model(mech: Mechanism, form: str = DEFAULT_FORM) -> CalculatingGraph:
