@@ -80,6 +80,11 @@ of forward dynamics and H⁻¹."""
 SYMMETRIC: dict[str, tuple[int, ...]] = {"H": (1, 0), "C": (0, 2, 1), "Minv": (1, 0)}
 """The kinds whose outputs hold one of two symmetric halves, and the permutation to the other."""
 
+LAYOUTS = ("dense", "packed", "sparse")
+"""How a function's arrays are written (``emit --layout``): every entry, row-major; one of each
+symmetric pair (H's upper triangle, C^i_kl with k <= l); or only the entries that vary (not a
+constant on every call), the others listed once in the code's header."""
+
 _SIDE = frozenset({"A", "At", "Bu", "Bt", "Cq"})
 """Outputs of eq. (8) (compiler.forms.closing): ±copies of B's entries and Q', printed only as text."""
 
@@ -191,6 +196,21 @@ FUNCTIONS: dict[str, Function] = {f.name: f for f in (
     Function("minv", ("q",), ("Minv",), "the inverse Minv = H^-1 of the inertia matrix"),
 )}
 """Every function a program target may emit, in the order it emits them."""
+
+
+def _unravel(flat: int, shape: Sequence[int]) -> tuple[int, ...]:
+    out = []
+    for m in reversed(shape):
+        flat, r = divmod(flat, m)
+        out.append(r)
+    return tuple(reversed(out))
+
+
+def _ravel(ix: Sequence[int], shape: Sequence[int]) -> int:
+    flat = 0
+    for i, m in zip(ix, shape):
+        flat = flat * m + i
+    return flat
 
 
 def constant_value(graph: CalculatingGraph, code: str) -> Fraction | None:
@@ -313,8 +333,12 @@ class CodePrinter(Printer):
     """Prefixes of the names the emitted code itself uses: no temporary starts with one."""
     identifier: ClassVar[re.Pattern[str]] = re.compile(r"[A-Za-z][A-Za-z0-9_]*")
 
-    def __init__(self, graph: CalculatingGraph, name: str | None = None):
+    def __init__(self, graph: CalculatingGraph, name: str | None = None, layout: str = "dense"):
+        if layout not in LAYOUTS:
+            raise GraphError(f"unknown layout '{layout}' (known: {', '.join(LAYOUTS)})")
         self.graph = graph
+        self.layout_name = layout
+        """How the arrays are written (:data:`LAYOUTS`)."""
         self.name = module_name(graph, name)
         self.layout = Layout.of(graph)
         self.n = self.layout.n
@@ -455,6 +479,11 @@ class CodePrinter(Printer):
         """Every function this graph can give (``params`` apart: see :meth:`functions`)."""
         return [f for f in FUNCTIONS if self.how(f) is not None]
 
+    def choice(self, function: str) -> str | None:
+        """How ``function``'s form and pipeline were chosen, when ``emit`` chose them by measuring
+        (``meta["choice"]``, written by :mod:`calcgraph.choice`), else None."""
+        return dict(self.graph.meta.get("choice") or {}).get(function)  # type: ignore[call-overload]
+
     def natural(self) -> list[str]:
         """The functions emitted when none are asked for: those whose arrays are the graph's outputs,
         and τ from eq. (1) for the closed form (its model, inertia, tau and, for a closed chain,
@@ -505,9 +534,49 @@ class CodePrinter(Printer):
         idx = itertools.product(*(range(m) for m in self.shape(array)))
         return [(flat, self.layout.get(array, *ix)) for flat, ix in enumerate(idx)]
 
+    def kept(self, array: str) -> list[tuple[int, str | None]]:
+        """(row-major flat index in the dense array, output code or None for 0) of each entry that
+        ``array`` holds in this printer's layout, in the order it holds them (:data:`LAYOUTS`)."""
+        entries = self.entries(array)
+        if self.layout_name == "dense":
+            return entries
+        shape, sym = self.shape(array), SYMMETRIC.get(array)
+        out = []
+        for flat, code in entries:
+            ix = _unravel(flat, shape)
+            if sym is not None and tuple(ix[k] for k in sym) < ix:
+                continue  # the other of a symmetric pair
+            if self.layout_name == "sparse" and self.entry_value(code) is not None:
+                continue  # a constant on every call: listed in the header
+            out.append((flat, code))
+        return out
+
+    def constants_of(self, array: str) -> list[tuple[int, Fraction]]:
+        """(flat index, value) of the entries of ``array`` that the sparse layout leaves out because
+        they are constants on every call (0 included), one of each symmetric pair."""
+        kept = {flat for flat, _ in self.kept(array)}
+        shape, sym = self.shape(array), SYMMETRIC.get(array)
+        out = []
+        for flat, code in self.entries(array):
+            ix = _unravel(flat, shape)
+            if flat in kept or (sym is not None and tuple(ix[k] for k in sym) < ix):
+                continue
+            out.append((flat, self.entry_value(code)))  # type: ignore[arg-type]
+        return out
+
+    def mirror(self, array: str, flat: int) -> int | None:
+        """The flat index of the other entry of ``flat``'s symmetric pair, if it is another one."""
+        sym = SYMMETRIC.get(array)
+        if sym is None:
+            return None
+        shape = self.shape(array)
+        ix = _unravel(flat, shape)
+        other = _ravel(tuple(ix[k] for k in sym), shape)
+        return other if other != flat else None
+
     def outputs_of(self, arrays: Iterable[str]) -> list[str]:
         """The output codes that fill ``arrays``, each once, in order."""
-        return list(dict.fromkeys(c for a in arrays for _, c in self.entries(a) if c is not None))
+        return list(dict.fromkeys(c for a in arrays for _, c in self.kept(a) if c is not None))
 
     def entry(self, code: str | None) -> str:
         """What an array entry is set to: its output temporary, or 0."""

@@ -417,8 +417,9 @@ class CPrinter(CodePrinter):
     default-pipeline paper robot's NAME_model, 70 KB, took 26 % longer in two parts); measured by
     benches/bench_compile.py."""
 
-    def __init__(self, graph: CalculatingGraph, name: str | None = None, part_size: int | None = None):
-        super().__init__(graph, name)
+    def __init__(self, graph: CalculatingGraph, name: str | None = None, part_size: int | None = None,
+                 layout: str = "dense"):
+        super().__init__(graph, name, layout)
         self.part_size = self.PART_SIZE if part_size is None else part_size
 
     def function(self, function: str, body: list[Statement]) -> str:
@@ -499,6 +500,60 @@ class CPrinter(CodePrinter):
             return self.params()
         return self.filler(function) if self.how(function) == "fill" else self.tau(function)
 
+    # ---------------------------------------------------------------- packed and sparse layouts
+    def packed_arrays(self, function: str) -> list[str]:
+        """The arrays of ``function`` that this layout writes other than dense (none for a dense
+        layout, for ``params``, and for τ or the Coriolis matrix assembled over H, C and h^G)."""
+        if self.layout_name == "dense" or function == "params" or self.how(function) != "fill":
+            return []
+        return list(self.ARRAYS[function])
+
+    def layout_header(self, function: str) -> list[str]:
+        """NAME.h's description of each packed or sparse array of ``function``: its length
+        ``NAME_F_A_NNZ``, the row-major index in the dense array of each entry it holds
+        (``NAME_F_A_index``), for the sparse layout the entries it leaves out because they are
+        constants (``NAME_F_A_const_index``, ``NAME_F_A_const_value``; 0 included), and the
+        helper that writes the dense array from it (``NAME_F_A_scatter``, both halves of a
+        symmetric matrix)."""
+        out = []
+        for a in self.packed_arrays(function):
+            base = f"{self.name}_{function}_{a}"
+            kept = self.kept(a)
+            out += ["", f"/* {self.name}_{function} writes {a} {self.layout_name}: {len(kept)} of its "
+                    f"{len(self.entries(a))} entries, {a}[k] = dense[{base}_index[k]] */",
+                    f"#define {base.upper()}_NNZ {len(kept)}",
+                    f"static const int {base}_index[{max(1, len(kept))}] = {{{', '.join(str(f) for f, _ in kept) or '0'}}};"]
+            if self.layout_name == "sparse":
+                const = self.constants_of(a)
+                out.append(f"#define {base.upper()}_NCONST {len(const)}")
+                if const:
+                    out += [f"static const int {base}_const_index[{len(const)}] = {{{', '.join(str(f) for f, _ in const)}}};",
+                            f"static const double {base}_const_value[{len(const)}] = "
+                            f"{{{', '.join(self.number(v) for _, v in const)}}};"]
+            out.append(f"void {base}_scatter(const double *{a}, double *dense);")
+        return out
+
+    def scatters(self, function: str) -> list[str]:
+        """The definitions of the scatter helpers of :meth:`layout_header`: the dense array from
+        the packed or sparse one (and the constants of the sparse layout)."""
+        out = []
+        for a in self.packed_arrays(function):
+            base = f"{self.name}_{function}_{a}"
+            size = len(self.entries(a))
+            body = [f"memset(dense, 0, sizeof(double) * {size});"]
+            for k, (flat, _) in enumerate(self.kept(a)):
+                other = self.mirror(a, flat)
+                body.append(f"dense[{flat}] = " + (f"dense[{other}] = " if other is not None else "") + f"{a}[{k}];")
+            if self.layout_name == "sparse":
+                for flat, value in self.constants_of(a):
+                    if value:
+                        other = self.mirror(a, flat)
+                        body.append(f"dense[{flat}] = " + (f"dense[{other}] = " if other is not None else "")
+                                    + f"{self.number(value)};")
+            out.append("\n".join([f"void {base}_scatter(const double *{a}, double *dense)", "{",
+                                   *(self.indent + x for x in body), "}", ""]))
+        return out
+
     def params(self) -> str:
         """``NAME_params(theta, k)``: the constants block, once per parameter set."""
         assert self.block is not None
@@ -511,7 +566,7 @@ class CPrinter(CodePrinter):
         ``cg_store2(&C[2*j], a, b)`` for each pair of entries 2j, 2j+1 (0 for an entry no output
         holds), and a plain store for an odd last entry."""
         target = target or array
-        codes = [c for _, c in self.entries(array)]
+        codes = [c for _, c in self.kept(array)]
         values = [self.entry(c) for c in codes]
 
         def store(i: int, line: str) -> Statement:
@@ -668,6 +723,10 @@ def _described(plan: "list[tuple[CPrinter, str]]") -> list[str]:
         how = {"fill": "", "eq1": ", by eq. (1) over H, C, h^G", "christoffel": ", as sum_l C^i_kl qd_l"}[p.how(f)]
         per = " per configuration" if p.block is not None else ""
         out.append(f" * {p.name}_{f}: from the form {form_of(p.graph)}{how}; costs {p.cost(f)}{per}.")
+        if p.choice(f):
+            out.append(f" *   ({p.choice(f)})")
+    skipped = [x for p in {id(p): p for p, _ in plan}.values() for x in p.graph.meta.get("choice_skipped") or ()]
+    out += [f" * not a candidate: {x}" for x in skipped]
     return out
 
 
@@ -710,6 +769,7 @@ def c_header(plan: "list[tuple[CPrinter, str]]") -> str:
     lines += [p.signature(f) + ";" for p, f in plan]
     if sym is not None:
         lines.append(f"extern const char *const {sym.name}_theta_names[{sym.name.upper()}_NTHETA];")
+    lines += [x for p, f in plan for x in p.layout_header(f)]
     lines += ["", "#ifdef __cplusplus", "}", "#endif", "", f"#endif /* {first.guard} */", ""]
     return "\n".join(lines)
 
@@ -718,7 +778,8 @@ def c_source(plan: "list[tuple[CPrinter, str]]") -> str:
     """``NAME.c`` of the functions of ``plan``, (printer, function) each: the helpers once, then
     every function, each the walk of its own graph."""
     first, sym = plan[0][0], _symbolic(plan)
-    code = "\n".join(([sym.theta_names()] if sym else []) + [p.emit_function(f) for p, f in plan])
+    code = "\n".join(([sym.theta_names()] if sym else []) + [p.emit_function(f) for p, f in plan]
+                     + [x for p, f in plan for x in p.scatters(f)])
     helpers = [_PREAMBLE] + ([_PART] if "CG_PART static" in code else [])
     if "cg_store2" in code:
         helpers.append(_STORE2)
@@ -736,6 +797,7 @@ def c_source(plan: "list[tuple[CPrinter, str]]") -> str:
             *_described(plan),
             " * Costs are as compiler.counting counts; -DCALCGRAPH_LIBM_TRIG takes sin and cos from libm. */",
             f'#include "{first.name}.h"', "", "#include <float.h>", "#include <math.h>",
+            *(["#include <string.h>"] if "_scatter(" in code else []),
             *([_INCLUDE_SIMD] if "cg_store2" in code or "cg_sincos2(" in code or "cg_sincos4(" in code else [""]),
             *([_INCLUDE_AVX] if "cg_sincos4(" in code else [])]
     return "\n".join(head) + ("\n".join(helpers) + "\n" if helpers else "") + code
@@ -746,10 +808,12 @@ def emit_c(graph: CalculatingGraph, name: str | None = None) -> dict[str, str]:
     return emit_c_plan([(graph, f) for f in CPrinter(graph, name).functions()], name)
 
 
-def emit_c_plan(plan: list[tuple[CalculatingGraph, str]], name: str | None = None) -> dict[str, str]:
+def emit_c_plan(plan: list[tuple[CalculatingGraph, str]], name: str | None = None,
+                layout: str = "dense") -> dict[str, str]:
     """The C target of the functions of ``plan``, each (graph, function) from its own graph (the
-    forms of one mechanism): {"NAME.h": ..., "NAME.c": ...}."""
+    forms of one mechanism), its arrays in ``layout`` (:data:`backends._code.LAYOUTS`):
+    {"NAME.h": ..., "NAME.c": ...}."""
     printers: dict[int, CPrinter] = {}
-    steps = [(printers.setdefault(id(g), CPrinter(g, name)), f) for g, f in plan]
+    steps = [(printers.setdefault(id(g), CPrinter(g, name, layout=layout)), f) for g, f in plan]
     p = steps[0][0]
     return {f"{p.name}.h": c_header(steps), f"{p.name}.c": c_source(steps)}

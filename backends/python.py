@@ -177,7 +177,9 @@ class PythonPrinter(CodePrinter):
             if f == "params":
                 return f"params() computes the constants k once per parameter set; it costs {p.cost(f)}."
             per = " per configuration" if p.block is not None else ""
-            return f"{f}() comes from the form {form_of(p.graph)} and costs {p.cost(f)}{per} (as compiler.counting counts)."
+            chosen = f" ({p.choice(f)})" if p.choice(f) else ""
+            return (f"{f}() comes from the form {form_of(p.graph)} and costs {p.cost(f)}{per} (as "
+                    f"compiler.counting counts){chosen}.")
 
         head = [f'"""The dynamic model, {origin(self.graph)}.',
                 "",

@@ -151,13 +151,18 @@ def part_sizes(quantity: str, n: int, base: int = 0, bodies: int | None = None) 
 
 
 # ------------------------------------------------------------------------------------ calcgraph
-def emit_calcgraph(path: Path, pipeline: str, out: Path, form: str | None, functions: str | None,
-                   form_pipelines: list[str] | None = None, base: str | None = None) -> dict:
+def emit_calcgraph(path: Path, pipeline: str | None, out: Path, form: str | None, functions: str | None,
+                   form_pipelines: list[str] | None = None, base: str | None = None,
+                   layout: str = "dense") -> dict:
     """Run ``calcgraph emit`` into ``out``; its files, wall seconds and peak memory (MB).
     ``form_pipelines``: ``FORM=P`` pipelines of single forms, passed on as ``--pipeline FORM=P``
-    where ``form`` (a comma list) builds FORM."""
+    where ``form`` (a comma list) builds FORM. The form ``auto`` is emit's own choice: no
+    ``--form`` and no ``--pipeline``."""
+    auto = form == "auto"
+    if auto:
+        form, pipeline, form_pipelines = None, None, None
     cmd = [sys.executable, "-m", "calcgraph", "emit", str(path), *(["--pipeline", pipeline] if pipeline else []),
-           "--target", "c", "-o", str(out)]
+           "--target", "c", "-o", str(out), *(["--layout", layout] if layout != "dense" else []), "--quiet"]
     built = (form or "closed").split(",")
     for spec in form_pipelines or []:
         if spec.partition("=")[0] in built:
@@ -347,7 +352,8 @@ def _adapter(fn: str, body: str) -> list[str]:
 
 def _export(rows: list[dict]) -> list[str]:
     """The table of bench.h's ``bench_impl`` and the function that the harness looks up."""
-    table = ",\n".join(f'    {{"{r["quantity"]}", "{r["impl"]}", "{r["via"]}", {r["fn"]}}}' for r in rows)
+    table = ",\n".join(f'    {{"{r["quantity"]}", "{r["impl"]}", "{r["via"]}", {r["fn"]}, {r.get("check", "0")}}}'
+                       for r in rows)
     return ["static const struct bench_impl impls[] = {", table, "};", "",
             "const struct bench_impl *bench_impls(int *count);",
             "const struct bench_impl *bench_impls(int *count)", "{",
@@ -355,12 +361,16 @@ def _export(rows: list[dict]) -> list[str]:
 
 
 def calcgraph_adapters(cname: str, protos: dict[str, list[tuple[bool, str]]], n: int,
-                       form: str | None = None, bodies: int | None = None) -> tuple[str, list[dict]]:
+                       form: str | None = None, bodies: int | None = None, header: str = "",
+                       layout: str = "dense") -> tuple[str, list[dict]]:
     """The C file that puts calcgraph's functions behind bench.h's interface, and the rows it lists
     (quantity, implementation, via: the function called, with the emitted ``--form``); ``n`` the
-    length of v."""
-    tag = f" [--form {form}]" if form else ""
-    lines = ['#include "bench.h"', f'#include "{cname}.h"', "", f"#define N {n}", "static const double zero[N];",
+    length of v. An array that the ``layout`` writes packed or sparse (``header`` says its length,
+    ``NAME_F_A_NNZ``) is written so into ``out`` when timed; the verification scatters it into the
+    dense layout first (``NAME_F_A_scatter``)."""
+    tag = (f" [--form {form}]" if form else "") + (f" [{layout}]" if layout != "dense" else "")
+    lines = ['#include <string.h>', '#include "bench.h"', f'#include "{cname}.h"', "", f"#define N {n}",
+             "static const double zero[N];",
              "static double scratch[N * N * N + 10 * N * N + N];", ""]
     rows: list[dict] = []
     have: set[str] = set()
@@ -372,13 +382,28 @@ def calcgraph_adapters(cname: str, protos: dict[str, list[tuple[bool, str]]], n:
             found = [next((a for a in names if a in outputs), None) for names in PARTS[quantity]]
             if None in found:
                 continue
-            offsets = np.cumsum([0] + part_sizes(quantity, n, 0, bodies))
+            dense = part_sizes(quantity, n, 0, bodies)
+            arrays = [names[0] for names in PARTS[quantity]]  # the array's own name (NAME_gravity's g is hG)
+            nnz = [re.search(rf"#define {cname.upper()}_{func.upper()}_{a.upper()}_NNZ (\d+)", header) for a in arrays]
+            sizes = [int(m.group(1)) if m else d for m, d in zip(nnz, dense)]
+            offsets = np.cumsum([0] + sizes)
             where = {a: f"out + {offsets[k]}" for k, a in enumerate(found)}
             call = [("qdd" if a == "tau" else a) if inp else where.get(a, "scratch") for inp, a in args]  # (τ: bench.h)
             fn = f"cg_{func}_{quantity}"
             lines += _adapter(fn, f"{cname}_{func}({', '.join(call)});")
-            rows.append({"quantity": quantity, "impl": "calcgraph", "via": f"{cname}_{func}{tag}", "fn": fn,
-                         "counts_of": f"{cname}_{func}"})
+            row = {"quantity": quantity, "impl": "calcgraph", "via": f"{cname}_{func}{tag}", "fn": fn,
+                   "counts_of": f"{cname}_{func}"}
+            if any(nnz):  # the verification sees the dense arrays
+                compact = {a: f"scratch + {offsets[k]}" for k, a in enumerate(found)}
+                call = [("qdd" if a == "tau" else a) if inp else compact.get(a, "scratch") for inp, a in args]
+                dense_at = np.cumsum([0] + dense)
+                body = [f"{cname}_{func}({', '.join(call)});"] + [
+                    f"{cname}_{func}_{a}_scatter(scratch + {offsets[k]}, out + {dense_at[k]});" if nnz[k] else
+                    f"memcpy(out + {dense_at[k]}, scratch + {offsets[k]}, sizeof(double) * {dense[k]});"
+                    for k, a in enumerate(arrays)]
+                lines += _adapter(fn + "_check", "\n    ".join(body))
+                row["check"] = fn + "_check"
+            rows.append(row)
             have.add(quantity)
     if "tau" in protos:
         fallbacks = [("nle", "qd", "q̇, 0")] + ([("hG", "zero", "0, 0")] if "hG" not in have else [])
@@ -448,13 +473,14 @@ def prepare_robot(key: str, path: Path, pipeline: str, args, build: Path) -> dic
     where = build / re.sub(r"\W", "_", key)
     where.mkdir()
     emits, libs = [], []
-    for k, form in enumerate(args.form):
+    for k, (form, layout) in enumerate((f, lay) for f in args.form for lay in args.layout):
         out = where / f"calcgraph{k}"
         out.mkdir()
-        emitted = emit_calcgraph(path, pipeline, out, form, args.functions, args.form_pipeline, args.base)
+        emitted = emit_calcgraph(path, pipeline, out, form, args.functions, args.form_pipeline, args.base, layout)
         cname = emitted["header"].stem
-        protos = prototypes(emitted["header"].read_text(), cname)
-        source, rows = calcgraph_adapters(cname, protos, mech.nv, form, mech.n + mech.floating)
+        header = emitted["header"].read_text()
+        protos = prototypes(header, cname)
+        source, rows = calcgraph_adapters(cname, protos, mech.nv, form, mech.n + mech.floating, header, layout)
         (out / "impl.c").write_text(source)
         emits.append({**emitted, "form": form, "protos": protos, "rows": rows, "dir": out})
     # the Christoffel symbols (n³ of them) only beside a calcgraph NAME_model, the regressors
@@ -624,10 +650,14 @@ def main(argv: list[str] | None = None) -> int:
                                       "ur5, large for panda, xarm7 and files; with --base floating, each "
                                       "form's own default)")
     p.add_argument("--form", action="append",
-                   help="passed to calcgraph emit --form; repeat to emit (and time) several forms side by side")
+                   help="passed to calcgraph emit --form; repeat to emit (and time) several forms side by side; "
+                        "auto: emit's own choice (no --form, no --pipeline)")
     p.add_argument("--form-pipeline", action="append", metavar="FORM=P",
                    help="passed to calcgraph emit as --pipeline FORM=P: the pipeline of one form (repeat it)")
     p.add_argument("--functions", help="passed to calcgraph emit --functions")
+    p.add_argument("--layout", action="append", choices=("dense", "packed", "sparse"),
+                   help="passed to calcgraph emit --layout; repeat to time several layouts side by side "
+                        "(default dense)")
     p.add_argument("--casadi-kin-dyn", metavar="PYTHON",
                    help="also time casadi_kin_dyn's aba (URDF robots), generated by this Python of a virtual "
                         "environment with cmeel-casadi-kin-dyn; CasADi's column takes the faster forward dynamics")
@@ -643,6 +673,7 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     args.flags = [f for f in args.flags.split(",") if f]
     args.form = args.form or [None]
+    args.layout = args.layout or ["dense"]
     for f in args.flags:
         if f not in FLAGS:
             p.error(f"--flags: unknown flag set {f!r} (known: {', '.join(FLAGS)})")

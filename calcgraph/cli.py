@@ -32,7 +32,8 @@ from .budget_options import add_budget_options, budget_of
 from .io import atomic_write
 from .codes import check_whole_arrays, with_partial_note
 from .options import (FORM_HELP, MECHANISM_HELP, PIPELINE_HELP, add_input_option, add_mechanism_options,
-                      max_input_of, one_form)
+                      add_quiet_option, max_input_of, one_form, progress_line)
+from calcgraph.compiler.instruments import Progress
 
 
 class _Parser(argparse.ArgumentParser):
@@ -76,8 +77,17 @@ def cmd_build(args: argparse.Namespace) -> int:
     from calcgraph.compiler.forms import form_of
 
     only = None if args.only is None else [c.strip() for c in args.only.split(",") if c.strip()]
-    result = build(args.mechanism, args.pipeline, form=one_form(args.form), verify=args.verify,
-                   budget=budget_of(args), symbolic=args.symbolic, only=only, base=args.base)
+    form = one_form(args.form)
+    show = progress_line(args.quiet)
+    instruments = [Progress(show, form or "model")] if show is not None else []
+    if show is not None:
+        show(f"{form or 'model'}: forming")
+    try:
+        result = build(args.mechanism, args.pipeline, form=form, verify=args.verify, budget=budget_of(args),
+                       symbolic=args.symbolic, only=only, base=args.base, instruments=instruments)
+    finally:
+        if show is not None:
+            show("")
     if args.save:
         _save(result, args.save)
     if form_of(result.graph) == "regressor":
@@ -230,6 +240,7 @@ def make_parser() -> argparse.ArgumentParser:
                    help="form and reduce only these quantities (comma-separated codes, such as "
                    "H_4_4): the analytical expression of a desired quantity")
     add_budget_options(b)
+    add_quiet_option(b)
     b.set_defaults(func=cmd_build)
 
     e = sub.add_parser("eval", help="evaluate the model (H, C and h^G, or a form's outputs) at one state")

@@ -20,9 +20,10 @@ from calcgraph.compiler.graph import CalculatingGraph, Func
 
 from .api import build, is_model_file, resolve_pipeline
 from .budget_options import add_budget_options, budget_of
-from .options import MECHANISM_HELP
-from .targets import (TARGETS, Plan, check_replaceable, emit_files, emit_text, needs_whole, plan,  # noqa: F401
-                      write_targets)
+from .options import MECHANISM_HELP, add_quiet_option, progress_line
+from .choice import DEFAULT_SECONDS
+from .targets import (LAYOUTS, TARGETS, Plan, check_replaceable, emit_files, emit_text, needs_whole,  # noqa: F401
+                      plan, write_targets)
 
 def forms_of(text: str | None) -> list[str]:
     """The forms of ``--form`` (a comma list; default: closed), each known."""
@@ -84,14 +85,38 @@ def build_forms(mechanism, forms: list[str], pipelines: dict[str, str | None], *
     return graphs
 
 
+def chosen_plan(mechanism, functions: list[str] | None, *, seconds: float, quick: bool, budget: Budget,
+                symbolic: str | None, base: str | None, progress=None) -> Plan:
+    """The plan of ``emit`` without ``--form``: every function from its cheapest form and pipeline,
+    measured within ``seconds`` (:mod:`calcgraph.choice`), the choice recorded for the header."""
+    from . import choice
+
+    if symbolic:
+        raise InputError("the code of a symbolic model comes from one form (its constants k): give --form",
+                         file="--symbolic")
+    cands = choice.candidates(mechanism, seconds=seconds, quick=quick, memory=budget.memory, base=base,
+                              progress=progress)
+    steps, costs = choice.choose(cands, functions)
+    missing = [f for f in functions or () if f not in costs]
+    if missing:
+        built = ", ".join(c.label for c in cands if c.graph is not None) or "none"
+        raise InputError(f"'{missing[0]}' is given by no form that models this mechanism (built: {built})",
+                         file="--functions")
+    if not steps:
+        why = "; ".join(f"{c.label}: {c.reason}" for c in cands)
+        raise InputError(f"no form gave a function within the budget ({why})", file=str(mechanism))
+    choice.describe(steps, cands, costs)
+    return steps
+
+
 def cmd_emit(args: argparse.Namespace) -> int:
+    from calcgraph.compiler.budget import parse_duration
+
     out = Path(args.output)
     if not out.exists():
         raise InputError("the output directory does not exist", file=str(out))
     if not out.is_dir():
         raise InputError("is not a directory", file=str(out))
-    forms = forms_of(args.form if args.form is not None else pipeline_form(args.pipeline))
-    pipelines = pipelines_of(args.pipeline, forms)
     functions = None
     if args.functions is not None:
         functions = [f.strip() for f in args.functions.split(",")]
@@ -99,10 +124,31 @@ def cmd_emit(args: argparse.Namespace) -> int:
         if unknown or not functions:
             raise InputError(f"unknown function '{unknown[0] if unknown else ''}' (known: {', '.join(FUNCTIONS)})",
                              file="--functions")
-    graphs = build_forms(args.mechanism, forms, pipelines, form_given=args.form is not None,
-                         budget=budget_of(args), symbolic=args.symbolic, base=args.base)
-    where = "--functions" if functions is not None else str(args.mechanism)
-    for path in write_targets(plan(graphs, functions, where, needs_whole(args.target)), args.target, out):
+    by_hand = args.form is not None or args.pipeline is not None or is_model_file(args.mechanism)
+    if by_hand and args.quick:
+        raise InputError("--quick chooses the forms by itself; it takes no --form or --pipeline (nor a "
+                         "stored model, which has its form)", file="--quick")
+    if by_hand and args.budget is not None:
+        raise InputError("--budget is the time of the choice of forms; with --form or --pipeline give "
+                         "--budget-seconds", file="--budget")
+    progress = progress_line(args.quiet)
+    try:
+        if by_hand:
+            forms = forms_of(args.form if args.form is not None else pipeline_form(args.pipeline))
+            pipelines = pipelines_of(args.pipeline, forms)
+            graphs = build_forms(args.mechanism, forms, pipelines, form_given=args.form is not None,
+                                 budget=budget_of(args), symbolic=args.symbolic, base=args.base)
+            where = "--functions" if functions is not None else str(args.mechanism)
+            steps = plan(graphs, functions, where, needs_whole(args.target))
+        else:
+            seconds = parse_duration(args.budget, "--budget") if args.budget is not None else DEFAULT_SECONDS
+            steps = chosen_plan(args.mechanism, functions, seconds=seconds, quick=args.quick,
+                                budget=budget_of(args), symbolic=args.symbolic, base=args.base,
+                                progress=progress)
+    finally:
+        if progress is not None:
+            progress("")
+    for path in write_targets(steps, args.target, out, layout=args.layout):
         print(path)
     return 0
 
@@ -116,8 +162,20 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
                    "one-line spec, for every form, or FORM=P for one form; repeat for several (default: "
                    "zero-one for closed, recursive for the other forms)")
     p.add_argument("--form", help="the forms to build, a comma list of closed, closed-links, tau, inertia, "
-                   "gravity, coriolis, regressor, fd, fd-crba, minv (default: closed); each function comes from "
-                   "the one that gives it cheapest")
+                   "gravity, coriolis, regressor, fd, fd-crba, minv; each function comes from the one that "
+                   "gives it cheapest (default, without --form and --pipeline: every form that models the "
+                   "mechanism under its default pipeline, then the closed form under auto and closed-links "
+                   "under scale while --budget lasts, each function from the cheapest)")
+    p.add_argument("--quick", action="store_true",
+                   help="without --form: the recursive forms under their default pipelines only (seconds)")
+    p.add_argument("--budget", metavar="DURATION",
+                   help=f"without --form: the time the choice of forms may take, such as 60s or 2m "
+                        f"(default {DEFAULT_SECONDS:g}s); each candidate stops within what is left")
+    p.add_argument("--layout", choices=LAYOUTS, default="dense",
+                   help="how the arrays are written: dense (every entry, row-major; the default), packed "
+                        "(one of each symmetric pair: H's upper triangle, C^i_kl for k <= l) or sparse "
+                        "(only the entries that vary; NAME.h lists the others)")
+    add_quiet_option(p)
     p.add_argument("--functions", help=f"the functions to emit, a comma list of {', '.join(FUNCTIONS)} "
                    "(default: those the forms give)")
     p.add_argument("--target", action="append", required=True, choices=sorted(TARGETS),

@@ -56,3 +56,23 @@ def max_input_of(args: argparse.Namespace) -> int | None:
     """The value of ``--max-input`` in bytes, or None where it is not given."""
     value = getattr(args, "max_input", None)
     return None if value is None else parse_memory(value, "--max-input")
+
+
+def progress_line(quiet: bool):
+    """A function that shows one line on stderr, rewritten in place, when stderr is a terminal
+    (and not ``quiet``); None otherwise, so that nothing extra is written to a file or a pipe."""
+    import sys
+
+    if quiet or not sys.stderr.isatty():
+        return None
+
+    def show(text: str) -> None:
+        sys.stderr.write("\r\033[K" + text[:200])
+        sys.stderr.flush()
+
+    return show
+
+
+def add_quiet_option(p: argparse.ArgumentParser) -> None:
+    """``--quiet``: no progress line on a terminal (:func:`progress_line`)."""
+    p.add_argument("--quiet", action="store_true", help="no progress line on a terminal")

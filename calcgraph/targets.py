@@ -50,6 +50,10 @@ TARGETS: dict[str, Callable[[Plan], dict[str, str]]] = {
 """Each target and the files it writes: C ``NAME.h`` + ``NAME.c``, Python ``NAME.py``, NumPy
 ``NAME_batch.py``, text ``NAME.txt``."""
 
+LAYOUTS = ("dense", "packed", "sparse")
+"""The layouts of the arrays (``emit --layout``, :data:`calcgraph.backends.LAYOUTS`): the C target
+writes each; Python and NumPy return dense arrays whatever the layout."""
+
 TRIG_COST = 4
 """A sine or cosine weighs this many operations when the cheapest form of a function is chosen (as
 ``substitute`` and ``trig`` weigh them)."""
@@ -121,13 +125,15 @@ def plan(graphs: list[CalculatingGraph], functions: list[str] | None = None, whe
     return out
 
 
-def emit_files(model: CalculatingGraph | Plan, targets: list[str]) -> dict[str, str]:
+def emit_files(model: CalculatingGraph | Plan, targets: list[str], layout: str = "dense") -> dict[str, str]:
     """File name → text for every target in ``targets``, of one graph's default functions or of a
-    :func:`plan`."""
+    :func:`plan`; the C target's arrays in ``layout`` (:data:`LAYOUTS`)."""
+    if layout not in LAYOUTS:
+        raise InputError(f"unknown layout '{layout}' (known: {', '.join(LAYOUTS)})", file="--layout")
     steps = plan([model], whole=needs_whole(targets)) if isinstance(model, CalculatingGraph) else model
     files: dict[str, str] = {}
     for t in dict.fromkeys(targets):
-        files.update(TARGETS[t](steps))
+        files.update(emit_c_plan(steps, layout=layout) if t == "c" else TARGETS[t](steps))
     return files
 
 
@@ -151,16 +157,17 @@ def check_replaceable(files: dict[Path, str]) -> None:
                              f"'{new}': not replaced; emit into another directory", file=str(path))
 
 
-def write_targets(graph: CalculatingGraph | Plan, targets: list[str], directory: str | Path) -> list[Path]:
+def write_targets(graph: CalculatingGraph | Plan, targets: list[str], directory: str | Path,
+                  layout: str = "dense") -> list[Path]:
     """Write the files of ``targets`` (of one graph, or of a :func:`plan`) into the existing
     ``directory``, all or none (a file of another mechanism there is not replaced:
-    :func:`check_replaceable`); returns their paths."""
+    :func:`check_replaceable`), the C target's arrays in ``layout``; returns their paths."""
     out = Path(directory)
     if not out.exists():
         raise InputError("the output directory does not exist", file=str(out))
     if not out.is_dir():
         raise InputError("is not a directory", file=str(out))
-    files = {out / name: text for name, text in emit_files(graph, targets).items()}
+    files = {out / name: text for name, text in emit_files(graph, targets, layout).items()}
     check_replaceable(files)
     atomic_write_many(files)
     return list(files)

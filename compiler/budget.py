@@ -107,6 +107,23 @@ def parse_seconds(value: object, where: str, key: str | None = None, element: st
 MAX_SECONDS = 1e9
 """The longest time any limit may give (31 years): a number past it is refused."""
 
+_TIME_UNITS = {"": 1.0, "s": 1.0, "sec": 1.0, "m": 60.0, "min": 60.0, "h": 3600.0}
+
+
+def parse_duration(text: str, where: str) -> float:
+    """A duration such as ``60s``, ``2m``, ``1.5min``, ``1h`` or ``90`` (seconds), as seconds: positive,
+    finite and at most :data:`MAX_SECONDS`; anything else is an input error naming ``where``."""
+    import re
+
+    m = re.fullmatch(r"\s*([0-9]+(?:\.[0-9]*)?|\.[0-9]+)\s*([a-z]*)\s*", text or "")
+    if m is None or m.group(2) not in _TIME_UNITS:
+        raise InputError(f"expected a duration such as 60s, 2m or 90, got {_brief(text)}", file=where)
+    seconds = float(m.group(1)) * _TIME_UNITS[m.group(2)]
+    if not 0 < seconds <= MAX_SECONDS:
+        raise InputError(f"expected a positive duration of at most {MAX_SECONDS:g} s, got {_brief(text)}",
+                         file=where)
+    return seconds
+
 
 def format_memory(n: float) -> str:
     return f"{n / (1 << 30):.2f} GB" if n >= 1 << 30 else f"{n / (1 << 20):.0f} MB"

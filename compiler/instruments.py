@@ -65,6 +65,31 @@ def subgraph_count(graph: CalculatingGraph) -> OpCount | None:
     return count(graph, graph.needs(graph.selection.starting_set))
 
 
+class Progress:
+    """One line on a terminal, rewritten in place, while passes run: ``label: pass (k/N), the
+    seconds so far, the model's count`` (``write`` shows a line; the caller decides whether there
+    is a terminal to show it on)."""
+
+    def __init__(self, write: Any, label: str):
+        self.write, self.label = write, label
+        self.total, self.k, self.last = 0, 0, ""
+        import time
+
+        self.clock = time.perf_counter
+        self.t0 = self.clock()
+
+    def enter_pipeline(self, graph: CalculatingGraph, pipeline: Any) -> None:
+        self.total = len(pipeline.passes())
+        self.t0 = self.clock()
+
+    def before_pass(self, p: Any, graph: CalculatingGraph) -> None:
+        self.k += 1
+        self.write(f"{self.label}: {p} ({self.k}/{self.total}), {self.clock() - self.t0:.1f} s{self.last}")
+
+    def after_pass(self, p: Any, graph: CalculatingGraph, result: Any, seconds: float) -> None:
+        self.last = f", {count(graph)}"
+
+
 class StageReport:
     """Records the op count and time of the model after every pass (egglog-style staged rows)."""
 

@@ -16,7 +16,7 @@ FILES = {"c": ["industrial_6dof.h", "industrial_6dof.c"], "python": ["industrial
 
 
 def test_emit_every_target(paper_path, tmp_path, capsys):
-    argv = ["emit", str(paper_path), "-o", str(tmp_path)]
+    argv = ["emit", str(paper_path), "--form", "closed", "-o", str(tmp_path)]
     for t in FILES:
         argv += ["--target", t]
     assert main(argv) == 0
@@ -28,13 +28,13 @@ def test_emit_every_target(paper_path, tmp_path, capsys):
 
 
 def test_emit_one_target_and_a_repeat(paper_path, tmp_path):
-    assert main(["emit", str(paper_path), "--target", "python", "--target", "python", "-o", str(tmp_path)]) == 0
+    assert main(["emit", str(paper_path), "--form", "closed", "--target", "python", "--target", "python", "-o", str(tmp_path)]) == 0
     assert [p.name for p in tmp_path.iterdir()] == ["industrial_6dof.py"]
 
 
 def test_bad_target_exits_2(paper_path, tmp_path, capsys):
     with pytest.raises(SystemExit) as exc:
-        main(["emit", str(paper_path), "--target", "fortran", "-o", str(tmp_path)])
+        main(["emit", str(paper_path), "--form", "closed", "--target", "fortran", "-o", str(tmp_path)])
     assert exc.value.code == 2
     err = capsys.readouterr().err
     assert "--target" in err and "fortran" in err and "Traceback" not in err
@@ -43,13 +43,13 @@ def test_bad_target_exits_2(paper_path, tmp_path, capsys):
 
 def test_target_is_required(paper_path, tmp_path, capsys):
     with pytest.raises(SystemExit) as exc:
-        main(["emit", str(paper_path), "-o", str(tmp_path)])
+        main(["emit", str(paper_path), "--form", "closed", "-o", str(tmp_path)])
     assert exc.value.code == 2 and "--target" in capsys.readouterr().err
 
 
 def test_missing_directory_exits_2(paper_path, tmp_path, capsys):
     missing = tmp_path / "no" / "such"
-    assert main(["emit", str(paper_path), "--target", "c", "-o", str(missing)]) == 2
+    assert main(["emit", str(paper_path), "--form", "closed", "--target", "c", "-o", str(missing)]) == 2
     err = capsys.readouterr().err
     assert str(missing) in err and "does not exist" in err
     assert not (tmp_path / "no").exists()
@@ -58,7 +58,7 @@ def test_missing_directory_exits_2(paper_path, tmp_path, capsys):
 def test_directory_that_is_a_file_exits_2(paper_path, tmp_path, capsys):
     f = tmp_path / "file"
     f.write_text("x")
-    assert main(["emit", str(paper_path), "--target", "c", "-o", str(f)]) == 2
+    assert main(["emit", str(paper_path), "--form", "closed", "--target", "c", "-o", str(f)]) == 2
     assert "is not a directory" in capsys.readouterr().err
     assert f.read_text() == "x"
 
@@ -67,7 +67,7 @@ def test_failure_leaves_no_half_written_file(paper_path, tmp_path, capsys):
     """A name already taken by a directory makes the last rename impossible: nothing is written,
     and no temporary is left behind."""
     (tmp_path / "industrial_6dof.h").mkdir()
-    assert main(["emit", str(paper_path), "--target", "python", "--target", "c", "-o", str(tmp_path)]) == 2
+    assert main(["emit", str(paper_path), "--form", "closed", "--target", "python", "--target", "c", "-o", str(tmp_path)]) == 2
     assert "industrial_6dof.h" in capsys.readouterr().err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["industrial_6dof.h"]
 
@@ -85,7 +85,7 @@ def test_failure_while_writing_leaves_nothing(paper_path, tmp_path, capsys, monk
         return real(fd, *args, **kwargs)
 
     monkeypatch.setattr(cio.os, "fdopen", failing)
-    assert main(["emit", str(paper_path), "--target", "c", "-o", str(tmp_path)]) == 2
+    assert main(["emit", str(paper_path), "--form", "closed", "--target", "c", "-o", str(tmp_path)]) == 2
     assert "No space left on device" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []
 
@@ -101,12 +101,12 @@ def test_unwritable_directory_exits_2(paper_path, tmp_path, capsys):
         ro = tmp_path / "ro"
         ro.mkdir()
         ro.chmod(0o500)
-    assert main(["emit", str(paper_path), "--target", "text", "-o", str(ro)]) == 2
+    assert main(["emit", str(paper_path), "--form", "closed", "--target", "text", "-o", str(ro)]) == 2
     assert "cannot write" in capsys.readouterr().err
 
 
 def test_console_script(paper_path, tmp_path):
-    r = subprocess.run([sys.executable, "-m", "calcgraph", "emit", str(paper_path), "--target", "c",
+    r = subprocess.run([sys.executable, "-m", "calcgraph", "emit", str(paper_path), "--form", "closed", "--target", "c",
                         "-o", str(tmp_path / "missing")], capture_output=True, text=True)
     assert r.returncode == 2 and "Traceback" not in r.stderr and "does not exist" in r.stderr
 
@@ -128,15 +128,15 @@ def test_names_that_share_a_name_do_not_overwrite_each_other(tmp_path, capsys, f
     for name in (first, second):
         (tmp_path / f"{name}.toml").write_text(mechanism_named(name))
     targets = ["--target", "c", "--target", "python", "--target", "text"]
-    assert main(["emit", str(tmp_path / f"{first}.toml"), *targets, "-o", str(out)]) == 0
+    assert main(["emit", str(tmp_path / f"{first}.toml"), "--form", "closed", *targets, "-o", str(out)]) == 0
     before = {p.name: p.read_text() for p in out.iterdir()}
     assert sorted(before) == ["a_b.c", "a_b.h", "a_b.py", "a_b.txt"]
     capsys.readouterr()
-    assert main(["emit", str(tmp_path / f"{second}.toml"), *targets, "-o", str(out)]) == 2
+    assert main(["emit", str(tmp_path / f"{second}.toml"), "--form", "closed", *targets, "-o", str(out)]) == 2
     err = capsys.readouterr().err
     assert "a_b." in err and f"mechanism '{first}'" in err and f"'{second}'" in err and "not replaced" in err
     assert {p.name: p.read_text() for p in out.iterdir()} == before
-    assert main(["emit", str(tmp_path / f"{first}.toml"), *targets, "-o", str(out)]) == 0
+    assert main(["emit", str(tmp_path / f"{first}.toml"), "--form", "closed", *targets, "-o", str(out)]) == 0
     assert {p.name: p.read_text() for p in out.iterdir()} == before
 
 
@@ -144,7 +144,7 @@ def test_a_file_calcgraph_did_not_write_is_not_replaced(tmp_path, capsys):
     """A file of the user's that has the name an emitted file would take is left alone (exit 2)."""
     (tmp_path / "m.toml").write_text(mechanism_named("arm"))
     (tmp_path / "arm.py").write_text("# my own arm.py\n")
-    assert main(["emit", str(tmp_path / "m.toml"), "--target", "c", "--target", "python",
+    assert main(["emit", str(tmp_path / "m.toml"), "--form", "closed", "--target", "c", "--target", "python",
                  "-o", str(tmp_path)]) == 2
     assert "arm.py" in capsys.readouterr().err
     assert (tmp_path / "arm.py").read_text() == "# my own arm.py\n"

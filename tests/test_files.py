@@ -67,7 +67,7 @@ def test_emit_replaces_only_regular_files(paper_path, tmp_path, capsys):
     try:
         for name in kinds:
             os.rename(tmp_path / name, tmp_path / "industrial_6dof.py")
-            assert main(["emit", str(paper_path), "--target", "python", "-o", str(tmp_path)]) == 2
+            assert main(["emit", str(paper_path), "--form", "closed", "--target", "python", "-o", str(tmp_path)]) == 2
             assert "industrial_6dof.py" in capsys.readouterr().err
             os.rename(tmp_path / "industrial_6dof.py", tmp_path / name)
             _unchanged(tmp_path)

@@ -172,7 +172,7 @@ def test_a_file_name_too_long(tmp_path, paper_path, capsys):
     """A name longer than the file system takes, as input or output: exit 2 naming it."""
     long = str(tmp_path / ("x" * 300))
     for argv in (["build", long], ["build", str(paper_path), "--save", long + ".db"],
-                 ["print", str(paper_path), "-o", long], ["emit", str(paper_path), "--target", "c", "-o", long]):
+                 ["print", str(paper_path), "-o", long], ["emit", str(paper_path), "--form", "closed", "--target", "c", "-o", long]):
         assert main(argv) == 2, argv
         _one_line(capsys, "x" * 100)
 

@@ -54,7 +54,7 @@ def test_a_backends_package_in_the_working_directory_does_not_break_calcgraph(tm
         (tmp_path / pkg).mkdir()
         (tmp_path / pkg / "__init__.py").write_text("raise ImportError('the user package')\n")
     (tmp_path / "out").mkdir()
-    r = subprocess.run([sys.executable, "-m", "calcgraph", "emit", str(ROOT / "examples" / "paper_6dof.toml"),
+    r = subprocess.run([sys.executable, "-m", "calcgraph", "emit", str(ROOT / "examples" / "paper_6dof.toml"), "--form", "closed",
                         "--pipeline", "zero-one", "--target", "c", "-o", "out"],
                        cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr

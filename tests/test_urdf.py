@@ -278,7 +278,7 @@ def test_cli_takes_urdf_wherever_it_takes_a_mechanism(capsys, tmp_path):
     assert main(["print", str(path), "-o", str(tmp_path / "ur5.txt")]) == 0
     assert "\nH_1_1 = " in (tmp_path / "ur5.txt").read_text()
     (tmp_path / "code").mkdir()
-    assert main(["emit", str(path), "--target", "python", "-o", str(tmp_path / "code")]) == 0
+    assert main(["emit", str(path), "--form", "closed", "--target", "python", "-o", str(tmp_path / "code")]) == 0
     assert list((tmp_path / "code").iterdir())
 
 

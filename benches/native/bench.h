@@ -20,6 +20,8 @@ struct bench_impl {
     const char *impl;     /* calcgraph, casadi, empty */
     const char *via;      /* the function called, e.g. "NAME_tau" */
     bench_fn fn;
+    bench_fn check;       /* what the verification calls, if not fn: fn and then the scatter of a
+                             packed or sparse layout into the dense out (NULL: fn) */
 };
 
 /* Exported by each generated library: its implementations and the flags it was compiled with. */

@@ -39,10 +39,13 @@ const int STATES = 128;         // the table the timed loops cycle through (a po
 const int VERIFY_STATES = 64;   // states of the verification (other ones than the table's)
 
 struct Entry {
-    Entry(std::string quantity_, std::string impl_, std::string via_, std::string flags_, bench_fn fn_, bench_fn ref_)
-        : quantity(quantity_), impl(impl_), via(via_), flags(flags_), fn(fn_), reference(ref_) {}
+    Entry(std::string quantity_, std::string impl_, std::string via_, std::string flags_, bench_fn fn_, bench_fn ref_,
+          bench_fn check_ = nullptr)
+        : quantity(quantity_), impl(impl_), via(via_), flags(flags_), fn(fn_), reference(ref_),
+          check(check_ ? check_ : fn_) {}
     std::string quantity, impl, via, flags;
     bench_fn fn;
+    bench_fn check;  // what the verification calls (fn, or fn and a scatter to the dense layout)
     bench_fn reference;
     std::vector<double> out;
     double error = 0.0;
@@ -192,7 +195,7 @@ int main(int argc, char **argv)
         const bench_impl *impls = list(&count);
         for (int k = 0; k < count; ++k)
             entries.emplace_back(impls[k].quantity, impls[k].impl, impls[k].via, label, impls[k].fn,
-                                 reference_of(impls[k].quantity));
+                                 reference_of(impls[k].quantity), impls[k].check);
     }
     for (Entry &e : entries)
         e.out.assign(out_size(e.quantity, n) + 1, 0.0);
@@ -211,7 +214,7 @@ int main(int argc, char **argv)
         for (int t = 0; t < VERIFY_STATES; ++t) {
             const double *q = &vq[(size_t)t * nq], *qd = &vqd[(size_t)t * n], *qdd = &vqdd[(size_t)t * n];
             e.reference(q, qd, qdd, ref.data());
-            e.fn(q, qd, qdd, e.out.data());
+            e.check(q, qd, qdd, e.out.data());
             double scale = 1.0, diff = 0.0;
             for (size_t k = 0; k < m; ++k) {
                 scale = std::max(scale, std::fabs(ref[k]));
