@@ -202,8 +202,7 @@ def gradient(graph: CalculatingGraph, outputs: Sequence[str], wrt: Sequence[str]
     pure: dict[str, str] = {}  # a variable that depends on one x alone (not an output) -> x
     local_partials: dict[str, dict[str, Adjoint]] = {}
     if local:
-        outs = set(outputs)
-        pure = {c: wrt[m.bit_length() - 1] for c, m in mask.items() if m & (m - 1) == 0 and c not in outs}
+        pure = _pure(graph, mask, wrt, set(outputs))
         local_partials = _preaccumulated(graph, pure, f"{prefix}l")
     level = {c: graph.level(c) for c in mask}
     result: dict[tuple[str, str], Adjoint | None] = {}
@@ -234,6 +233,21 @@ def gradient(graph: CalculatingGraph, outputs: Sequence[str], wrt: Sequence[str]
             result[out, x] = adjoint.get(x)
     graph.relevel()
     return result
+
+
+def _pure(graph: CalculatingGraph, mask: Mapping[str, int], wrt: Sequence[str], outputs: set[str]) -> dict[str, str]:
+    """The variables that depend on one x alone through variables that do too (x → that x): not an
+    output, and none of the things they are computed from that depend on an x is an output or
+    depends on two. (An output is not preaccumulated; a variable after it is not either, or its
+    forward derivative would miss the path through the output.)"""
+    pure: dict[str, str] = {}
+    for code in graph.in_level_order(mask.keys()):
+        m = mask[code]
+        if m & (m - 1) or code in outputs:
+            continue
+        if all(d in pure for d in graph.dependencies(code) if d in mask):
+            pure[code] = wrt[m.bit_length() - 1]
+    return pure
 
 
 def _preaccumulated(graph: CalculatingGraph, pure: Mapping[str, str], prefix: str) -> dict[str, dict[str, Adjoint]]:

@@ -126,6 +126,29 @@ class PinocchioReference:
         M = pin.computeMinverse(self.model, self.data, self._to_pin(q))
         return self._to_file_mat(np.triu(M) + np.triu(M, 1).T)
 
+    def rnea_derivatives(self, q, qd, qdd) -> tuple[np.ndarray, np.ndarray]:
+        """Pinocchio's ``computeRNEADerivatives``: ∂τ/∂q (along the tangent space for a free-flyer)
+        and ∂τ/∂q̇, rows and columns in the file's order."""
+        dq, dv, _ = pin.computeRNEADerivatives(self.model, self.data, self._q_to_pin(q), self._to_pin(qd),
+                                               self._to_pin(qdd))
+        return self._to_file_mat(dq), self._to_file_mat(dv)
+
+    def aba_derivatives(self, q, qd, tau) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Pinocchio's ``computeABADerivatives``: ∂q̈/∂q, ∂q̈/∂q̇ and ∂q̈/∂τ = H⁻¹ (both halves)."""
+        dq, dv, Minv = pin.computeABADerivatives(self.model, self.data, self._q_to_pin(q), self._to_pin(qd),
+                                                 self._to_pin(tau))
+        return self._to_file_mat(dq), self._to_file_mat(dv), self._to_file_mat(np.triu(Minv) + np.triu(Minv, 1).T)
+
+    def gravity_derivatives(self, q) -> np.ndarray:
+        """Pinocchio's ``computeGeneralizedGravityDerivatives``: ∂h^G/∂q."""
+        return self._to_file_mat(pin.computeGeneralizedGravityDerivatives(self.model, self.data, self._q_to_pin(q)))
+
+    def integrate(self, q, dv) -> np.ndarray:
+        """q ⊕ dv by ``pinocchio.integrate`` (dv in the file's order of v), in the file's order of q."""
+        out = np.zeros(len(self.qperm))
+        out[self.qperm] = pin.integrate(self.model, self._q_to_pin(q), self._to_pin(dv))
+        return out
+
     def C(self, q: np.ndarray) -> np.ndarray:
         """C[i,k,l] = C^i_kl by polarising RNEA with zero gravity and zero acceleration."""
         n = self.n
@@ -281,6 +304,22 @@ def robots() -> dict:
             "prismatic-chain": random(12, 5, prismatic=0.5, rotated=True),
             "tree": random(13, 7, tree=True, prismatic=0.3, rotated=True),
             "ur5": urdf("ur5.urdf"), "panda": urdf("panda_arm.urdf"), "solo12": urdf("solo12.urdf")}
+
+
+def zero_one_formed(mech, form: str):
+    """The graph of ``form`` of ``mech`` after zero-one, verified."""
+    from calcgraph.compiler.forms import form_model
+    from calcgraph.passes.zero_one import ZeroOne
+
+    g = form_model(mech, form)
+    ZeroOne().run(g)
+    g.verify()
+    return g
+
+
+def relative(got, want) -> float:
+    """The largest difference of ``got`` from ``want``, relative to max(1, max |want|)."""
+    return float(np.max(np.abs(got - want)) / max(1.0, float(np.max(np.abs(want)))))
 
 
 def random_states(n: int, samples: int = 6, seed: int = 3):
