@@ -265,10 +265,10 @@ def test_fast_extract_pair_table_stays_what_rebuilding_it_gives(kinds, sweep, mo
     from synthetic_polys import make_synthetic
     fe = importlib.import_module("calcgraph.passes.polyopt.fast_extract")  # (the package exports a function of that name)
 
-    monkeypatch.setattr(fe._FX, "SWEEP_MIN", sweep)
-    _FX = fe._FX
+    monkeypatch.setattr(fe.FastExtractor, "SWEEP_MIN", sweep)
+    FastExtractor = fe.FastExtractor
     outputs, variables = make_synthetic(30, seed=2)
-    fx = _FX(O.System.from_outputs(outputs, variables), add_bias=2, kinds=kinds)
+    fx = FastExtractor(O.System.from_outputs(outputs, variables), add_bias=2, kinds=kinds)
     for step in range(40):
         fx._refresh()
         key = fx._pop()
@@ -278,10 +278,10 @@ def test_fast_extract_pair_table_stays_what_rebuilding_it_gives(kinds, sweep, mo
         if step % 8 == 0:
             S = fx.S.copy()
             S.frozen = set(fx.S.frozen) | (set(S.defs) - set(fx.exprs))
-            assert _live_pairs(fx) == _live_pairs(_FX(S, add_bias=2, kinds=kinds))
+            assert _live_pairs(fx) == _live_pairs(FastExtractor(S, add_bias=2, kinds=kinds))
             assert fx.ndead == 0 and fx.npairs == sum(len(t) for k, t in fx.occ.items() if k[0] == fe._D)
     assert step > 8
     swept = fe.fast_extract(O.System.from_outputs(outputs, variables), add_bias=2, kinds=kinds)
-    monkeypatch.setattr(fe._FX, "SWEEP_MIN", 10 ** 9)
+    monkeypatch.setattr(fe.FastExtractor, "SWEEP_MIN", 10 ** 9)
     kept = fe.fast_extract(O.System.from_outputs(outputs, variables), add_bias=2, kinds=kinds)
     assert swept.to_program() == kept.to_program()

@@ -68,7 +68,10 @@ def test_symbols_and_hoisted_constants_round_trip(tmp_path):
 
 
 CHILD = r"""
-import json, os, sys, time
+import json, os, signal, sys, time
+# Python leaves SIGINT ignored if its parent did (a job started with `nohup ... &`): restore the
+# default, so that the Ctrl-C the tests send reaches calcgraph whatever started pytest
+signal.signal(signal.SIGINT, signal.default_int_handler)
 from calcgraph.compiler import store
 where = sys.argv[1]
 if where == "transaction":  # pause inside the write, after the first rows

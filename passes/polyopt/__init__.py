@@ -16,7 +16,8 @@ One module per algorithm:
   two-literal cubes with squares, coefficient cubes), beyond the paper;
 * :mod:`.paper`: the paper's literal algorithms, monomial extraction (eqs. (14)-(15)) and
   division into products (eq. (16));
-* :mod:`.cleanup`: alias removal and cost-neutral inlining, ``2·P → P + P``;
+* :mod:`.cleanup`: alias removal and cost-neutral inlining, ``2·P → P + P``, and the score of a
+  program (:func:`~.cleanup.scored_program`) by which the search and the driver compare systems;
 * :mod:`.search`: the pilot method and large-neighbourhood search around the greedy result;
 * :mod:`.driver`: :func:`optimize_system`, a method with an effort preset, within the budget.
 """

@@ -6,7 +6,7 @@ from __future__ import annotations
 from collections import defaultdict
 from fractions import Fraction
 
-from .system import Assignment, ONE, System, _tc, m_mul
+from .system import Assignment, ONE, System, cost, m_mul, term_cost
 
 
 def _apply_subst(S: System, subst):
@@ -122,16 +122,16 @@ def cleanup(S: System, *, wm=1, wa=1) -> System:
                 nc = cw * cv
                 if rest in ew:
                     continue
-                before = _tc(cv, len(mv), wm) + _tc(cw, len(mw), wm)
-                if _tc(nc, len(rest), wm) <= before:
+                before = term_cost(cv, len(mv), wm) + term_cost(cw, len(mw), wm)
+                if term_cost(nc, len(rest), wm) <= before:
                     del ew[mw]
                     ew[rest] = nc
                     done = True
             elif mw == (v,) and (cw == 1 or cw == -1):
                 if any(m in ew for m in ev):
                     continue
-                before = sum(_tc(c, len(m), wm) for m, c in ev.items())
-                after = sum(_tc(c * cw, len(m), wm) for m, c in ev.items())
+                before = sum(term_cost(c, len(m), wm) for m, c in ev.items())
+                after = sum(term_cost(c * cw, len(m), wm) for m, c in ev.items())
                 if after <= before:
                     del ew[mw]
                     for m, c in ev.items():
@@ -181,3 +181,13 @@ def split_doubles(program, *, wm=1, wa=1):
                 adds.append((c, f))
         out.append(Assignment(a.target, tuple(adds)))
     return out
+
+
+def scored_program(S: System, wm, wa, split2):
+    """((weighted cost, mult), program) of ``S``'s program, after :func:`split_doubles` when
+    ``split2``: how the search and the driver compare candidate systems."""
+    prog = S.to_program()
+    if split2:
+        prog = split_doubles(prog, wm=wm, wa=wa)
+    m, a = cost(prog)
+    return (wm * m + wa * a, m), prog

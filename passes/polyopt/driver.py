@@ -9,10 +9,10 @@ import time
 
 from calcgraph.compiler import budget
 
-from .cleanup import cleanup
+from .cleanup import cleanup, scored_program
 from .fast_extract import BIASES, fast_extract
 from .paper import divide_products, extract_monomials
-from .search import _score, pilot_extract, polish
+from .search import pilot_extract, polish
 from .system import System, dedupe_outputs
 
 def _prepare_system(S, method):
@@ -114,7 +114,7 @@ def optimize_system(S: System, *, seed=0, effort="default", method="fx",
         bias = BIASES[i % len(BIASES)]
         rs = None if i < len(BIASES) else seed * 1000003 + i
         S = _run_method(base, method, seed=rs, wm=wm, wa=wa, add_bias=bias)
-        sc, prog = _score(S, wm, wa, split2)
+        sc, prog = scored_program(S, wm, wa, split2)
         if bias not in by_bias or sc < by_bias[bias]:
             by_bias[bias] = sc
         if best is None or sc < best[0]:
@@ -131,7 +131,7 @@ def optimize_system(S: System, *, seed=0, effort="default", method="fx",
                               add_bias=bias, split2=split2,
                               deadline=None if time_budget is None
                               else t0 + time_budget)
-            sc, prog = _score(S, wm, wa, split2)
+            sc, prog = scored_program(S, wm, wa, split2)
             if sc < best[0]:
                 best = (sc, prog, S)
     if method == "fx" and cfg["polish_iters"] > 0 and not out_of_time():
@@ -140,7 +140,7 @@ def optimize_system(S: System, *, seed=0, effort="default", method="fx",
             rest = max(time_budget - (time.perf_counter() - t0), 0.0)
         S = polish(best[2], iters=cfg["polish_iters"], seed=seed, wm=wm,
                    wa=wa, split2=split2, time_budget=rest)
-        sc, prog = _score(S, wm, wa, split2)
+        sc, prog = scored_program(S, wm, wa, split2)
         if sc <= best[0]:
             best = (sc, prog, S)
     return best[1], best[2]

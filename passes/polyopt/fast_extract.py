@@ -13,12 +13,12 @@ from fractions import Fraction
 
 from calcgraph.compiler import budget
 
-from .system import ONE, System, _int_weights, m_div, m_mul
+from .system import ONE, System, int_weights, m_div, m_mul
 
 _D, _L, _K = 0, 1, 2   # candidate kinds (ints: str hashes are randomised)
 
 
-class _FX:
+class FastExtractor:
     """Greedy extraction of
 
     * ``('D', d1, d2, r)``: double-cube divisor ``d1 + r*d2`` (d1, d2 coprime
@@ -36,8 +36,8 @@ class _FX:
     def __init__(self, S: System, *, wm=1, wa=1, add_bias=1, rng=None,
                  kinds="DLK", noise=0.0):
         self.S = S
-        self.wm, self.wa = _int_weights(wm, wa)
-        self.pm, self.pa = _int_weights(wm, wa * add_bias)
+        self.wm, self.wa = int_weights(wm, wa)
+        self.pm, self.pa = int_weights(wm, wa * add_bias)
         self.rng = rng
         self.noise = noise
         self.kinds = kinds
@@ -521,7 +521,7 @@ def fast_extract(S: System, *, wm=1, wa=1, add_bias=1, seed=None,
     addition) over Horner-like single-expression factoring, which often
     ends with fewer multiplications too."""
     rng = random.Random(seed) if seed is not None else None
-    return _FX(S, wm=wm, wa=wa, add_bias=add_bias, rng=rng, kinds=kinds,
+    return FastExtractor(S, wm=wm, wa=wa, add_bias=add_bias, rng=rng, kinds=kinds,
                noise=noise).run()
 
 

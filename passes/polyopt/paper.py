@@ -9,7 +9,7 @@ from collections import defaultdict
 
 from calcgraph.compiler import budget
 
-from .system import ONE, System, _int_weights, _normalise, _tc, m_div, m_divides, m_gcd, m_mul
+from .system import ONE, System, int_weights, m_div, m_divides, m_gcd, m_mul, normalise, term_cost
 
 
 class _Pool:
@@ -20,14 +20,14 @@ class _Pool:
         self.table = {}
         for v in S.live():
             if v not in S.frozen and len(S.defs[v]) >= 2:
-                key, lead = _normalise(S.defs[v])
+                key, lead = normalise(S.defs[v])
                 self.table.setdefault(key, (v, lead))
 
     def get(self, expr):
         """-> (var, scale) with expr == scale*var; creates var if needed.
         A new var is scaled so that its most common |coef| becomes 1 when
         that saves multiplications."""
-        key, lead = _normalise(expr)
+        key, lead = normalise(expr)
         hit = self.table.get(key)
         if hit is not None:
             v, vlead = hit
@@ -55,7 +55,7 @@ def extract_monomials(S: System, *, wm=1, wa=1, max_degree=1) -> System:
     expression where it saves, and hash-cons the quotients ``Y1`` (up to a
     constant factor) so equal quotients are shared: a multivariate Horner
     scheme shared across outputs."""
-    wm, wa = _int_weights(wm, wa)
+    wm, wa = int_weights(wm, wa)
     pool = _Pool(S)
     while not budget.spent():  # every step leaves a valid System: stop between two
         live = [v for v in S.live() if v not in S.frozen]
@@ -89,12 +89,12 @@ def extract_monomials(S: System, *, wm=1, wa=1, max_degree=1) -> System:
                 if len(q) == len(expr) and e not in S.outputs:
                     # whole expression: Y = mu*Y1 only helps via sharing
                     pass
-                save = sum(_tc(expr[m], len(m), wm) for m in terms)
-                key, lead = _normalise(q)
+                save = sum(term_cost(expr[m], len(m), wm) for m in terms)
+                key, lead = normalise(q)
                 hit = pool.table.get(key) or quot_seen.get(key)
-                after = _tc(ONE, len(mu) + 1, wm)
+                after = term_cost(ONE, len(mu) + 1, wm)
                 if hit is None:
-                    after += sum(_tc(c, len(m), wm) for m, c in q.items())
+                    after += sum(term_cost(c, len(m), wm) for m, c in q.items())
                     after += wa * (len(q) - 1)
                 save += wa * (len(terms) - 1) - after
                 if save > 0:
@@ -196,7 +196,7 @@ def divide_products(S: System, *, wm=1, wa=1, max_iter=10000) -> System:
     over all expressions, and apply it everywhere it saves.  ``K`` and (if
     it has >= 2 terms) ``Q`` become new expressions that are divided further
     in later rounds."""
-    wm, wa = _int_weights(wm, wa)
+    wm, wa = int_weights(wm, wa)
     pool = _Pool(S)
     kcache = {}
     for _ in range(max_iter):
@@ -214,7 +214,7 @@ def divide_products(S: System, *, wm=1, wa=1, max_iter=10000) -> System:
             if ks is None:
                 ks = kcache[sig] = _kernels(expr)
             for co, k in ks:
-                key, lead = _normalise(k)
+                key, lead = normalise(k)
                 index[key].add(e)
                 if key not in kdef:
                     kdef[key] = {m: c / lead for m, c in k.items()}
@@ -233,21 +233,21 @@ def divide_products(S: System, *, wm=1, wa=1, max_iter=10000) -> System:
                     continue
                 if len(q) == 1 and len(expr) == len(k) and not next(iter(q)):
                     continue  # expr is a multiple of the kernel itself
-                before = sum(_tc(expr[m_mul(mq, mk)], len(mq) + len(mk), wm)
+                before = sum(term_cost(expr[m_mul(mq, mk)], len(mq) + len(mk), wm)
                              for mq in q for mk in k)
                 before += wa * (len(q) * len(k) - 1)
                 if len(q) == 1:
                     (mq, cq), = q.items()
-                    after = _tc(cq, len(mq) + 1, wm)
+                    after = term_cost(cq, len(mq) + 1, wm)
                 else:
-                    after = wm + sum(_tc(c, len(m), wm) for m, c in q.items())
+                    after = wm + sum(term_cost(c, len(m), wm) for m, c in q.items())
                     after += wa * (len(q) - 1)
                 plan.append((e, q))
                 total += before - after
             if not plan:
                 continue
             if hit is None:
-                total -= sum(_tc(c, len(m), wm) for m, c in k.items())
+                total -= sum(term_cost(c, len(m), wm) for m, c in k.items())
                 total -= wa * (len(k) - 1)
             if total > 0 and (best is None or total > best[0]):
                 best = (total, key, plan)

@@ -9,9 +9,9 @@ import time
 
 from calcgraph.compiler import budget
 
-from .cleanup import cleanup, split_doubles
-from .fast_extract import BIASES, _FX, fast_extract
-from .system import System, cost, m_mul
+from .cleanup import cleanup, scored_program
+from .fast_extract import BIASES, FastExtractor, fast_extract
+from .system import System, m_mul
 
 def _expand(S: System, v, max_terms=200):
     """Substitute the definition of intermediate ``v`` into its users,
@@ -47,14 +47,6 @@ def _expand(S: System, v, max_terms=200):
     return True
 
 
-def _score(S, wm, wa, split2):
-    prog = S.to_program()
-    if split2:
-        prog = split_doubles(prog, wm=wm, wa=wa)
-    m, a = cost(prog)
-    return (wm * m + wa * a, m), prog
-
-
 def polish(S: System, *, iters=20, seed=0, wm=1, wa=1, split2=True,
            frac=0.5, time_budget=None) -> System:
     """Large-neighbourhood search (ruin and recreate) around an optimised
@@ -65,7 +57,7 @@ def polish(S: System, *, iters=20, seed=0, wm=1, wa=1, split2=True,
     rng = random.Random(seed)
     t0 = time.perf_counter()
     best = S
-    best_score = _score(S, wm, wa, split2)[0]
+    best_score = scored_program(S, wm, wa, split2)[0]
     outs = set(S.outputs)
     for _ in range(iters):
         if budget.spent() or (time_budget is not None and time.perf_counter() - t0 > time_budget):
@@ -80,7 +72,7 @@ def polish(S: System, *, iters=20, seed=0, wm=1, wa=1, split2=True,
         fast_extract(T, wm=wm, wa=wa, add_bias=rng.choice(BIASES),
                      seed=rng.randrange(1 << 30))
         cleanup(T, wm=wm, wa=wa)
-        sc = _score(T, wm, wa, split2)[0]
+        sc = scored_program(T, wm, wa, split2)[0]
         if sc <= best_score:
             best, best_score = T, sc
     return best
@@ -104,7 +96,7 @@ def pilot_extract(S: System, *, width=3, steps=3, wm=1, wa=1, add_bias=1,
         if budget.spent() or (deadline is not None and best is not None
                               and time.perf_counter() > deadline):
             break
-        cands = _FX(cur, wm=wm, wa=wa, add_bias=add_bias).candidates(width)
+        cands = FastExtractor(cur, wm=wm, wa=wa, add_bias=add_bias).candidates(width)
         if not cands:
             break
         choice = None
@@ -112,16 +104,16 @@ def pilot_extract(S: System, *, width=3, steps=3, wm=1, wa=1, add_bias=1,
             if budget.spent() and choice is not None:
                 break
             T = cur.copy()
-            fx = _FX(T, wm=wm, wa=wa, add_bias=add_bias)
+            fx = FastExtractor(T, wm=wm, wa=wa, add_bias=add_bias)
             fx.force(key)
             fx.run()
             cleanup(T, wm=wm, wa=wa)
-            sc = _score(T, wm, wa, split2)[0]
+            sc = scored_program(T, wm, wa, split2)[0]
             if choice is None or sc < choice[0]:
                 choice = (sc, key)
             if best is None or sc < best[0]:
                 best = (sc, T)
-        _FX(cur, wm=wm, wa=wa, add_bias=add_bias).force(choice[1])
+        FastExtractor(cur, wm=wm, wa=wa, add_bias=add_bias).force(choice[1])
     if best is None:
         T = cur.copy()
         fast_extract(T, wm=wm, wa=wa, add_bias=add_bias)

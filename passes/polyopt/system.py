@@ -101,7 +101,7 @@ def m_mul(a, b):
     return tuple(sorted(a + b))
 
 
-def _int_weights(wm, wa):
+def int_weights(wm, wa):
     """Exact integer weights proportional to (wm, wa) (exact gain ties)."""
     fm = Fraction(wm).limit_denominator(10 ** 6)
     fa = Fraction(wa).limit_denominator(10 ** 6)
@@ -111,7 +111,7 @@ def _int_weights(wm, wa):
     return int(fm * d), int(fa * d)
 
 
-def _tc(coef, deg, wm):
+def term_cost(coef, deg, wm):
     """Weighted multiplication cost of a term ``coef * monomial(deg)`` (:func:`term_mults`)."""
     return wm * term_mults(coef, deg)
 
@@ -217,7 +217,7 @@ class System:
             e = self.defs[v]
             add += max(len(e) - 1, 0)
             for m, c in e.items():
-                mul += _tc(c, len(m), 1)
+                mul += term_cost(c, len(m), 1)
         return mul, add
 
     def uses(self):
@@ -253,7 +253,7 @@ class System:
         return prog
 
 
-def _normalise(expr):
+def normalise(expr):
     """(canonical key, scale) with expr == scale * canonical."""
     if not expr:
         return (), ONE
@@ -271,7 +271,7 @@ def dedupe_outputs(S: System, *, up_to_scale=True) -> System:
         e = S.defs[v]
         if all(len(m) == 0 for m in e):
             continue  # zero or constant
-        key, lead = _normalise(e)
+        key, lead = normalise(e)
         if not up_to_scale:
             key = (key, abs(lead))
         groups[key].append((v, lead))
@@ -287,7 +287,7 @@ def dedupe_outputs(S: System, *, up_to_scale=True) -> System:
         def rep_cost(sc):
             e = S.defs[members[0][0]]
             f = sc / members[0][1]
-            return sum(_tc(c * f, len(m), 1) for m, c in e.items())
+            return sum(term_cost(c * f, len(m), 1) for m, c in e.items())
         best = max(cnt, key=lambda sc: (cnt[sc], -rep_cost(sc)))
         rep = next(v for v, lead in members if abs(lead) == best)
         rlead = next(lead for v, lead in members if v == rep)
