@@ -48,11 +48,34 @@ ROWS = {
     "panda-inertial-large": ("tests/fixtures/panda_arm.urdf", "inertial", "large"),
 }
 
+
+
+def generic_numbers(mech, seed: int = 1):
+    """``mech`` with random inertias: every non-zero mass and each link's principal moments (a
+    physical body: the largest is the sum of the other two less 0.01) drawn at random (exact
+    thousandths), so that no two links and no two moments coincide by design."""
+    import random
+    from fractions import Fraction as F
+
+    import attrs
+
+    rng = random.Random(seed)
+    joints = []
+    for j in mech.joints:
+        moments = sorted(F(rng.randint(100, 300), 1000) for _ in range(3))
+        moments[2] = moments[0] + moments[1] - F(1, 100)
+        rng.shuffle(moments)
+        inertia = [[moments[k] if k == l else 0 for l in range(3)] for k in range(3)]
+        joints.append(attrs.evolve(j, mass=F(rng.randint(500, 2000), 1000) if j.mass else 0, inertia=inertia))
+    return attrs.evolve(mech, joints=tuple(joints))
+
+
 CHILD = r"""
-import json, random, resource, sys, time
+import json, resource, sys, time
 import attrs
-from fractions import Fraction as F
 t0 = time.perf_counter()
+sys.path.insert(0, "benches")
+from bench_symbolic import generic_numbers
 from calcgraph.api import build, named_pipelines, resolve_pipeline
 from calcgraph.compiler.graph import VarType
 from calcgraph.compiler.loading import load_mechanism
@@ -68,15 +91,7 @@ else:
 mech = load_mechanism(mech_path)
 instruments = []
 if symbolic == "generic":
-    rng = random.Random(1)
-    joints = []
-    for j in mech.joints:
-        moments = sorted(F(rng.randint(100, 300), 1000) for _ in range(3))
-        moments[2] = moments[0] + moments[1] - F(1, 100)
-        rng.shuffle(moments)
-        inertia = [[moments[k] if k == l else 0 for l in range(3)] for k in range(3)]
-        joints.append(attrs.evolve(j, mass=F(rng.randint(500, 2000), 1000) if j.mass else 0, inertia=inertia))
-    mech, symbolic = attrs.evolve(mech, joints=tuple(joints)), None
+    mech, symbolic = generic_numbers(mech), None
 if symbolic == "every":
     class Every:  # every non-zero type-1 variable of the formed graph a symbol
         def enter_pipeline(self, graph, pipeline):

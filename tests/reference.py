@@ -158,6 +158,22 @@ def assert_matches_pinocchio(graph, mech: Mechanism, samples: int = 50, seed: in
         np.testing.assert_allclose(arr["C"][t], ref.C(q), rtol=0, atol=atol, err_msg=f"C at q={q}")
 
 
+def largest_difference(graph, ref: PinocchioReference, samples: int = 5, seed: int = 5) -> float:
+    """How far H, C and h^G of ``graph`` are from ``ref``'s at ``samples`` random configurations:
+    the largest difference, relative to the size of the reference's (max(1, max |·|) at each
+    configuration). The benches' "vs Pinocchio" column."""
+    from calcgraph.compiler.evaluate import model_arrays
+
+    Q = np.random.default_rng(seed).uniform(-np.pi, np.pi, size=(samples, ref.n))
+    arr = model_arrays(graph, Q)
+    worst = 0.0
+    for t in range(samples):
+        want = {"H": ref.H(Q[t]), "C": ref.C(Q[t]), "hG": ref.hG(Q[t])}
+        scale = max([1.0] + [float(np.max(np.abs(w))) for w in want.values()])
+        worst = max([worst] + [float(np.max(np.abs(arr[k][t] - w))) / scale for k, w in want.items()])
+    return worst
+
+
 class PinocchioUrdf:
     """H, C, h^G from ``pinocchio.buildModelFromUrdf``, indexed as our joints (matched by name).
     Continuous joints have nq = 2 in Pinocchio: their configuration is (cos q, sin q)."""

@@ -81,12 +81,23 @@ def test_every_option_of_every_pass_is_checked_for_its_type():
                     make_pass(name, {f.name.replace("_", "-"): value})
 
 
-def test_an_option_type_no_pipeline_can_give_is_a_programming_error():
-    from calcgraph.compiler.pipeline import Registry, _coerce
+def test_an_option_type_no_pipeline_can_give_is_a_programming_error(monkeypatch):
+    """A pass whose option has a type no pipeline can give (``list[int]``) registers, and runs
+    with that option left at its default; a value for it is a TypeError (the pass's author's
+    mistake), not an InputError (the user's)."""
+    import calcgraph.compiler.pipeline as pipeline
 
-    with pytest.raises(TypeError, match="which a pipeline cannot give"):
-        _coerce([1], list[int], "p", "k", "w")
-    assert Registry  # the registry refuses nothing here: the type is checked when a value is given
+    @attrs.frozen
+    class Odd(Pass):
+        name: typing.ClassVar[str] = "odd"
+        sizes: list[int] = attrs.field(factory=list)
+
+    registry = pipeline.Registry(load_entry_points=False)
+    assert registry.register(Odd) is Odd and registry.get("odd") is Odd
+    monkeypatch.setattr(pipeline, "REGISTRY", registry)
+    assert pipeline.make_pass("odd", {}) == Odd()
+    with pytest.raises(TypeError, match="option 'sizes' of pass 'odd' has the type list\\[int\\], which a pipeline cannot give"):
+        pipeline.make_pass("odd", {"sizes": [1]})
 
 
 def test_negative_numbers_after_q(paper_path, capsys):
@@ -292,11 +303,14 @@ def test_trig_makes_a_new_angle_the_positive_way_round():
 
 
 # ------------------------------------------------------------------- measured starting sets
-def test_auto_pipeline_does_no_worse_than_paper_on_the_paper_robot(paper_path):
+def test_auto_pipeline_does_no_worse_than_paper_on_the_paper_robot():
     """``auto`` (three select{start=auto} stages) against the paper's own route: no more mult and
-    no more add on the paper's robot, and the starting sets were measured, not named."""
-    auto = build(paper_path, "auto")
-    paper = count(build(paper_path, "paper").graph)
+    no more add on the paper's robot, and the starting sets were measured, not named (its count,
+    82/55/4/4, is pinned in tests/test_paper_pipeline.py)."""
+    from builds import built
+
+    auto = built("examples/paper_6dof.toml", "auto")
+    paper = count(built("examples/paper_6dof.toml", "paper").graph)
     final = count(auto.graph)
     assert final.mult <= paper.mult and final.add <= paper.add
     assert any("whose expansions fit in 30 terms" in n for n in auto.report.notes)

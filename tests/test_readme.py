@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from calcgraph.api import build
+from builds import built
 from calcgraph.cli import main
 from calcgraph.compiler.evaluate import model_arrays
 
@@ -44,7 +44,7 @@ def test_c_example_compiles_and_prints_the_model(tmp_path, capsys):
     got = dict(re.findall(r"(\S+) = (-?\d+\.\d+)", out))
     q = np.array([[0.1, -0.2, 0.3, 0.4, -0.5, 0.6]])
     assert re.search(r"q\[n\] = \{0\.1, -0\.2, 0\.3, 0\.4, -0\.5, 0\.6\}", program)
-    ref = model_arrays(build(ROOT / "examples" / "paper_6dof.toml", "paper").graph, q)
+    ref = model_arrays(built("examples/paper_6dof.toml", "paper").graph, q)
     qd = np.full(6, 0.5)
     tau = np.einsum("ikl,k,l->i", ref["C"][0], qd, qd) + ref["hG"][0]
     expected = {"H_11": ref["H"][0, 0, 0], "C^1_12": ref["C"][0, 0, 0, 1], "hG_2": ref["hG"][0, 1],
