@@ -47,26 +47,28 @@ def unguarded(spec: str) -> str:
     return re.sub(r"max-ratio=[\d.]+", "max-ratio=0", re.sub(r"max-growth=[\d.]+", "max-growth=0", spec))
 
 
-def pipelines() -> list[tuple[str, str, str]]:
-    """(label, spec, form) of each row of a robot."""
+def pipelines() -> list[tuple[str, str, str, str]]:
+    """(label, spec, form, the named pipeline whose budget the row runs under) of each row of a
+    robot: the unguarded ``scale`` has ``scale``'s 120 s and 2 GB."""
     from calcgraph.api import resolve_pipeline
 
     scale = str(resolve_pipeline("scale"))
-    return [("zero-one,cse", "zero-one,cse", "closed-links"), ("scale", scale, "closed-links"),
-            ("scale, unguarded", unguarded(scale), "closed-links"), ("zero-one,cse", "zero-one,cse", "closed"),
-            ("paper", "paper", "closed"), ("auto", "auto", "closed")]
+    return [("zero-one,cse", "zero-one,cse", "closed-links", ""), ("scale", "scale", "closed-links", "scale"),
+            ("scale, unguarded", unguarded(scale), "closed-links", "scale"),
+            ("zero-one,cse", "zero-one,cse", "closed", ""), ("paper", "paper", "closed", "paper"),
+            ("auto", "auto", "closed", "auto")]
 
 
 CHILD = r"""
 import json, resource, sys, time
-root, kind, seed, n, spec, form = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4]), sys.argv[5], sys.argv[6]
+root, kind, seed, n, spec, form, budget = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4]), *sys.argv[5:8]
 sys.path.insert(0, root + "/tests")
-from calcgraph.api import build
+from calcgraph.api import build, resolve_pipeline
 from mechanisms import random_arm, random_mechanism
 from reference import PinocchioReference, largest_difference
 mech = random_arm(seed, n) if kind == "arm" else random_mechanism(seed, n, tree=kind == "tree", prismatic=0.2)
 t0 = time.perf_counter()
-r = build(mech, spec, form=form)
+r = build(mech, spec, form=form, budget=resolve_pipeline(budget).budget if budget else None)
 out = {"seconds": time.perf_counter() - t0, "dof": mech.n,
        "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
        "final": r.report.final.as_dict(), "notes": list(r.report.notes)}
@@ -75,11 +77,11 @@ print(json.dumps(out))
 """
 
 
-def run_one(robot: str, label: str, spec: str, form: str, timeout: float) -> dict:
+def run_one(robot: str, label: str, spec: str, form: str, budget: str, timeout: float) -> dict:
     kind, seed, n = ROBOTS[robot]
     row = {"robot": robot, "pipeline": label, "form": form}
     try:
-        p = subprocess.run([sys.executable, "-c", CHILD, str(ROOT), kind, str(seed), str(n), spec, form],
+        p = subprocess.run([sys.executable, "-c", CHILD, str(ROOT), kind, str(seed), str(n), spec, form, budget],
                            capture_output=True, text=True, timeout=timeout, cwd=ROOT)
     except subprocess.TimeoutExpired:
         return {**row, "error": f"over {timeout:g} s"}
@@ -113,6 +115,10 @@ HEAD = ("| robot (DOF) | pipeline (form) | final mult / add / sin / cos | vs zer
         "| guards | vs Pinocchio |\n|---|---|---|---:|---:|---:|---|---:|")
 
 
+def _key(row: dict) -> tuple[str, str, str]:
+    return row["robot"], row["pipeline"], row["form"]
+
+
 def lines(rows: list[dict]) -> list[str]:
     def total(r):
         return r["final"]["mult"] + r["final"]["add"]
@@ -129,7 +135,8 @@ def lines(rows: list[dict]) -> list[str]:
             continue
         f = r["final"]
         out.append(head + f"| {f['mult']} / {f['add']} / {f['sin']} / {f['cos']} "
-                   f"| {100 * total(r) / total(base):.1f} % | " + (f"{total(r) / total(paper):.2f}" if paper else "")
+                   + (f"| {100 * total(r) / total(base):.1f} % | " if base else "| | ")
+                   + (f"{total(r) / total(paper):.2f}" if paper else "")
                    + f" | {r['seconds']:.1f} | {guards(r['notes'])} | {r['vs_pinocchio']:.1e} |")
     return out
 
@@ -138,20 +145,31 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--robots", nargs="+", choices=list(ROBOTS), default=list(ROBOTS))
     ap.add_argument("--timeout", type=float, default=330, help="seconds per row (auto's budget is 300)")
+    ap.add_argument("--pipelines", nargs="+", metavar="LABEL", help="only these rows of each robot "
+                    "(their labels: 'zero-one,cse', scale, 'scale, unguarded', paper, auto)")
     ap.add_argument("--json", type=Path, help="also write the rows as JSON")
-    ap.add_argument("--rows", type=Path, metavar="FILE.json", help="print the table of an earlier --json run")
+    ap.add_argument("--rows", nargs="+", type=Path, metavar="FILE.json", help="print the table of earlier "
+                    "--json runs instead of running (with --json, write them merged): the rows of a later "
+                    "file replace those of the same robot, pipeline and form in earlier ones")
     a = ap.parse_args(argv)
     if a.rows:
+        rows: list[dict] = []
+        for path in a.rows:
+            new = {_key(r): r for r in json.loads(path.read_text())}
+            rows = [new.pop(_key(r), r) for r in rows] + list(new.values())
         print(HEAD)
-        print("\n".join(lines(json.loads(a.rows.read_text()))))
+        print("\n".join(lines(rows)))
+        if a.json:
+            a.json.write_text(json.dumps(rows, indent=1) + "\n")
         return 0
     print(HEAD, flush=True)
-    rows: list[dict] = []
+    rows = []
     t0 = time.perf_counter()
     for robot in a.robots:
         mine: list[dict] = []
-        for label, spec, form in pipelines():
-            mine.append(run_one(robot, label, spec, form, a.timeout))
+        for label, spec, form, budget in pipelines():
+            if not a.pipelines or label in a.pipelines:
+                mine.append(run_one(robot, label, spec, form, budget, a.timeout))
         rows += mine
         print("\n".join(lines(mine)), flush=True)
     print(f"({time.perf_counter() - t0:.0f} s in all)")

@@ -3,7 +3,8 @@ recomputed here and compared with README's text (its tables and the sentences th
 count), every model behind such a count is compared with Pinocchio, and the tables that take
 longer are compared with the stored output of the bench that prints them
 (``benches/bench_pipelines.py --json docs/pipelines.json``, ``benches/bench_scale.py --json
-docs/scale.json``). When a change moves a count, this fails and names README's place."""
+docs/scale.json``, ``benches/bench_guards.py --json docs/guards.json``). When a change moves a
+count, this fails and names README's place."""
 
 from __future__ import annotations
 
@@ -25,6 +26,7 @@ from calcgraph.compiler.mechanism import inertia_code, mass_code
 from reference import PinocchioReference, PinocchioUrdfReference, random_states
 
 sys.path.insert(0, str(ROOT / "benches"))
+import bench_guards  # noqa: E402
 import bench_pipelines  # noqa: E402
 import bench_scale  # noqa: E402
 
@@ -80,8 +82,8 @@ def numbers(text: str) -> tuple[int, ...]:
     return tuple(int(x.replace(",", "")) for x in m.group().split("/"))
 
 
-def table(header: str, which: int | None = None) -> list[list[str]]:
-    """The rows (cells, stripped) of README's table whose header line starts with ``header`` (the
+def table_lines(header: str, which: int | None = None) -> list[str]:
+    """The lines of the rows of README's table whose header line starts with ``header`` (the
     only one, or the ``which``-th of them)."""
     lines = README.splitlines()
     starts = [i for i, line in enumerate(lines) if line.startswith(header)]
@@ -92,8 +94,13 @@ def table(header: str, which: int | None = None) -> list[list[str]]:
     for line in lines[starts[0] + 2:]:
         if not line.startswith("|"):
             break
-        rows.append([c.strip() for c in line.strip().strip("|").split("|")])
+        rows.append(line)
     return rows
+
+
+def table(header: str, which: int | None = None) -> list[list[str]]:
+    """The rows of :func:`table_lines`, as their cells (stripped)."""
+    return [[c.strip() for c in line.strip().strip("|").split("|")] for line in table_lines(header, which)]
 
 
 def row(rows: list[list[str]], *first: str) -> list[str]:
@@ -126,6 +133,9 @@ def test_the_first_screen_table():
     for pipeline in ("paper", "best"):
         cells = next(r for r in rows if r[0].startswith(f"calcgraph, `--pipeline {pipeline}`"))
         assert numbers(" / ".join(cells[1:])) == final(PAPER, pipeline), pipeline
+    casadi = next(r for r in rows if r[0].startswith("CasADi"))  # the generic tools' run
+    generic = next(r for r in table("| mechanism, outputs |") if r[0] == "paper 6-DOF, 153")
+    assert numbers(" / ".join(casadi[1:3])) == numbers(generic[1])
 
 
 def test_the_first_screen_panda_functions():
@@ -204,8 +214,8 @@ def test_the_stage_table_of_the_paper_robot():
 def test_the_robots_table_is_the_stored_bench_run():
     """README's "Robots" table is what ``bench_pipelines.py --rows docs/pipelines.json`` prints,
     and the stored rows that take seconds have today's counts."""
-    rows = table("| mechanism | pipeline | formed | zero-one (starting graph) |")
-    assert ["| " + " | ".join(r) + " |" for r in rows] == [bench_pipelines.line(r) for r in STORED]
+    rows = table_lines("| mechanism | pipeline | formed | zero-one (starting graph) |")
+    assert rows == [bench_pipelines.line(r) for r in STORED]
     for r in STORED:
         if r["path"] in (PANDA, LOCOMOTION):
             continue  # 6-40 s each: the bench's
@@ -243,6 +253,11 @@ def test_the_generic_tools_table():
             assert mine == final(path, pipeline)[:2]
         casadi = numbers(cells[1])
         assert cells[3] == f"{sum(mine) / sum(casadi):.2g}", cells
+    m = says(r"(\d+) / (\d+) for the paper robot \(calcgraph's final model is ([\d.]+) of it\) and (\d+) / (\d+) "
+             r"for the Panda \(([\d.]+) of it")
+    for (a, b, ratio), mine in (((m[1], m[2], m[3]), final(PAPER, "large")[:2]),
+                                ((m[4], m[5], m[6]), counts_of(stored(PANDA, "large")["final"])[:2])):
+        assert ratio == f"{sum(mine) / (int(a) + int(b)):.2f}".rstrip("0").rstrip("."), (a, b, ratio)
 
 
 def test_the_symbolic_table():
@@ -346,6 +361,18 @@ def test_the_scale_table_is_the_stored_bench_run():
         cells[1] = cells[1].replace(" (--form closed-links)", "")
         want.append(cells)
     assert rows == want
+
+
+def test_the_held_out_guards_table_is_the_stored_bench_run():
+    """README's table of the guards on held-out robots is what ``bench_guards.py --rows
+    docs/guards.json`` prints, and its sentences quote it."""
+    rows = table_lines("| robot (DOF) | pipeline (form) | final mult / add / sin / cos | vs zero-one,cse |")
+    stored_rows = json.loads((ROOT / "docs" / "guards.json").read_text())
+    assert rows == bench_guards.lines(stored_rows)
+    arm = {r["pipeline"]: r["final"] for r in stored_rows if r["robot"] == "arm-1" and r["form"] == "closed-links"}
+    m = says(r"the model ends 15 % cheaper \((\d+) / (\d+) against (\d+) / (\d+)\)")
+    assert (int(m[1]), int(m[2]), int(m[3]), int(m[4])) == (arm["scale, unguarded"]["mult"], arm["scale, unguarded"]["add"],
+                                                            arm["scale"]["mult"], arm["scale"]["add"])
 
 
 # ------------------------------------------------------------------------ each model and Pinocchio
