@@ -92,7 +92,8 @@ def format_text(action: str, doc: dict[str, Any]) -> str:
     if action == "needs":
         c = doc["cost"]
         lines = [f"{doc['code']} (level {doc['level']}) needs {doc['variables']} variables; computed "
-                 f"alone it costs {c['mult']} mult, {c['add']} add, {c['sin']} sin, {c['cos']} cos"]
+                 f"alone it costs {c['mult']} mult, {c['add']} add, {c['sin']} sin, {c['cos']} cos"
+                 + (f", {c['div']} div" if c.get("div") else "")]
         for row in doc["levels"]:
             lines.append(f"level {row['level']:>3}: {' '.join(row['variables'])}")
         return "\n".join(lines)
@@ -115,7 +116,7 @@ def cmd_query(args: argparse.Namespace) -> int:
         raise InputError(f"'query {args.action}' takes a variable code, such as H_2_3", file="query")
     if args.action == "levels" and args.code:
         raise InputError("'query levels' takes no variable code", file="query")
-    graph = build(args.mechanism, args.pipeline, symbolic=args.symbolic).graph
+    graph = build(args.mechanism, args.pipeline, symbolic=args.symbolic, base=args.base).graph
     if args.action == "levels":
         doc = levels(graph)
     else:

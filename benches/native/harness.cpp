@@ -7,7 +7,7 @@
 // interface of bench.h. Everything runs in this one process:
 //
 // 1. verification: every implementation of every quantity against Pinocchio at VERIFY_STATES random
-//    states (q, qd, qdd); the largest difference relative to max(1, max |reference|) must be at most
+//    states (q, qd, qdd; forward dynamics reads qdd as the joint forces tau); the largest difference relative to max(1, max |reference|) must be at most
 //    TOL, or the implementation is not timed (and the output says so);
 // 2. timing, interleaved: SAMPLES rounds, each round one batch of calls of every implementation, in
 //    an order that rotates from round to round; a batch takes about BATCH_US of CPU time, cycles
@@ -71,26 +71,38 @@ double uniform(uint64_t &s, double lo, double hi)
     return lo + (hi - lo) * (double)(splitmix(s) >> 11) * 0x1.0p-53;
 }
 
-void states(int n, int count, uint64_t seed, std::vector<double> &q, std::vector<double> &qd, std::vector<double> &qdd)
+// `count` states: q of length nq (a free-flyer's q[3..6] a random unit quaternion when nq > n),
+// qd and qdd of length n.
+void states(int nq, int n, int count, uint64_t seed, std::vector<double> &q, std::vector<double> &qd,
+            std::vector<double> &qdd)
 {
-    q.resize((size_t)count * n);
-    qd.resize(q.size());
-    qdd.resize(q.size());
-    for (size_t k = 0; k < q.size(); ++k) {
+    q.resize((size_t)count * nq);
+    qd.resize((size_t)count * n);
+    qdd.resize(qd.size());
+    for (size_t k = 0; k < q.size(); ++k)
         q[k] = uniform(seed, -M_PI, M_PI);
+    for (size_t k = 0; k < qd.size(); ++k) {
         qd[k] = uniform(seed, -2.0, 2.0);
         qdd[k] = uniform(seed, -5.0, 5.0);
     }
+    if (nq > n)
+        for (int t = 0; t < count; ++t) {
+            double *x = &q[(size_t)t * nq + 3], norm = 0.0;
+            for (int k = 0; k < 4; ++k)
+                norm += x[k] * x[k];
+            for (int k = 0; k < 4; ++k)
+                x[k] /= std::sqrt(norm);
+        }
 }
 
 size_t out_size(const std::string &quantity, int n)
 {
-    if (quantity == "H" || quantity == "Cmat")
+    if (quantity == "H" || quantity == "Cmat" || quantity == "Minv")
         return (size_t)n * n;
     if (quantity == "model")
         return (size_t)n * n + (size_t)n * n * n + n;
     if (quantity == "Y")
-        return (size_t)n * 10 * n;
+        return (size_t)n * 10 * pin_bodies();
     if (quantity == "Yb")
         return (size_t)n * pin_base_count();
     return (size_t)n;
@@ -107,6 +119,8 @@ bench_fn reference_of(const std::string &quantity)
     if (quantity == "model") return pin_model_reference;
     if (quantity == "Y") return pin_regressor;
     if (quantity == "Yb") return pin_base_regressor;
+    if (quantity == "fd") return pin_aba;
+    if (quantity == "Minv") return pin_minverse;
     return nullptr;
 }
 
@@ -143,6 +157,7 @@ int main(int argc, char **argv)
         std::fprintf(stderr, "harness: %s\n", error);
         return 2;
     }
+    const int nq = pin_nq();
     const int samples = std::atoi(argv[2]);
     const double batch_ns = std::atof(argv[3]) * 1e3;
     const double tol = std::atof(argv[4]);
@@ -151,7 +166,8 @@ int main(int argc, char **argv)
     const struct { const char *quantity, *via; bench_fn fn; } pin[] = {
         {"tau", "rnea", pin_tau}, {"H", "crba", pin_inertia}, {"hG", "computeGeneralizedGravity", pin_gravity},
         {"nle", "nonLinearEffects", pin_nle}, {"c", "nonLinearEffects (gravity 0)", pin_c},
-        {"Cmat", "computeCoriolisMatrix", pin_coriolis}};
+        {"Cmat", "computeCoriolisMatrix", pin_coriolis}, {"fd", "aba", pin_aba},
+        {"Minv", "computeMinverse", pin_minverse}};
     for (const auto &p : pin)
         entries.emplace_back(p.quantity, "pinocchio", p.via, "wheel", p.fn, p.fn);
     if (pin_base_count() > 0) {  // the regressors, when the model file lists the base columns
@@ -183,7 +199,7 @@ int main(int argc, char **argv)
 
     // 1. verification
     std::vector<double> vq, vqd, vqdd;
-    states(n, VERIFY_STATES, 12345, vq, vqd, vqdd);
+    states(nq, n, VERIFY_STATES, 12345, vq, vqd, vqdd);
     size_t largest = 0;
     for (const Entry &e : entries)
         largest = std::max(largest, out_size(e.quantity, n));
@@ -193,7 +209,7 @@ int main(int argc, char **argv)
             continue;
         const size_t m = out_size(e.quantity, n);
         for (int t = 0; t < VERIFY_STATES; ++t) {
-            const double *q = &vq[(size_t)t * n], *qd = &vqd[(size_t)t * n], *qdd = &vqdd[(size_t)t * n];
+            const double *q = &vq[(size_t)t * nq], *qd = &vqd[(size_t)t * n], *qdd = &vqdd[(size_t)t * n];
             e.reference(q, qd, qdd, ref.data());
             e.fn(q, qd, qdd, e.out.data());
             double scale = 1.0, diff = 0.0;
@@ -209,7 +225,7 @@ int main(int argc, char **argv)
 
     // 2. timing
     std::vector<double> q, qd, qdd;
-    states(n, STATES, 777, q, qd, qdd);
+    states(nq, n, STATES, 777, q, qd, qdd);
     std::vector<Entry *> timed;
     for (Entry &e : entries)
         if (e.ok)
@@ -219,8 +235,8 @@ int main(int argc, char **argv)
         double *out = e.out.data(), acc = 0.0;
         const double t0 = cpu_ns();
         for (long it = 0; it < calls; ++it) {
-            const size_t k = (size_t)((it + offset) & (STATES - 1)) * n;
-            e.fn(&q[k], &qd[k], &qdd[k], out);
+            const size_t t = (size_t)((it + offset) & (STATES - 1));
+            e.fn(&q[t * nq], &qd[t * n], &qdd[t * n], out);
             acc += out[0] + out[last];
         }
         const double t = cpu_ns() - t0;
