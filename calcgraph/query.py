@@ -11,32 +11,15 @@ from __future__ import annotations
 
 import argparse
 import json
-from typing import Any, Iterable
+from typing import Any
 
 from calcgraph.compiler.counting import count
 from calcgraph.compiler.errors import InputError
 from calcgraph.compiler.graph import CalculatingGraph, VarType
 
+from .codes import check_codes, dropped, parse_codes, partial_note  # noqa: F401
+
 KINDS = ("constant", "parameter", "coordinate", "formula")
-
-
-def check_codes(graph: CalculatingGraph, codes: Iterable[str], where: str) -> list[str]:
-    """The codes, each a variable of the graph (an error names every one that is not)."""
-    codes = list(codes)
-    unknown = [c for c in codes if c not in graph]
-    if unknown:
-        sample = ", ".join(graph.outputs[:3])
-        raise InputError(f"no variable {', '.join(repr(c) for c in unknown)} in the model "
-                         f"(its outputs are named like {sample})", file=where)
-    return codes
-
-
-def parse_codes(text: str, graph: CalculatingGraph, where: str) -> list[str]:
-    """Comma-separated variable codes, checked against the graph."""
-    codes = [c.strip() for c in text.split(",") if c.strip()]
-    if not codes:
-        raise InputError("expected one or more variable codes, such as H_1_1,hG_2", file=where)
-    return check_codes(graph, dict.fromkeys(codes), where)
 
 
 def needs(graph: CalculatingGraph, code: str) -> dict[str, Any]:
@@ -122,20 +105,24 @@ def cmd_query(args: argparse.Namespace) -> int:
     else:
         (code,) = check_codes(graph, [args.code], "query")
         doc = needs(graph, code) if args.action == "needs" else uses(graph, code)
-    print(json.dumps(doc, indent=2) if args.json else format_text(args.action, doc))
+    note = partial_note(graph)
+    if note is not None:  # what uses and levels count is the partial model's
+        doc["partial"] = {"keeps": list(graph.meta.get("only") or graph.outputs), "dropped": len(dropped(graph))}
+    text = format_text(args.action, doc) + (f"\n(a partial model: {note})" if note else "")
+    print(json.dumps(doc, indent=2) if args.json else text)
     return 0
 
 
 def add_parser(sub: Any) -> None:
     q = sub.add_parser("query", help="navigate the model: what a quantity needs, what uses a "
                        "variable, the levels")
-    q.add_argument("mechanism", help="a model database (.db), or a mechanism file (.toml, .urdf) "
-                   "formed and reduced by --pipeline")
+    q.add_argument("mechanism", help="a model database (.db), or a mechanism file (.toml, .urdf, or a "
+                   "bundled example's name) formed and reduced by --pipeline")
     q.add_argument("action", choices=("needs", "uses", "levels"),
                    help="needs CODE: the variables it needs, level by level, and its cost; uses "
                    "CODE: the outputs that depend on it; levels: a histogram of the levels")
     q.add_argument("code", nargs="?", help="a variable code, such as H_2_3 or S_2")
     q.add_argument("--pipeline", help="for a mechanism file: the pipeline to reduce it with "
                    "(default: zero-one)")
-    q.add_argument("--json", action="store_true")
+    q.add_argument("--json", action="store_true", help="print the answer as JSON")
     q.set_defaults(func=cmd_query)
