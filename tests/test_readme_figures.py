@@ -139,9 +139,10 @@ def test_the_first_screen_table():
 
 
 def test_the_first_screen_panda_functions():
-    m = says(r"`panda_tau` \((\d+) mult / (\d+) add\), `panda_model` \(H, C, h\^G: ([\d,]+) / ([\d,]+)\)")
-    assert numbers(f"{m[1]} / {m[2]}") == final(PANDA, None, "tau")[:2]
-    assert numbers(f"{m[3]} / {m[4]}") == final(PANDA, None, "closed-links")[:2]
+    m = says(r"`panda_model` \(H, C, h\^G: ([\d,]+) mult / ([\d,]+) add, from closed-links\), "
+             r"`panda_tau` \((\d+) / (\d+), from tau\)")
+    assert numbers(f"{m[1]} / {m[2]}") == final(PANDA, None, "closed-links")[:2]
+    assert numbers(f"{m[3]} / {m[4]}") == final(PANDA, None, "tau")[:2]
 
 
 def _without_seconds(line: str) -> list[str]:
