@@ -309,7 +309,7 @@ def installed(meter: Meter) -> Iterator[Meter]:
 
 
 @contextlib.contextmanager
-def watched(meter: Meter, every: float = 0.1) -> Iterator[Meter]:
+def watched(meter: Meter, every: float = 0.05) -> Iterator[Meter]:
     """Run the block with ``meter`` installed and a watchdog: every ``every`` seconds a timer
     signal checks the clock and the resident set size, and raises :class:`BudgetExceeded` (naming
     the pass running, or forming) where the hard limits are passed. The graph is then not kept:

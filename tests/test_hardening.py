@@ -271,7 +271,7 @@ try:
     print("fitted")
 except BudgetExceeded as exc:
     hwm = [int(l.split()[1]) * 1024 for l in open("/proc/self/status") if l.startswith("VmHWM")][0]
-    print(exc.where, hwm / limit)
+    print(exc.where, (hwm - limit) / (150 << 20))
 """
 
 
@@ -279,8 +279,9 @@ except BudgetExceeded as exc:
 def test_also_found_forming_holds_its_memory_budget(tmp_path):
     """The 1,500-joint closed form peaked at 3.94 GB against its 3 GB budget: the watchdog let
     forming, which polls nothing, run to 1.25 times the ceiling. It now stops forming at the
-    ceiling; what passes it is what one tenth of a second allocates."""
+    ceiling; what passes it is what a twentieth of a second allocates (a few MB; on a loaded
+    machine the signal waits for the C call running), a small part of the 150 MB headroom."""
     r = _child(CHAIN, tmp_path, timeout=300)
     assert r.returncode == 0, r.stderr[-2000:]
     *where, ratio = r.stdout.split()
-    assert " ".join(where) == "forming the model" and 1.0 <= float(ratio) < 1.02, r.stdout
+    assert " ".join(where) == "forming the model" and 0.0 <= float(ratio) < 0.25, r.stdout
