@@ -268,17 +268,18 @@ def emit_casadi(mech: Mechanism, prefix: str, out: Path, quantities, columns=Non
             "seconds": time.perf_counter() - t0, "source": out / f"{prefix}.c"}
 
 
-def emit_casadi_kin_dyn(python: str, path: Path, prefix: str, out: Path) -> dict:
+def emit_casadi_kin_dyn(python: str, path: Path, prefix: str, out: Path, floating: bool = False) -> dict:
     """casadi_kin_dyn's forward dynamics (``aba``) as C, by ``benches/native/casadi_kin_dyn_aba.py``
     run with ``python`` (the Python of a virtual environment with cmeel-casadi-kin-dyn, whose
-    ``cmeel.prefix`` site-packages go first on PYTHONPATH): the same dict as :func:`emit_casadi`."""
+    ``cmeel.prefix`` site-packages go first on PYTHONPATH; ``floating``: its free-flyer root): the
+    same dict as :func:`emit_casadi`."""
     site = subprocess.run([python, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
                           capture_output=True, text=True, check=True).stdout.strip()
     inner = next((Path(site) / "cmeel.prefix" / "lib").glob("python3*/site-packages"))
     env = {**os.environ, "PYTHONPATH": str(inner)}
     t0 = time.perf_counter()
-    proc = subprocess.run([python, str(NATIVE / "casadi_kin_dyn_aba.py"), str(path), str(out), prefix],
-                          capture_output=True, text=True, env=env)
+    proc = subprocess.run([python, str(NATIVE / "casadi_kin_dyn_aba.py"), str(path), str(out), prefix,
+                           *(["floating"] if floating else [])], capture_output=True, text=True, env=env)
     if proc.returncode != 0:
         raise SystemExit(f"bench_native: casadi_kin_dyn failed on {path}:\n{proc.stderr.strip()[-2000:]}")
     doc = json.loads(proc.stdout.strip().splitlines()[-1])
@@ -463,7 +464,7 @@ def prepare_robot(key: str, path: Path, pipeline: str, args, build: Path) -> dic
     columns = list(grouping_rules(mech).columns) if regressor else None
     quantities = [x for x in sx_dynamics.QUANTITIES if (x != "model" or any("model" in e["protos"] for e in emits))
                   and (x not in ("Y", "Yb") or regressor)
-                  and not (x in ("model", "fd") and mech.floating)]  # (no SX of these for a free-flyer yet)
+                  and not (x == "model" and mech.floating)]  # (no Christoffel model of a free-flyer)
     cas_dir = where / "casadi"
     cas_dir.mkdir()
     cas = emit_casadi(mech, "cas_" + re.sub(r"\W", "_", key), cas_dir, quantities, columns)
@@ -473,7 +474,8 @@ def prepare_robot(key: str, path: Path, pipeline: str, args, build: Path) -> dic
     if args.casadi_kin_dyn and path.suffix.lower() == ".urdf":  # its URDF parser: URDF robots only
         kd_dir = where / "casadi_kin_dyn"
         kd_dir.mkdir()
-        kd = emit_casadi_kin_dyn(args.casadi_kin_dyn, path, "ckd_" + re.sub(r"\W", "_", key), kd_dir)
+        kd = emit_casadi_kin_dyn(args.casadi_kin_dyn, path, "ckd_" + re.sub(r"\W", "_", key), kd_dir,
+                                 mech.floating)
         source, _ = casadi_adapters(kd, kd["source"].with_suffix(".h").name)
         (kd_dir / "impl.c").write_text(source)
         cas_sets.append((kd_dir, kd))

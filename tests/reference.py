@@ -119,11 +119,11 @@ class PinocchioReference:
 
     def aba(self, q, qd, tau) -> np.ndarray:
         """Pinocchio's ``aba``: q̈(q, q̇, τ)."""
-        return self._to_file_vec(pin.aba(self.model, self.data, self._to_pin(q), self._to_pin(qd), self._to_pin(tau)))
+        return self._to_file_vec(pin.aba(self.model, self.data, self._q_to_pin(q), self._to_pin(qd), self._to_pin(tau)))
 
     def minverse(self, q) -> np.ndarray:
         """Pinocchio's ``computeMinverse``: H⁻¹(q) (both halves)."""
-        M = pin.computeMinverse(self.model, self.data, self._to_pin(q))
+        M = pin.computeMinverse(self.model, self.data, self._q_to_pin(q))
         return self._to_file_mat(np.triu(M) + np.triu(M, 1).T)
 
     def C(self, q: np.ndarray) -> np.ndarray:

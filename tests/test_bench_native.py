@@ -71,19 +71,20 @@ def test_sx_dynamics_match_pinocchio(mech):
 
 def test_sx_dynamics_of_a_floating_base_match_pinocchio():
     """The free-flyer's SX Newton-Euler, CRBA, gravity, c, Coriolis matrix (Pinocchio's, with the
-    base columns' ½ H (v × e_k)) and regressor equal Pinocchio's at random unit quaternions."""
+    base columns' ½ H (v × e_k)), regressor and articulated-body algorithm equal Pinocchio's at
+    random unit quaternions."""
     from test_floating import random_floating, states
 
     mech = random_floating(21, 5, tree=True, prismatic=0.3, rotated=True)
     ref = PinocchioReference(mech)
-    quantities = [q for q in sx_dynamics.QUANTITIES if q not in ("model", "Yb", "fd")]
+    quantities = [q for q in sx_dynamics.QUANTITIES if q not in ("model", "Yb")]
     fs = sx_dynamics.functions(mech, "f", quantities)
     Q, V, A = states(mech, 3)
     n = mech.nv
     for q, v, a in zip(Q, V, A):
         expected = {"tau": ref.rnea(q, v, a), "H": ref.H(q).ravel(), "hG": ref.hG(q), "nle": ref.nle(q, v),
                     "c": ref.nle(q, v) - ref.hG(q), "Cmat": ref.coriolis_matrix(q, v).ravel(),
-                    "Y": ref.torque_regressor(q, v, a).ravel()}
+                    "Y": ref.torque_regressor(q, v, a).ravel(), "fd": ref.aba(q, v, a)}
         for what, f in fs.items():
             got = np.array(f(q, v, a)).ravel()
             assert got.shape == expected[what].shape, what

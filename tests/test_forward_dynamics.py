@@ -169,13 +169,6 @@ def test_a_closed_chain_is_refused_by_name(form, root, capsys):
     assert f"--form: locomotion" in err and f"the form {form} models open chains and trees" in err
 
 
-@pytest.mark.parametrize("form", [*FD, "minv"])
-def test_a_floating_base_is_refused_by_name(form, root, capsys):
-    assert main(["build", str(root / "tests" / "fixtures" / "solo12.urdf"), "--base", "floating", "--form", form]) == 2
-    err = capsys.readouterr().err
-    assert f"the form '{form}' does not model a floating base" in err and err.count("\n") == 1
-
-
 POINT_MASS = MASSLESS_END.replace('mass = 2.0\ninertia = [0.01, 0.1, 0.1]', 'mass = 0.0\ninertia = [0.0, 0.0, 0.0]') \
     .replace('to_joint = [0.0, 0.0, 0.0]\nmass = 0.0\ninertia = [0.0, 0.0, 0.0]',
              'to_joint = [-0.3, 0.0, 0.0]\nmass = 1.0\ninertia = [0.0, 0.0, 0.0]')

@@ -3,11 +3,12 @@
 ``cmeel-casadi-kin-dyn`` (it depends on an older Pinocchio and CasADi 3.6: keep it apart, and put
 its ``cmeel.prefix/lib/python3.X/site-packages`` first on PYTHONPATH).
 
-    PYTHON casadi_kin_dyn_aba.py ROBOT.urdf OUT_DIR PREFIX
+    PYTHON casadi_kin_dyn_aba.py ROBOT.urdf OUT_DIR PREFIX [floating]
 
 writes OUT_DIR/PREFIX.c and .h with ``PREFIX_fd(q, qd, tau) -> qdd`` (casadi_kin_dyn's ``aba()``,
-Pinocchio's algorithm on SX, named "rnea" inside and renamed here, with ``cse``), and prints its
-instruction counts as JSON."""
+Pinocchio's algorithm on SX, named "rnea" inside and renamed here, with ``cse``; with ``floating``
+the root link is its ``FREE_FLYER`` joint, Pinocchio's free-flyer: q of length nq, qd and tau of
+length nv), and prints its instruction counts as JSON."""
 
 from __future__ import annotations
 
@@ -22,11 +23,12 @@ import casadi as ca  # noqa: E402
 
 def main() -> int:
     urdf, out, prefix = sys.argv[1], sys.argv[2], sys.argv[3]
+    floating = sys.argv[4:] == ["floating"]
     with open(urdf, encoding="utf-8") as f:
-        kd = CasadiKinDyn(f.read())
+        kd = CasadiKinDyn(f.read(), CasadiKinDyn.JointType.FREE_FLYER) if floating else CasadiKinDyn(f.read())
     aba = kd.aba()
     n = kd.nv()
-    q, qd, tau = ca.SX.sym("q", n), ca.SX.sym("qd", n), ca.SX.sym("tau", n)
+    q, qd, tau = ca.SX.sym("q", kd.nq()), ca.SX.sym("qd", n), ca.SX.sym("tau", n)
     fd = ca.Function(f"{prefix}_fd", [q, qd, tau], [ca.densify(aba(q, qd, tau))], ["q", "qd", "qdd"], ["fd"],
                      {"cse": True})
     gen = ca.CodeGenerator(f"{prefix}.c", {"with_header": True, "casadi_real": "double"})
@@ -39,7 +41,7 @@ def main() -> int:
                ca.OP_COS: "cos"}.get(op)
         if key is not None:
             counts[key] += 1
-        elif op in (ca.OP_DIV, ca.OP_INV):
+        elif op in (ca.OP_DIV, ca.OP_INV, ca.OP_SQRT):
             counts["other"] += 1
     print(json.dumps({"function": f"{prefix}_fd", "counts": counts, "instructions": fd.n_instructions(),
                       "casadi": ca.__version__}))

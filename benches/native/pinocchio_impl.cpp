@@ -211,13 +211,13 @@ extern "C" void pin_coriolis(const double *q, const double *qd, const double *, 
 // aba's q'' for the joint forces tau, which the harness passes as its third array (qdd)
 extern "C" void pin_aba(const double *q, const double *qd, const double *tau, double *out)
 {
-    copy_out(pinocchio::aba(g_model, *g_data, Vec(q, g_n), Vec(qd, g_n), Vec(tau, g_n)), out);
+    copy_out(pinocchio::aba(g_model, *g_data, Vec(q, g_nq), Vec(qd, g_n), Vec(tau, g_n)), out);
 }
 
 extern "C" void pin_minverse(const double *q, const double *, const double *, double *out)
 {
     // computeMinverse fills the upper triangle; both halves are copied out
-    const auto &M = pinocchio::computeMinverse(g_model, *g_data, Vec(q, g_n));
+    const auto &M = pinocchio::computeMinverse(g_model, *g_data, Vec(q, g_nq));
     for (int k = 0; k < g_n; ++k)
         for (int i = 0; i <= k; ++i)
             out[i * g_n + k] = out[k * g_n + i] = M(i, k);

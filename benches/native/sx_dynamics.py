@@ -18,7 +18,8 @@ algorithm for H(q), and CasADi's algorithmic differentiation for the rest:
   each link's standard parameters θ (m, m·c, I about the joint's origin, Pinocchio's order) as
   SX symbols; ``Yb``: its base columns (``columns``);
 * ``fd``: forward dynamics q̈(q, q̇, τ) by the articulated-body algorithm (Featherstone's, spatial
-  vectors in joint frames, 6×6 products of SX matrices), τ passed as the third input (``qdd``).
+  vectors in joint frames, 6×6 products of SX matrices; a floating base the root articulated
+  body, its 6×6 solved by a dense LDLᵀ), τ passed as the third input (``qdd``).
 
 Frames follow ``tests/reference.py``: joint i's frame sits at the joint, oriented as link i
 (Q_i = Q_parent · R(rpy) · Rot(e_i, q_i)); its placement in the parent joint's frame is
@@ -32,7 +33,8 @@ joints], v = [linear, angular velocity in the base frame, joints]; the base's ro
 formula of the quaternion, its origin's acceleration v̇ + ω × v (gravity subtracted, in the base
 frame), τ's first six entries the wrench on it, H's base block its composite, and the Coriolis
 matrix ½ ∂c/∂q̇ plus, in the base's columns k, ½ H_(:,base) (v_b × e_k) (so that Ḣ = C + Cᵀ, as
-Pinocchio's ``computeCoriolisMatrix``). The Christoffel ``model`` is not built for a floating base.
+Pinocchio's ``computeCoriolisMatrix``), and q̈ that of the floating-base articulated-body algorithm
+(Featherstone's RBDA §9.3). The Christoffel ``model`` is not built for a floating base.
 """
 
 from __future__ import annotations
@@ -312,15 +314,31 @@ def crba(mech: Mechanism, q) -> list[list]:
 def aba(mech: Mechanism, q, qd, tau) -> list:
     """q̈ of the articulated-body algorithm (a list of SX): spatial motion (ω, v) and force (n, f) at
     each joint frame's origin, X_i the transform from the parent's frame, gravity as the base's
-    acceleration (0, −g)."""
+    acceleration (0, −g). A floating base (RBDA §9.3) is the root articulated body: its twist
+    (ω, v) and body start v_0, I^A_0 and p^A_0, the root links are carried into it, and
+    I^A_0 a'_0 = τ_0 − p^A_0 is solved by a dense LDLᵀ (six divisions, as Pinocchio's Dinv of each
+    joint), a'_0 = a_0 − (0, Rᵀg); the base's q̈ is (a_0's linear, angular part)."""
     joints = _joints(mech, q)
     n = len(joints)
+    ov = mech.nv - n
+    qd, tau0, tau = list(qd), list(tau[:ov]), list(tau[ov:])
+    v0 = ca.vertcat(*qd[3:6], *qd[0:3]) if mech.floating else None
+    qd = qd[ov:]
 
     def sx(m) -> ca.SX:
         return ca.SX(m)
 
     def skew(v) -> ca.SX:
         return ca.vertcat(ca.horzcat(0, -v[2], v[1]), ca.horzcat(v[2], 0, -v[0]), ca.horzcat(-v[1], v[0], 0))
+
+    def spatial_inertia(mass: float, c: np.ndarray, inertia: np.ndarray) -> ca.SX:
+        cx = _skew(c)
+        Ii = np.zeros((6, 6))
+        Ii[:3, :3] = inertia - mass * cx @ cx
+        Ii[:3, 3:] = mass * cx
+        Ii[3:, :3] = -mass * cx
+        Ii[3:, 3:] = mass * np.eye(3)
+        return sx(Ii)
 
     X, S, I = [], [], []
     for jt in joints:
@@ -333,14 +351,7 @@ def aba(mech: Mechanism, q, qd, tau) -> list:
         X.append(Xi)
         e = [float(x) for x in jt.axis]
         S.append(sx(e + [0, 0, 0]) if jt.revolute else sx([0, 0, 0] + e))
-        c = jt.com
-        cx = _skew(c)
-        Ii = np.zeros((6, 6))
-        Ii[:3, :3] = jt.inertia - jt.mass * cx @ cx
-        Ii[:3, 3:] = jt.mass * cx
-        Ii[3:, :3] = -jt.mass * cx
-        Ii[3:, 3:] = jt.mass * np.eye(3)
-        I.append(sx(Ii))
+        I.append(spatial_inertia(jt.mass, jt.com, jt.inertia))
 
     def crm(v, m):  # v ×ₘ m
         return ca.vertcat(ca.cross(v[:3], m[:3]), ca.cross(v[:3], m[3:]) + ca.cross(v[3:], m[:3]))
@@ -348,10 +359,18 @@ def aba(mech: Mechanism, q, qd, tau) -> list:
     def crf(v, f):  # v ×* f
         return ca.vertcat(ca.cross(v[:3], f[:3]) + ca.cross(v[3:], f[3:]), ca.cross(v[:3], f[3:]))
 
+    IA0 = pA0 = None
+    if mech.floating:
+        base = _Base(mech, q)
+        I0 = spatial_inertia(base.mass, base.com, base.inertia)
+        IA0, pA0 = I0, crf(v0, ca.mtimes(I0, v0))
     v, c, IA, pA = [None] * n, [None] * n, [None] * n, [None] * n
     for i, jt in enumerate(joints):
         vJ = S[i] * qd[i]
-        v[i] = vJ if jt.parent == BASE else ca.mtimes(X[i], v[jt.parent]) + vJ
+        if jt.parent != BASE:
+            v[i] = ca.mtimes(X[i], v[jt.parent]) + vJ
+        else:
+            v[i] = vJ if v0 is None else ca.mtimes(X[i], v0) + vJ
         c[i] = crm(v[i], vJ)
         IA[i] = I[i]
         pA[i] = crf(v[i], ca.mtimes(I[i], v[i]))
@@ -361,19 +380,47 @@ def aba(mech: Mechanism, q, qd, tau) -> list:
         iD[i] = 1 / ca.dot(S[i], U[i])  # one division per joint, as Pinocchio's Dinv
         u[i] = tau[i] - ca.dot(S[i], pA[i])
         p = joints[i].parent
-        if p != BASE:
+        if p != BASE or mech.floating:
             Ud = U[i] * iD[i]
             Ia = IA[i] - ca.mtimes(U[i], Ud.T)
             pa = pA[i] + ca.mtimes(Ia, c[i]) + Ud * u[i]
-            IA[p] = IA[p] + ca.mtimes(X[i].T, ca.mtimes(Ia, X[i]))
-            pA[p] = pA[p] + ca.mtimes(X[i].T, pa)
-    a0 = sx([0, 0, 0] + [-float(g) for g in mech.gravity])
+            XIaX, Xpa = ca.mtimes(X[i].T, ca.mtimes(Ia, X[i])), ca.mtimes(X[i].T, pa)
+            if p == BASE:
+                IA0, pA0 = IA0 + XIaX, pA0 + Xpa
+            else:
+                IA[p] = IA[p] + XIaX
+                pA[p] = pA[p] + Xpa
+    if mech.floating:  # a'_0 from I^A_0 a'_0 = τ_0 − p^A_0, τ_0 as (moment, force)
+        a0 = _ldlt_solve(IA0, ca.vertcat(*tau0[3:6], *tau0[0:3]) - pA0)
+        gb = base.gravity(_vec(mech.gravity))
+        base_qdd = [a0[3 + k] + gb[k] for k in range(3)] + [a0[k] for k in range(3)]
+    else:
+        a0, base_qdd = sx([0, 0, 0] + [-float(g) for g in mech.gravity]), []
     a, qdd = [None] * n, [None] * n
     for i, jt in enumerate(joints):
         ap = ca.mtimes(X[i], a0 if jt.parent == BASE else a[jt.parent]) + c[i]
         qdd[i] = (u[i] - ca.dot(U[i], ap)) * iD[i]
         a[i] = ap + S[i] * qdd[i]
-    return qdd
+    return base_qdd + qdd
+
+
+def _ldlt_solve(A: ca.SX, b: ca.SX) -> ca.SX:
+    """x of A x = b for a symmetric positive definite A, by A = L D Lᵀ (one division per pivot)."""
+    m = A.size1()
+    L = [[None] * m for _ in range(m)]
+    D, iD = [None] * m, [None] * m
+    for j in range(m):
+        D[j] = A[j, j] - sum((L[j][k] * L[j][k] * D[k] for k in range(j)), ca.SX(0))
+        iD[j] = 1 / D[j]
+        for i in range(j + 1, m):
+            L[i][j] = (A[i, j] - sum((L[i][k] * L[j][k] * D[k] for k in range(j)), ca.SX(0))) * iD[j]
+    y = [None] * m
+    for i in range(m):
+        y[i] = b[i] - sum((L[i][k] * y[k] for k in range(i)), ca.SX(0))
+    x = [None] * m
+    for i in reversed(range(m)):
+        x[i] = y[i] * iD[i] - sum((L[k][i] * x[k] for k in range(i + 1, m)), ca.SX(0))
+    return ca.vertcat(*x)
 
 
 def _zero(x) -> bool:

@@ -33,15 +33,19 @@ acceleration A_0 = (0, −g).
    (u_i − U_iᵀ A'_i)/D_i (``v_i``, then the output ``qdd_i``), A_i = A'_i + S_i q̈_i (``Ac_i_r``).
 
 The root of the recursion is :meth:`ArticulatedBodies.base_acceleration`: for a fixed base (0, −g).
-A floating base adds its body there (its I^A a 6×6 block, factorised by a small LDLᵀ, and its own
-six entries of v), and nothing else changes.
+A floating base (Pinocchio's free-flyer) is the root articulated body: its twist enters the root
+links' ω_p and ζ (``zp`` = W_0 d), its body's I_0 and b_0 start I^A_0 (``IA_0_r_c``) and p^A_0
+(``pA_0_r``), into which the root links' I^a and p^a are carried as into any parent; then
+I^A_0 A_0 = τ_0 − p^A_0 is solved by a dense LDLᵀ of the 6×6 (six divisions), A_0 being the
+base's classical acceleration with gravity, (ω̇, v̇ + ω × v − Rᵀg), and the outward pass starts from
+it. The base's q̈ (``qdd_1..6``, v̇ then ω̇ as Pinocchio's free-flyer) comes from A_0.
 """
 
 from __future__ import annotations
 
 from ..graph import CalculatingGraph
 from ..mechanism import BASE, Mechanism
-from .joint_space import torque_inputs
+from .joint_space import TreeLTDL, torque_inputs
 from .links import LinkFrames
 from .tau import Rnea
 from .vectors import Terms, Vec, cross, matvec, plus, terms_of, times
@@ -201,10 +205,15 @@ class ArticulatedBodies:
         self.W: list[list[list[str | None]]] = [None] * n  # type: ignore[list-item]
         self.products: list[tuple[list, dict]] = [None] * n  # type: ignore[list-item]
         self.zeta: list[Vec6] = [None] * n  # type: ignore[list-item]
-        zero: Vec = [None, None, None]
+        self.base_w: Vec = [None, None, None]
+        """The base's ω: 0 for a fixed base, the twist's angular part for a floating one."""
+        self.base_W: list[list[str | None]] | None = None
+        if lf.base is not None:
+            self.base_w = lf.base.w
+            self.base_W = self.square(0, self.base_w)
         for i0 in range(n):
             i, p, e = i0 + 1, lf.parent[i0], lf.el[i0]
-            wp = lf.vector(f"wp_{i}", lf.down(i0, zero if p == BASE else self.w[p]))
+            wp = lf.vector(f"wp_{i}", lf.down(i0, self.base_w if p == BASE else self.w[p]))
             if lf.rev[i0]:
                 w = lf.vector(f"w_{i}", plus(terms_of(wp), times([lf.qd[i0]], terms_of(e))))
                 za = times([lf.qd[i0]], cross(wp, e))
@@ -213,8 +222,9 @@ class ArticulatedBodies:
             self.w[i0] = w
             self.W[i0] = self.square(i, w)
             zl: list[Terms] = [[], [], []]
-            if p != BASE:
-                zp = lf.vector(f"zp_{i}", matvec(self.W[p], lf.d[i0]))
+            W_p = self.base_W if p == BASE else self.W[p]
+            if W_p is not None:
+                zp = lf.vector(f"zp_{i}", matvec(W_p, lf.d[i0]))
                 zl = lf.down(i0, zp)
             if not lf.rev[i0]:
                 zl = plus(zl, times([lf.qd[i0]], cross(w, e, 2)))
@@ -222,16 +232,22 @@ class ArticulatedBodies:
 
     def square(self, i: int, w: Vec) -> list[list[str | None]]:
         """W = [ω]ײ (``U_i_k_l``, the U of :class:`~.tau.Rnea` without α), from the products ``wq``,
-        ``ww``, which :meth:`bias` shares."""
+        ``ww``, which :meth:`bias` shares (link 0: a floating base)."""
         W = self.rnea.u_matrix(i, w, [None, None, None])
-        self.products[i - 1] = self.rnea.products[i - 1]
+        if i:
+            self.products[i - 1] = self.rnea.products[i - 1]
+        else:
+            self.base_products = self.rnea.base_products
         return W
 
     # -- 2. articulated inertias -------------------------------------------------------------------
     def rigid(self, i0: int) -> dict[tuple[int, int], Terms]:
-        """The terms of I_i (blocks I_O, [h]×, m·1) about O_i."""
+        """The terms of I_i (blocks I_O, [h]×, m·1) about O_i (i0 = BASE: a floating base's body)."""
         lf = self.lf
-        IO, h, m = lf.IO[i0], lf.h[i0], lf.mass[i0]
+        if i0 == BASE:
+            IO, h, m = lf.base.IO, lf.base.h, lf.base.mass  # type: ignore[union-attr]
+        else:
+            IO, h, m = lf.IO[i0], lf.h[i0], lf.mass[i0]
         out: dict[tuple[int, int], Terms] = {(r, c): [] for r in range(6) for c in range(r, 6)}
         for k in range(3):
             for l in range(k, 3):
@@ -244,21 +260,24 @@ class ArticulatedBodies:
         return out
 
     def bias(self, i0: int) -> list[Terms]:
-        """b_i = (ω × I_O ω, ω × (ω × h) = W h)."""
+        """b_i = (ω × I_O ω, ω × (ω × h) = W h) (i0 = BASE: a floating base's body)."""
         lf = self.lf
-        wq, ww = self.products[i0]
+        wq, ww = self.base_products if i0 == BASE else self.products[i0]
+        W, h = (self.base_W, lf.base.h) if i0 == BASE else (self.W[i0], lf.h[i0])  # type: ignore[union-attr]
 
         def product(x: int, y: int) -> Terms:
             code = wq[x] if x == y else ww.get((x, y))
             return [(1, [code])] if code else []
 
-        return [*lf.gyroscopic(i0, product, f"wd_{i0 + 1}"), *matvec(self.W[i0], lf.h[i0])]
+        return [*lf.gyroscopic(i0, product, f"wd_{i0 + 1 if i0 != BASE else 0}"), *matvec(W, h)]
 
     def inertias(self) -> None:
         lf = self.lf
         n = self.n
         IA_terms = [self.rigid(i0) for i0 in range(n)]
         pA_terms = [self.bias(i0) for i0 in range(n)]
+        base_IA = self.rigid(BASE) if lf.floating else None
+        base_pA = self.bias(BASE) if lf.floating else None
         self.IA: list[Sym6] = [None] * n  # type: ignore[list-item]
         self.U: list[Vec6] = [None] * n  # type: ignore[list-item]
         self.D: list[str] = [""] * n
@@ -275,10 +294,10 @@ class ArticulatedBodies:
             self.D[i0] = lf.formula(f"D_{i}", [(1, [S[r], U[r]]) for r in range(6) if S[r] and U[r]])
             self.iD[i0] = f"iD_{i}"
             lf.g.add_reciprocal(self.D[i0], self.iD[i0])
-            self.u[i0] = lf.formula(f"u_{i}", [(1, [self.tau[i0]])] + [(-1, [S[r], pA[r]]) for r in range(6)
-                                                                     if S[r] and pA[r]])
-            if p == BASE:
-                continue  # (a floating base would gather its children's I^a, p^a here)
+            self.u[i0] = lf.formula(f"u_{i}", [(1, [self.tau[lf.v_index(i0)]])]
+                                    + [(-1, [S[r], pA[r]]) for r in range(6) if S[r] and pA[r]])
+            if p == BASE and not lf.floating:
+                continue
             Ud = self.vec6(f"UD_{i}", [[(1, [U[r], self.iD[i0]])] if U[r] else [] for r in range(6)])
             free = self.free_index(i0)
             Ia_terms: dict[tuple[int, int], Terms] = {}
@@ -295,10 +314,14 @@ class ArticulatedBodies:
             pa = self.vec6(f"pa_{i}", [([(1, [pA[r]])] if pA[r] else [])
                                        + [(1, [entry(Ia, r, c), z[c]]) for c in range(6) if z[c] and entry(Ia, r, c)]
                                        + ([(1, [Ud[r], self.u[i0]])] if Ud[r] else []) for r in range(6)])
+            into_IA, into_pA = (base_IA, base_pA) if p == BASE else (IA_terms[p], pA_terms[p])
             for rc, t in self.carried(i0, Ia).items():
-                IA_terms[p][rc] += t
+                into_IA[rc] += t  # type: ignore[index]
             for r, t in enumerate(self.carried_force(i0, pa)):
-                pA_terms[p][r] += t
+                into_pA[r] += t  # type: ignore[index]
+        if lf.floating:
+            self.base_IA = self.sym6("IA_0", base_IA)  # type: ignore[arg-type]
+            self.base_pA = self.vec6("pA_0", base_pA)  # type: ignore[arg-type]
 
     def carried(self, i0: int, Ia: Sym6) -> dict[tuple[int, int], Terms]:
         """The terms of X_iᵀ I^a_i X_i in the parent's frame, about its origin."""
@@ -353,16 +376,37 @@ class ArticulatedBodies:
 
     # -- 3. accelerations --------------------------------------------------------------------------
     def base_acceleration(self) -> Vec6:
-        """A_0 of the base: (0, −g) for a fixed base."""
+        """A_0 of the base: (0, −g) for a fixed base. A floating base's is the unknown of
+        I^A_0 A_0 = τ_0 − p^A_0 (τ_0 the wrench on the base as (moment, force)), solved by the dense
+        LDLᵀ of :class:`~.joint_space.TreeLTDL` over the six entries (``B`` codes, six divisions,
+        pivots ``BiD_k``; the solution ``Ab_k``): A_0 = (ω̇, v̇ + ω × v − Rᵀg) of the free-flyer, classical and with
+        gravity, as :meth:`~.tau.Rnea.base_motion` has it."""
         lf = self.lf
-        return [None, None, None, *lf.vector("a0", [[(-1, [g])] for g in lf.gravity])]
+        if lf.base is None:
+            return [None, None, None, *lf.vector("a0", [[(-1, [g])] for g in lf.gravity])]
+        IA = {rc: code for rc, code in self.base_IA.items() if code is not None}
+        self.base_ltdl = TreeLTDL(lf, IA, parent=[BASE, *range(5)], prefix="B")
+        wrench = [*self.tau[3:6], *self.tau[0:3]]  # (moment, force): the order of spatial forces here
+        rhs = [lf.formula(f"r0_{k + 1}", [(1, [wrench[k]])] + ([(-1, [self.base_pA[k]])] if self.base_pA[k] else []))
+               for k in range(6)]
+        return list(self.base_ltdl.solve(rhs, "Ab"))
+
+    def base_outputs(self, A0: Vec6) -> list[str]:
+        """A floating base's q̈ from its A_0: (v̇ = a_0 − ω × v + Rᵀg, ω̇ = α_0), ``qdd_1..6``."""
+        lf = self.lf
+        base = lf.base
+        if base is None:
+            return []
+        dv = plus(terms_of(A0[3:]), cross(base.w, base.v, -1), terms_of(lf.gravity_b))
+        return [*(lf.formula(f"qdd_{k + 1}", dv[k]) for k in range(3)),
+                *(lf.formula(f"qdd_{k + 4}", [(1, [A0[k]])]) for k in range(3))]
 
     def accelerations(self) -> list[str]:
         lf = self.lf
         n = self.n
         A: list[Vec6] = [None] * n  # type: ignore[list-item]
         base = self.base_acceleration()
-        out: list[str] = []
+        out: list[str] = self.base_outputs(base)
         for i0 in range(n):
             i, p = i0 + 1, lf.parent[i0]
             Ap = base if p == BASE else A[p]
@@ -372,7 +416,7 @@ class ArticulatedBodies:
                                        *plus(lf.down(i0, ad), terms_of(z[3:]))])
             U = self.U[i0]
             v = lf.formula(f"v_{i}", [(1, [self.u[i0]])] + [(-1, [U[r], Aq[r]]) for r in range(6) if U[r] and Aq[r]])
-            qdd = lf.formula(f"qdd_{i}", [(1, [v, self.iD[i0]])])
+            qdd = lf.formula(f"qdd_{lf.v_index(i0) + 1}", [(1, [v, self.iD[i0]])])
             out.append(qdd)
             if lf.children[i0]:
                 S = self.motion_subspace(i0)
@@ -381,8 +425,11 @@ class ArticulatedBodies:
         return out
 
     def pivots(self) -> dict[str, int]:
-        """The reciprocal of each D_i and its joint."""
-        return {self.iD[i0]: i0 for i0 in range(self.n)}
+        """The reciprocal of each D_i and its joint (a floating base's six: BASE)."""
+        out = {self.iD[i0]: i0 for i0 in range(self.n)}
+        if self.lf.floating:
+            out.update({code: BASE for code in self.base_ltdl.pivots()})
+        return out
 
 
 def articulated_graph(mech: Mechanism) -> tuple[CalculatingGraph, dict[str, int]]:

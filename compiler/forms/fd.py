@@ -8,6 +8,11 @@ forces τ produce (inputs ``q_i``, ``qd_i``, ``tau_i``; outputs ``qdd_i``, the m
   the recursive Newton-Euler algorithm of :mod:`.tau` at q̈ = 0, and the tree-sparse factorisation
   H = Lᵀ D L of :mod:`.joint_space` (Featherstone's LTDL), one division per joint.
 
+Both model a floating base (Pinocchio's free-flyer: q̈ and τ of length nv, the base's six first):
+``fd`` as the root articulated body, whose 6×6 articulated inertia a dense LDLᵀ solves (six
+divisions), ``fd-crba`` with H's base block and rows from :mod:`.inertia` and the base's six
+entries of v as a chain at the root of the LTDL's tree (a dense 6×6 block, six divisions).
+
 Both refuse, at generation time, a mechanism whose pivots D_i (the articulated inertia of link i's
 subtree about its joint's axis; LTDL's pivots are the same numbers) are 0 at every state: an input
 error that names the link (:func:`~.joint_space.check_pivots`). At run time the code divides by
@@ -20,7 +25,7 @@ from ..graph import CalculatingGraph
 from ..mechanism import Mechanism
 from .articulated import articulated_graph
 from .inertia import carried_columns, composites
-from .joint_space import TreeLTDL, check_pivots, open_tree, torque_inputs
+from .joint_space import TreeLTDL, check_pivots, joint_at, open_tree, torque_inputs
 from .links import LinkFrames
 from .registry import register
 from .tau import Rnea
@@ -29,7 +34,7 @@ PIVOT = "the articulated inertia about the joint's axis"
 
 
 @register("fd", "forward dynamics q̈(q, q̇, τ) by the articulated-body algorithm in link frames",
-          gives=("qdd",))
+          gives=("qdd",), floating=True)
 def form_fd(mech: Mechanism) -> CalculatingGraph:
     """The starting graph of q̈_i by the articulated-body algorithm (outputs ``qdd_i``)."""
     open_tree(mech, "fd")
@@ -39,15 +44,16 @@ def form_fd(mech: Mechanism) -> CalculatingGraph:
 
 
 def inertia_entries(lf: LinkFrames) -> dict[tuple[int, int], str]:
-    """H's entries of the joints on one branch as formulas ``H_i_k`` (i ≤ k, 0-based keys) from the
-    composite rigid bodies of :mod:`.inertia`; the entries of two branches are 0 and not formed."""
+    """H's entries of the entries of v on one branch as formulas ``H_i_k`` (i ≤ k, 0-based
+    positions in v) from the composite rigid bodies of :mod:`.inertia`, a floating base's block and
+    rows included; the entries of two branches are 0 and not formed."""
     _, entries = carried_columns(lf, *composites(lf))
     return {(min(i, k), max(i, k)): lf.formula(f"H_{min(i, k) + 1}_{max(i, k) + 1}", t)
             for (i, k), t in sorted(entries.items())}
 
 
 @register("fd-crba", "forward dynamics q̈(q, q̇, τ) from H (composite rigid bodies), c + h^G "
-          "(Newton-Euler) and H's tree-sparse LTDL factorisation", gives=("qdd",))
+          "(Newton-Euler) and H's tree-sparse LTDL factorisation", gives=("qdd",), floating=True)
 def form_fd_crba(mech: Mechanism) -> CalculatingGraph:
     """The starting graph of q̈ = H⁻¹ (τ − c − h^G) by LTDL (outputs ``qdd_i``)."""
     open_tree(mech, "fd-crba")
@@ -58,8 +64,14 @@ def form_fd_crba(mech: Mechanism) -> CalculatingGraph:
     rnea.body()
     rnea.backward()
     h = rnea.projections("h")
-    b = [lf.formula(f"b_{i0 + 1}", [(1, [tau[i0]]), (-1, [h[i0]])]) for i0 in range(lf.n)]
+    b = [lf.formula(f"b_{k + 1}", [(1, [tau[k]]), (-1, [h[k]])]) for k in range(mech.nv)]
     ltdl = TreeLTDL(lf, inertia_entries(lf))
     graph = lf.run_outputs(ltdl.solve(b, "qdd"))
-    check_pivots(graph, mech, ltdl.pivots(), PIVOT)
+    check_pivots(graph, mech, joint_pivots(lf, ltdl), PIVOT)
     return graph
+
+
+def joint_pivots(lf: LinkFrames, ltdl: TreeLTDL) -> dict[str, int]:
+    """The reciprocals of ``ltdl``'s pivots (over the entries of v), each with its joint (BASE for a
+    floating base's six)."""
+    return {code: joint_at(lf, k) for code, k in ltdl.pivots().items()}

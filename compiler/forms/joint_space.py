@@ -1,23 +1,30 @@
 """What the forward-dynamics forms share in joint space: the joint forces τ as inputs, the sparse
 factorisation H = Lᵀ D L of the joint-space inertia matrix of a tree, and the check of its pivots.
 
-* :func:`torque_inputs` adds τ_j of each joint (``tau_i``, :attr:`Func.TORQUE`, read from the
-  array ``tau`` at the joint's entry of v, :meth:`~.links.LinkFrames.v_index`), the mirror of the
-  form ``tau``'s outputs; a floating base adds its six entries (the wrench on the base) there.
+* :func:`torque_inputs` adds τ_j of each entry of v (``tau_k``, :attr:`Func.TORQUE`, read from the
+  array ``tau`` at position k − 1): a floating base's six (the force and the moment on the base, in
+  its frame) first, then each joint's at :meth:`~.links.LinkFrames.v_index`, the mirror of the
+  form ``tau``'s outputs.
 * :class:`TreeLTDL` is Featherstone's LTDL factorisation (Rigid Body Dynamics Algorithms, §6.5):
   H = Lᵀ D L, L unit lower triangular with L_ki ≠ 0 only where i is an ancestor of k, so that a
-  branch of the tree never fills in the other branches (in joint order, parents first, the
-  factorisation runs from the last joint to the first), with each entry one formula of the graph:
+  branch of the tree never fills in the other branches (in the order of v, parents first, the
+  factorisation runs from the last entry to the first), with each entry one formula of the graph:
 
       D_k = H_kk − Σ_{c ∈ desc(k)} L_ck² D_c,   L_ki = (H_ki − Σ_{c ∈ desc(k)} L_ck L_ci D_c) / D_k
 
   for i an ancestor of k (computed as Ĥ_ki = H_ki − Σ_c L_ck Ĥ_ci, then L_ki = Ĥ_ki · (1/D_k),
-  one reciprocal per joint). :meth:`TreeLTDL.solve` gives x of H x = b (Lᵀ y = b upwards, then
-  D, then L x = y downwards) and :meth:`TreeLTDL.inverse` H⁻¹ = L⁻¹ D⁻¹ L⁻ᵀ.
+  one reciprocal per entry of v). :meth:`TreeLTDL.solve` gives x of H x = b (Lᵀ y = b upwards,
+  then D, then L x = y downwards) and :meth:`TreeLTDL.inverse` H⁻¹ = L⁻¹ D⁻¹ L⁻ᵀ. The tree is
+  that of the entries of v (:func:`v_parents`): the joints', and a floating base's six entries as
+  a chain at its root, each the parent of the next, so that the base's block is factorised densely
+  (six pivots), last, once every branch below it has been eliminated into it. The same class
+  factorises any small dense symmetric matrix (a chain: ``parent`` = [−1, 0, 1, ...]), as the
+  articulated-body algorithm does at a floating base.
 * :func:`check_pivots`: the graph is evaluated exactly (rationals) at generic rational states
   (:func:`compiler.identification.rational_states`); a divisor that is 0 at every one of them is
-  0 as a function (a massless chain end, a link whose subtree has no inertia about its axis), and
-  an input error that names the link. With symbols in the mechanism nothing is checked.
+  0 as a function (a massless chain end, a link whose subtree has no inertia about its axis, a
+  massless floating base with one branch), and an input error that names the link (or the base).
+  With symbols in the mechanism nothing is checked.
 """
 
 from __future__ import annotations
@@ -26,7 +33,7 @@ from typing import Mapping, Sequence
 
 from ..errors import InputError, ZeroDivisor
 from ..graph import CalculatingGraph, Func
-from ..mechanism import BASE, Mechanism
+from ..mechanism import BASE, FREE_FLYER_NV, Mechanism
 from .links import LinkFrames
 from .vectors import Terms
 
@@ -42,12 +49,28 @@ def open_tree(mech: Mechanism, form: str) -> None:
 
 
 def torque_inputs(lf: LinkFrames) -> list[str]:
-    """The joint force τ of each joint as an input (``tau_i``, read from the array ``tau`` at the
-    joint's entry of v), joint by joint as ``lf.qd``."""
-    codes = [f"tau_{lf.v_index(i0) + 1}" for i0 in range(lf.n)]
-    for i0, code in enumerate(codes):
-        lf.g.add_input(code, Func.TORQUE, lf.v_index(i0))
+    """The force τ_k of each entry of v as an input (``tau_k``, read from the array ``tau`` at
+    position k − 1), in the order of v: a floating base's wrench (force, then moment, in its frame)
+    first, then joint i0's at ``lf.v_index(i0)``."""
+    codes = [f"tau_{k + 1}" for k in range(lf.m.nv)]
+    for k, code in enumerate(codes):
+        lf.g.add_input(code, Func.TORQUE, k)
     return codes
+
+
+def v_parents(lf: LinkFrames) -> list[int]:
+    """The parent of each entry of v in the tree that :class:`TreeLTDL` factorises (BASE for the
+    root): each joint's parent joint; on a floating base its six entries first as a chain (0 ← 1 ←
+    … ← 5: H's base block is dense) and the root joints below its last."""
+    if not lf.floating:
+        return list(lf.parent)
+    return [BASE, *range(5)] + [FREE_FLYER_NV - 1 if p == BASE else lf.v_index(p) for p in lf.parent]
+
+
+def joint_at(lf: LinkFrames, k: int) -> int:
+    """The joint whose entry of v is k (BASE for a floating base's six)."""
+    first = FREE_FLYER_NV if lf.floating else 0
+    return k - first if k >= first else BASE
 
 
 def ancestors(parent: Sequence[int], i: int) -> list[int]:
@@ -62,16 +85,20 @@ def ancestors(parent: Sequence[int], i: int) -> list[int]:
 class TreeLTDL:
     """H = Lᵀ D L of a tree's joint-space inertia matrix, as formulas of ``lf``'s graph.
 
-    ``H`` gives the code of each entry H_ik (i ≤ k, 0-based; None or missing for 0). ``prefix``
+    ``H`` gives the code of each entry H_ik (i ≤ k, 0-based; None or missing for 0). ``parent``
+    is the tree (parents first; default :func:`v_parents`, H over the entries of v). ``prefix``
     starts the codes of the factors: ``{prefix}D_k``, ``{prefix}iD_k`` (1/D_k), ``{prefix}L_k_i``."""
 
-    def __init__(self, lf: LinkFrames, H: Mapping[tuple[int, int], str | None], prefix: str = ""):
+    def __init__(self, lf: LinkFrames, H: Mapping[tuple[int, int], str | None],
+                 parent: Sequence[int] | None = None, prefix: str = ""):
         self.lf = lf
-        self.parent = lf.parent
-        self.n = lf.n
+        self.parent = list(v_parents(lf) if parent is None else parent)
+        self.n = n = len(self.parent)
         self.prefix = prefix
-        self.children = lf.children
-        n = self.n
+        self.children: list[list[int]] = [[] for _ in range(n)]
+        for k, p in enumerate(self.parent):
+            if p != BASE:
+                self.children[p].append(k)
         self.D: list[str] = [""] * n
         self.iD: list[str] = [""] * n
         self.L: dict[tuple[int, int], str | None] = {}
@@ -81,7 +108,7 @@ class TreeLTDL:
             return H.get((min(i, k), max(i, k)))
 
         for k in reversed(range(n)):
-            desc = [c for c in lf.subtree(k) if c != k]
+            desc = [c for c in self.subtree(k) if c != k]
             for i in [k, *ancestors(self.parent, k)]:
                 terms: Terms = [(1, [h(i, k)])] if h(i, k) is not None else []
                 for c in desc:  # Ĥ_ki = H_ki − Σ_c L_ck Ĥ_ci (c below k: i is an ancestor of c too)
@@ -97,8 +124,17 @@ class TreeLTDL:
                     self.L[k, i] = (lf.formula(f"{prefix}L_{k + 1}_{i + 1}", [(1, [hat[k, i], self.iD[k]])])
                                     if hat[k, i] is not None else None)
 
+    def subtree(self, k: int) -> list[int]:
+        """Entry k and every entry below it in the tree, in order."""
+        out, stack = [], [k]
+        while stack:
+            j = stack.pop()
+            out.append(j)
+            stack.extend(self.children[j])
+        return sorted(out)
+
     def pivots(self) -> dict[str, int]:
-        """The reciprocal of each pivot D_k and its joint k."""
+        """The reciprocal of each pivot D_k and its entry k."""
         return {self.iD[k]: k for k in range(self.n)}
 
     def solve(self, b: Sequence[str | None], prefix: str) -> list[str]:
@@ -107,7 +143,7 @@ class TreeLTDL:
         y: list[str | None] = [None] * n
         for j in reversed(range(n)):  # Lᵀ y = b, from the leaves
             terms: Terms = [(1, [b[j]])] if b[j] is not None else []
-            terms += [(-1, [self.L[c, j], y[c]]) for c in lf.subtree(j) if c != j
+            terms += [(-1, [self.L[c, j], y[c]]) for c in self.subtree(j) if c != j
                       and self.L.get((c, j)) is not None and y[c] is not None]
             y[j] = lf.formula(f"{prefix}y_{j + 1}", terms) if terms else None
         x: list[str] = [""] * n
@@ -156,9 +192,9 @@ class TreeLTDL:
 
 def check_pivots(graph: CalculatingGraph, mech: Mechanism, pivots: Mapping[str, int], what: str,
                  states: int = 2) -> None:
-    """Refuse a mechanism one of whose pivots (the reciprocals ``pivots``, each with its joint) is
-    0 as a function of the state: an input error naming the link (see the module's docstring).
-    ``what`` says what the pivot is, for the message."""
+    """Refuse a mechanism one of whose pivots (the reciprocals ``pivots``, each with its joint, or
+    BASE for a floating base's) is 0 as a function of the state: an input error naming the link or
+    the base (see the module's docstring). ``what`` says what a joint's pivot is, for the message."""
     if mech.symbols() or not pivots:
         return
     from ..identification import exact_values, rational_states
@@ -174,6 +210,11 @@ def check_pivots(graph: CalculatingGraph, mech: Mechanism, pivots: Mapping[str, 
             zero.setdefault(exc.code, 0)
             zero[exc.code] += 1
     code = max(zero, key=lambda c: (zero[c], -pivots[c]))  # zero at every state: the first such
+    if pivots[code] == BASE:
+        raise InputError("the articulated inertia of the floating base is singular at every state (a "
+                         "massless base whose mechanism cannot resist some motion of it, such as one "
+                         "branch turning about its first joint's axis): forward dynamics would divide by 0",
+                         file=mech.source or mech.name, key="base_body")
     jt = mech.joints[pivots[code]]
     raise InputError(f"{what} of link '{jt.name}' is 0 at every state (a massless chain end, or a "
                      "subtree without inertia about the joint's axis): forward dynamics would divide "
