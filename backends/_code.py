@@ -23,7 +23,7 @@ import attrs
 
 from calcgraph.compiler.counting import count
 from calcgraph.compiler.errors import GraphError
-from calcgraph.compiler.evaluate import declared_arrays, parse_output
+from calcgraph.compiler.evaluate import declared_arrays, parse_output, reactions
 from calcgraph.compiler.forms import FORMS, form_of
 from calcgraph.compiler.graph import Addend, CalculatingGraph, reachable
 
@@ -71,10 +71,11 @@ def read_origin(text: str) -> str | None:
 
 
 SHAPES: dict[str, tuple[str | int, ...]] = {
-    "H": ("n", "n"), "C": ("n", "n", "n"), "hG": ("n",), "B": ("n", 6), "tau": ("n",), "c": ("n",),
+    "H": ("n", "n"), "C": ("n", "n", "n"), "hG": ("n",), "B": ("n", "r"), "tau": ("n",), "c": ("n",),
     "Cmat": ("n", "n")}
-"""The arrays a program fills, by kind of output (``n`` the degrees of freedom): H, the Christoffel
-symbols C, h^G and B of the closed form; τ, c and the Coriolis matrix of the recursive forms."""
+"""The arrays a program fills, by kind of output (``n`` the degrees of freedom, ``r`` the length of
+Σ): H, the Christoffel symbols C, h^G and B of the closed form; τ, c and the Coriolis matrix of the
+recursive forms (and B of ``tau``)."""
 
 SYMMETRIC: dict[str, tuple[int, ...]] = {"H": (1, 0), "C": (0, 2, 1)}
 """The kinds whose outputs hold one of two symmetric halves, and the permutation to the other."""
@@ -96,10 +97,12 @@ class Layout:
     declared: Mapping[str, tuple[int, ...]] = attrs.field(factory=dict)
     """The shapes of the arrays the graph's form declares (:func:`compiler.evaluate.declared_arrays`:
     the regressor's Y and Yb), whose entries are listed in the graph rather than named by index."""
+    r: int = 6
+    """The length of Σ (B's columns): every loop's and contact's reactions."""
 
     @classmethod
     def of(cls, graph: CalculatingGraph) -> "Layout":
-        n = graph.nv
+        n, r = graph.nv, reactions(graph)
         maps: dict[str, dict[tuple[int, ...], str]] = {}
         shapes: dict[str, tuple[int, ...]] = {}
         listed: set[str] = set()
@@ -114,7 +117,7 @@ class Layout:
             parsed = parse_output(code)
             if parsed is not None and parsed[0] in _SIDE:
                 continue
-            shape = cls.shape_of(parsed[0], n) if parsed is not None else ()
+            shape = cls.shape_of(parsed[0], n, r) if parsed is not None else ()
             if parsed is None or len(parsed[1]) != len(shape):
                 raise GraphError(f"output '{code}' is not an entry H_i_k, C_i_k_l, hG_i, B_i_j, tau_i, c_i or "
                                  "Cmat_i_k; only the text target prints other outputs")
@@ -126,15 +129,15 @@ class Layout:
         model = {"H", "C", "hG"}
         form = FORMS.get(form_of(graph))
         closed = form is not None and model <= set(form.gives)  # closed, closed-links
-        return cls(n, maps, frozenset(model) if closed else frozenset(), shapes)
+        return cls(n, maps, frozenset(model) if closed else frozenset(), shapes, r)
 
     @staticmethod
-    def shape_of(kind: str, n: int) -> tuple[int, ...]:
-        return tuple(n if d == "n" else d for d in SHAPES[kind])  # type: ignore[misc]
+    def shape_of(kind: str, n: int, r: int = 6) -> tuple[int, ...]:
+        return tuple({"n": n, "r": r}.get(d, d) for d in SHAPES[kind])  # type: ignore[misc,call-overload]
 
     def shape(self, kind: str) -> tuple[int, ...]:
         """The shape of the array ``kind``: declared by the graph, or of :data:`SHAPES`."""
-        return self.declared[kind] if kind in self.declared else self.shape_of(kind, self.n)
+        return self.declared[kind] if kind in self.declared else self.shape_of(kind, self.n, self.r)
 
     def has(self, *kinds: str) -> bool:
         """Whether the graph has outputs of every kind in ``kinds``."""

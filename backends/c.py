@@ -3,7 +3,7 @@
 ``NAME_model(q, H, C, hG)`` fills row-major full arrays, H[i*n+k], C[(i*n+k)*n+l] (C^(i+1)_(k+1)(l+1),
 both halves) and hG[i]; ``NAME_inertia(q, H)`` fills H alone; ``NAME_tau(q, qd, qdd, tau)`` computes
 P = H q̈ + q̇ᵀ C q̇ + h^G (eq. (1)) straight from the graph's temporaries, without a C tensor; for a
-closed chain, ``NAME_closure(q, B)`` fills the n×6 matrix B (row-major). Every function is the
+loops and contacts, ``NAME_closure(q, B)`` fills the n×r matrix B (row-major, r the length of Σ). Every function is the
 shared walk of :func:`backends.base.program` over the outputs it needs.
 
 The arrays are filled two entries at a time, ``cg_store2(&C[2j], a, b)``: one 16-byte store with

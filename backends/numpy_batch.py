@@ -2,7 +2,7 @@
 
 ``model(Q)`` takes Q of shape (N, n) and returns H (N, n, n), C (N, n, n, n) and h^G (N, n);
 ``inertia(Q)`` returns H, ``gravity(Q)`` h^G, ``tau(Q, Qd, Qdd)`` P (N, n), ``coriolis(Q, Qd)`` the
-Coriolis matrices (N, n, n), and for a closed chain ``closure(Q)`` returns B (N, n, 6). Each takes ``out=``, the arrays of an earlier call for as many
+Coriolis matrices (N, n, n), and for a closed chain ``closure(Q)`` returns B (N, n, r), r the length of Σ. Each takes ``out=``, the arrays of an earlier call for as many
 configurations, to fill them again instead of new memory (at N = 100,000, C alone is 173 MB for a
 6-joint mechanism, and first-touching new memory costs more than computing it). The body is the
 Python target's, one array operation per operation of the graph, run over blocks of ``CHUNK``
@@ -45,7 +45,7 @@ class NumpyPrinter(PythonPrinter):
                  "configurations Q (N, n).",
         "inertia": "H (N, n, n) at the configurations Q (N, n).",
         "gravity": "h^G (N, n) at the configurations Q (N, n).",
-        "closure": "B (N, n, 6) of the closed chain at the configurations Q (N, n).",
+        "closure": "B (N, n, r) of the loops and contacts (r reactions) at the configurations Q (N, n).",
         "tau": "P = H q'' + q'^T C q' + h^G (N, n) at the rows of Q, Qd = q' and Qdd = q''.",
         "coriolis": "The Coriolis matrices (N, n, n) at the rows of Q and Qd = q'.",
         "regressor": "The joint torque regressors Y (N, n, 10n) at the rows of Q, Qd = q' and Qdd = q'': "

@@ -3,7 +3,7 @@
 ``model(q)`` returns ``(H, C, hG)`` as numpy arrays (C[i, k, l] = C^(i+1)_(k+1)(l+1)),
 ``inertia(q)`` returns H, ``gravity(q)`` h^G, ``tau(q, qd, qdd)`` P = H q̈ + q̇ᵀ C q̇ + h^G (from the
 form tau, or by eq. (1) over the closed form's temporaries), ``coriolis(q, qd)`` the Coriolis matrix
-(n×n), and for a closed chain ``closure(q)`` returns B (n×6). Each function is the shared walk of
+(n×n), and for loops and contacts ``closure(q)`` returns B (n×r, r the length of Σ). Each function is the shared walk of
 :func:`backends.base.program` over the graph of the form it comes from: one assignment per variable,
 in level order.
 """
@@ -40,7 +40,7 @@ class PythonPrinter(CodePrinter):
         "model": "H (n, n), C (n, n, n) with C[i, k, l] = C^i_kl, and h^G (n,) at the configuration q.",
         "inertia": "H (n, n) at the configuration q.",
         "gravity": "h^G (n,) at the configuration q.",
-        "closure": "B (n, 6) of the closed chain at the configuration q.",
+        "closure": "B (n, r) of the loops and contacts (r reactions) at the configuration q.",
         "tau": "P = H q'' + q'^T C q' + h^G (n,) at q, q' = qd and q'' = qdd.",
         "coriolis": "The Coriolis matrix (n, n) at q and q' = qd (its product with qd is q'^T C q').",
         "regressor": "The joint torque regressor Y (n, 10n) at q, q' = qd and q'' = qdd: tau = Y theta, theta "

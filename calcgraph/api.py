@@ -130,11 +130,12 @@ def dof(result: BuildResult) -> int:
 
 
 def load_source(mech: Mechanism | str | Path, symbolic: str | None = None,
-                base: str | None = None) -> Mechanism | Path:
+                base: str | None = None, constraints: str | Path | None = None) -> Mechanism | Path:
     """What :func:`build` forms: a stored model's path as it is, or the mechanism (read from its
     file), with ``symbolic`` (``"inertial"`` or ``"all"``, :func:`compiler.mechanism.make_symbolic`)
-    its numbers of that kind made symbols, and ``base`` ("fixed" or "floating",
-    :func:`compiler.mechanism.with_base`) its base."""
+    its numbers of that kind made symbols, ``base`` ("fixed" or "floating",
+    :func:`compiler.mechanism.with_base`) its base, and for a URDF the loops and contacts of the
+    constraints file ``constraints`` (:func:`compiler.loading.with_constraints`)."""
     if is_model_file(mech):
         if symbolic:
             raise InputError("--symbolic applies to a mechanism file; a stored model keeps the "
@@ -142,15 +143,22 @@ def load_source(mech: Mechanism | str | Path, symbolic: str | None = None,
         if base is not None:
             raise InputError("--base applies to a mechanism file; a stored model is already formed "
                              "with its base", file=str(mech))
+        if constraints is not None:
+            raise InputError("--constraints applies to a URDF; a stored model is already formed "
+                             "with its loops and contacts", file=str(mech))
         return Path(mech)  # type: ignore[arg-type]
-    mechanism = with_base(mech, base) if isinstance(mech, Mechanism) else load_mechanism(mech, base)
+    if isinstance(mech, Mechanism) and constraints is not None:
+        raise InputError("a constraints file applies to a URDF file, not to a Mechanism object "
+                         "(give the mechanism its loops)", file="--constraints")
+    mechanism = with_base(mech, base) if isinstance(mech, Mechanism) else load_mechanism(mech, base, constraints)
     return make_symbolic(mechanism, symbolic) if symbolic else mechanism
 
 
 def build(mech: Mechanism | str | Path, pipeline: Pipeline | str | None = None, *,
           form: str | None = None, verify: bool = False, instruments: Sequence[object] = (),
           budget: Budget | None = None, symbolic: str | None = None,
-          only: Sequence[str] | None = None, base: str | None = None) -> BuildResult:
+          only: Sequence[str] | None = None, base: str | None = None,
+          constraints: str | Path | None = None) -> BuildResult:
     """Form the model of ``mech`` by ``form`` (default: closed; see :mod:`compiler.forms`) and run
     ``pipeline`` on it, recording every stage. ``mech`` may also be a stored model (a ``.db``
     file): then the pipeline continues from it, and ``form``, if given, must be the stored one.
@@ -159,8 +167,9 @@ def build(mech: Mechanism | str | Path, pipeline: Pipeline | str | None = None, 
     makes the mechanism's numbers of that kind symbols (see :func:`load_source`). With ``only``
     (variable codes), those quantities are the model's outputs, and the rest is dropped before
     the pipeline runs: the analytical expression of a desired quantity (section 2.2.3). ``base``
-    ("fixed" or "floating") is the mechanism's base (a URDF's is fixed unless it says otherwise)."""
-    mech = load_source(mech, symbolic, base)
+    ("fixed" or "floating") is the mechanism's base (a URDF's is fixed unless it says otherwise);
+    ``constraints`` a URDF's constraints file (its loops and contacts)."""
+    mech = load_source(mech, symbolic, base, constraints)
     if form is not None:
         get_form(form)  # an unknown form is refused before anything runs
     if pipeline is None and is_model_file(mech):
@@ -214,13 +223,15 @@ def _graph(model: Model) -> CalculatingGraph:
     raise TypeError(f"expected what calcgraph.build or calcgraph.open returned, not {type(model).__name__}")
 
 
-def load(path: str | Path, symbolic: str | None = None, base: str | None = None) -> Mechanism:
+def load(path: str | Path, symbolic: str | None = None, base: str | None = None,
+         constraints: str | Path | None = None) -> Mechanism:
     """The mechanism of a file: a mechanism file (TOML) or a URDF file, checked (an InputError
     names the file, the element and the key of what is wrong); with ``symbolic`` (``"inertial"``
     or ``"all"``) its numbers of that kind as symbols; ``base`` ("fixed" or "floating") its base:
     a URDF's root link is fixed unless ``base="floating"`` makes it Pinocchio's free-flyer, and it
-    overrides a mechanism file's ``base`` key."""
-    mechanism = load_mechanism(path, base)
+    overrides a mechanism file's ``base`` key; ``constraints`` a constraints file that gives a
+    URDF its loops and contacts (``[[loop]]`` and ``[[contact]]`` tables naming the URDF's links)."""
+    mechanism = load_mechanism(path, base, constraints)
     return make_symbolic(mechanism, symbolic) if symbolic else mechanism
 
 

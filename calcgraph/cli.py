@@ -86,7 +86,8 @@ def cmd_build(args: argparse.Namespace) -> int:
 
     only = None if args.only is None else [c.strip() for c in args.only.split(",") if c.strip()]
     result = build(args.mechanism, args.pipeline, form=one_form(args.form), verify=args.verify,
-                   budget=budget_of(args), symbolic=args.symbolic, only=only, base=args.base)
+                   budget=budget_of(args), symbolic=args.symbolic, only=only, base=args.base,
+                   constraints=args.constraints)
     if args.save:
         _save(result.graph, args.save)
     if form_of(result.graph) == "regressor":
@@ -135,13 +136,13 @@ def parameter_values(pairs: Sequence[str], files: Sequence[str], graph) -> dict[
 
 
 def cmd_eval(args: argparse.Namespace) -> int:
-    from calcgraph.compiler.evaluate import NAMES, Evaluator, check_configuration, input_size
+    from calcgraph.compiler.evaluate import NAMES, Evaluator, check_configuration, input_size, reactions
     from calcgraph.compiler.forms import form_of
 
     form = one_form(args.form)
     given = {"qd": args.qd, "qdd": args.qdd, "sigma": args.sigma}
     result = build(args.mechanism, args.pipeline, form=form, budget=budget_of(args), symbolic=args.symbolic,
-                   base=args.base)
+                   base=args.base, constraints=args.constraints)
     if args.pinocchio_q:
         from calcgraph.compiler.configuration import from_pinocchio, pinocchio_nq
 
@@ -165,7 +166,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
         inputs[name] = _parse_q(given[name], input_size(result.graph, func), f"--{name}")
     for name, text in given.items():  # an input the model does not need must still be well formed
         if text is not None and name not in inputs:
-            _parse_q(text, 6 if name == "sigma" else result.graph.nv, f"--{name}")
+            _parse_q(text, reactions(result.graph) if name == "sigma" else result.graph.nv, f"--{name}")
     if args.only is not None:  # bottom-up navigation: the needed variables alone (section 2.2.3)
         values = {c: float(v[0]) for c, v in evaluator.outputs_at(q, **inputs).items()}
         doc = {"values": values, "evaluated": len(evaluator.order), "variables": len(result.graph.live())}
@@ -191,7 +192,7 @@ def cmd_print(args: argparse.Namespace) -> int:
     from calcgraph.backends.text import print_text
 
     result = build(args.mechanism, args.pipeline, form=one_form(args.form), budget=budget_of(args),
-                   symbolic=args.symbolic, base=args.base)
+                   symbolic=args.symbolic, base=args.base, constraints=args.constraints)
     text = print_text(result.graph)
     if args.output and args.output != "-":
         atomic_write(Path(args.output), text)
@@ -244,7 +245,8 @@ def make_parser() -> argparse.ArgumentParser:
                    help="--q is Pinocchio's configuration: a continuous joint as cos θ, sin θ")
     e.add_argument("--qd", help="joint velocities, for the forms tau and coriolis")
     e.add_argument("--qdd", help="joint accelerations, for the form tau")
-    e.add_argument("--sigma", help="the closing reaction R*, M* (6 numbers), for tau of a closed chain")
+    e.add_argument("--sigma", help="the reactions of the loops and contacts (each loop's R*, then M*, "
+                   "in file order, loops first: as many numbers as B has columns), for tau")
     e.add_argument("--form", help=FORM_HELP)
     e.add_argument("--pipeline", help=pipeline_help)
     e.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
@@ -290,6 +292,11 @@ def make_parser() -> argparse.ArgumentParser:
                  "or floating (the root link is Pinocchio's free-flyer: q = [position, quaternion "
                  "x, y, z, w, joints], v = [linear, angular velocity in the base frame, joints]); "
                  "overrides a mechanism file's base key")
+        sub.choices[name].add_argument(
+            "--constraints", metavar="FILE.toml",
+            help="the loops and contacts of a URDF, which cannot describe a closed chain: a TOML "
+                 "file of [[loop]] and [[contact]] tables naming the URDF's links, points and axes "
+                 "in their frames")
     return p
 
 

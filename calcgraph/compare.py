@@ -91,7 +91,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     if is_model_file(args.mechanism):  # bad input stops here, before any worker starts
         name = model_name(load_model(args.mechanism))
     else:
-        name = load_mechanism(args.mechanism, args.base).name
+        name = load_mechanism(args.mechanism, args.base, args.constraints).name
     if args.permute:
         if len(args.pipelines) != 1:
             raise InputError("--permute takes exactly one pipeline", file="--pipelines")
@@ -103,6 +103,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
     source = {"path": str(Path(args.mechanism).resolve())}
     if args.base is not None:
         source["base"] = args.base
+    if args.constraints is not None:
+        source["constraints"] = str(Path(args.constraints).resolve())
     extra = {} if form is None else {"form": form}
     if getattr(args, "symbolic", None):
         extra["symbolic"] = args.symbolic

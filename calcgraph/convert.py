@@ -28,7 +28,7 @@ from typing import Sequence
 
 from calcgraph.compiler.errors import InputError
 from calcgraph.compiler.mechanism import BASE, Mechanism, Symbol, make_symbolic
-from calcgraph.compiler.loading import load_mechanism
+from calcgraph.compiler.loading import load_mechanism, with_constraints
 from calcgraph.compiler.numbers import IDENTITY, Mat3, Vec3, format_exact, rotation_from_rpy
 
 from .io import atomic_write
@@ -99,8 +99,6 @@ def mechanism_to_toml(mech: Mechanism, rpy: Sequence[Vec3 | None] | None = None,
     ``rpy[i]``, when given, holds exact rpy angles known to produce joint i's rotation; otherwise
     the angles are found from the matrix (see the module docstring).
     """
-    if mech.loops:
-        raise InputError("mechanisms with [[loop]] tables cannot be converted yet", file=mech.source)
     num = _Numbers()
     body: list[str] = []
     approximate_rotations = []
@@ -150,7 +148,24 @@ def mechanism_to_toml(mech: Mechanism, rpy: Sequence[Vec3 | None] | None = None,
         head += ['base = "floating"', "", "[base_body]", f"mass = {num(b.mass)}",
                  f"com = {num.vector([-x for x in b.to_origin])}",
                  f"inertia = {_inertia(num, b.inertia)}"]
-    return "\n".join(head + body) + "\n"
+    return "\n".join(head + body + _closures(mech, num)) + "\n"
+
+
+def _closures(mech: Mechanism, num: "_Numbers") -> list[str]:
+    """The [[loop]] and [[contact]] tables of ``mech`` (points from the links' CoM, as loaded)."""
+    name = lambda i: toml_string("base" if i == BASE else mech.joints[i].name)  # noqa: E731
+    axes = lambda m: "[" + ", ".join(num.vector(row) for row in m) + "]"  # noqa: E731
+    out: list[str] = []
+    for lp in mech.loops:
+        if lp.contact:
+            out += ["", "[[contact]]", f"link = {name(lp.end)}", f"point = {num.vector(lp.point)}",
+                    f"axes = {axes(lp.other_axes)}"]
+        else:
+            out += ["", "[[loop]]", f"end = {name(lp.end)}", f"closes_on = {name(lp.other)}",
+                    f"end_point = {num.vector(lp.point)}", f"end_axes = {axes(lp.axes)}",
+                    f"on_point = {num.vector(lp.other_point)}", f"on_axes = {axes(lp.other_axes)}"]
+        out.append(f'kind = "{lp.kind}"')
+    return out
 
 
 def _inertia(num: "_Numbers", I) -> str:
@@ -160,19 +175,22 @@ def _inertia(num: "_Numbers", I) -> str:
     return "[" + ", ".join(num.vector(row) for row in I) + "]"
 
 
-def convert_text(path: str | Path, symbolic: str | None = None, base: str | None = None) -> str:
+def convert_text(path: str | Path, symbolic: str | None = None, base: str | None = None,
+                 constraints: str | Path | None = None) -> str:
     """The TOML text of the mechanism in ``path`` (a URDF file or a mechanism file), with
-    ``symbolic`` (see :func:`calcgraph.compiler.mechanism.make_symbolic`) numbers made symbols and
-    ``base`` ("fixed" or "floating") its base."""
+    ``symbolic`` (see :func:`calcgraph.compiler.mechanism.make_symbolic`) numbers made symbols,
+    ``base`` ("fixed" or "floating") its base, and a URDF's loops and contacts from the
+    constraints file ``constraints``."""
     path = Path(path)
     if path.suffix.lower() != ".urdf":
-        mech = load_mechanism(path, base)
+        mech = load_mechanism(path, base, constraints)
         return mechanism_to_toml(make_symbolic(mech, symbolic) if symbolic else mech,
                                  comments=[f"normalised by calcgraph convert from {toml_string(path.name)}"])
     from calcgraph.compiler.urdf import read_urdf
 
     model = read_urdf(path, base or "fixed")
-    mech = make_symbolic(model.mechanism, symbolic) if symbolic else model.mechanism
+    mech = model.mechanism if constraints is None else with_constraints(model, constraints)
+    mech = make_symbolic(mech, symbolic) if symbolic else mech
     comments = [f"converted by calcgraph convert from {toml_string(path.name)}: the base is link "
                 f"{toml_string(model.root)};",
                 "each link frame is its URDF joint frame; links on fixed joints are merged into",
@@ -189,7 +207,8 @@ def convert_text(path: str | Path, symbolic: str | None = None, base: str | None
 
 
 def cmd_convert(args: argparse.Namespace) -> int:
-    text = convert_text(args.mechanism, getattr(args, "symbolic", None), getattr(args, "base", None))
+    text = convert_text(args.mechanism, getattr(args, "symbolic", None), getattr(args, "base", None),
+                        getattr(args, "constraints", None))
     if args.output is None or args.output == "-":
         print(text, end="")
         return 0

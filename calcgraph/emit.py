@@ -196,7 +196,7 @@ def build_forms(mechanism, forms: list[str], pipelines: dict[str, str | None], a
         stored = is_model_file(mechanism)
         result = build(mechanism, pipelines[form], form=None if stored and args.form is None else form,
                        budget=budget_of(args), symbolic=getattr(args, "symbolic", None),
-                       base=getattr(args, "base", None))
+                       base=getattr(args, "base", None), constraints=getattr(args, "constraints", None))
         graphs.append(without_reaction(result.graph))
     return graphs
 

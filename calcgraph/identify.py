@@ -95,7 +95,7 @@ def cmd_base_params(args: argparse.Namespace) -> int:
     if is_model_file(args.mechanism):
         raise InputError("base-params takes a mechanism file (.toml or .urdf); a stored model "
                          "has no inertial parameters to group", file=str(args.mechanism))
-    doc = analyse(load_mechanism(args.mechanism, args.base), args.samples, args.seed, args.method)
+    doc = analyse(load_mechanism(args.mechanism, args.base, args.constraints), args.samples, args.seed, args.method)
     print(json.dumps(doc, indent=2) if args.json else format_report(doc))
     return 0
 

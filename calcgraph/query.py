@@ -115,7 +115,8 @@ def cmd_query(args: argparse.Namespace) -> int:
         raise InputError(f"'query {args.action}' takes a variable code, such as H_2_3", file="query")
     if args.action == "levels" and args.code:
         raise InputError("'query levels' takes no variable code", file="query")
-    graph = build(args.mechanism, args.pipeline, symbolic=args.symbolic, base=args.base).graph
+    graph = build(args.mechanism, args.pipeline, symbolic=args.symbolic, base=args.base,
+                  constraints=args.constraints).graph
     if args.action == "levels":
         doc = levels(graph)
     else:

@@ -129,6 +129,8 @@ def run_row(job: Mapping[str, Any]) -> dict[str, Any]:
         extra = {"symbolic": job["symbolic"]} if job.get("symbolic") else {}
         if job["mechanism"].get("base"):
             extra["base"] = job["mechanism"]["base"]
+        if job["mechanism"].get("constraints"):
+            extra["constraints"] = job["mechanism"]["constraints"]
         result = build(source, job["pipeline"], form=form, verify=bool(job.get("verify")), budget=budget,
                        **extra)
     form = str(result.graph.meta.get("form", "closed"))

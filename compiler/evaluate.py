@@ -42,10 +42,17 @@ def free_parameters(graph: CalculatingGraph, codes: Iterable[str] | None = None)
 
 def input_size(graph: CalculatingGraph, func: Func) -> int:
     """The length of the array of inputs of kind ``func``: nq for q, nv for the velocities and
-    accelerations (the degrees of freedom, for a fixed base), or 6 for Σ."""
+    accelerations (the degrees of freedom, for a fixed base), or the length of Σ (every loop's and
+    contact's reactions, :func:`reactions`)."""
     if func is Func.REACTION:
-        return 6
+        return reactions(graph)
     return graph.nq if func is Func.COORDINATE else graph.nv
+
+
+def reactions(graph: CalculatingGraph) -> int:
+    """The length of Σ, B's columns: ``meta["reactions"]`` (6 for a model stored before several
+    loops, which closed one chain)."""
+    return int(graph.meta.get("reactions", 6))  # type: ignore[call-overload]
 
 
 QUATERNION_TOLERANCE = 1e-6
@@ -140,7 +147,7 @@ class Evaluator:
 
     def values(self, q: np.ndarray, **inputs: np.ndarray | None) -> dict[str, np.ndarray]:
         """Every live variable's value at the states ``q`` (shape (n,) or (N, n)) and, where the
-        model needs them, ``qd``, ``qdd`` (same shapes) and ``sigma`` ((6,) or (N, 6))."""
+        model needs them, ``qd``, ``qdd`` (same shapes) and ``sigma`` ((r,) or (N, r), r the length of Σ)."""
         arrays = self._inputs(q, inputs)
         n_cfg = arrays["q"].shape[0]
         zeros = np.zeros(n_cfg)
@@ -175,7 +182,7 @@ class Evaluator:
 
 
 _SHAPES = {"H": ("n", "n"), "C": ("n", "n", "n"), "hG": ("n",), "tau": ("n",), "c": ("n",),
-           "Cmat": ("n", "n"), "B": ("n", 6), "A": (3, 6), "At": (3, 6), "Bu": (3, "u"), "Bt": (3, "u"),
+           "Cmat": ("n", "n"), "B": ("n", "r"), "A": (3, 6), "At": (3, 6), "Bu": (3, "u"), "Bt": (3, "u"),
            "Cq": (3, 3)}
 _SYMMETRIC = {"H": (1, 0), "C": (0, 2, 1)}
 """The kinds whose outputs hold one of two symmetric halves: the index permutation of the other."""
@@ -204,16 +211,16 @@ def model_arrays(graph: CalculatingGraph, q: np.ndarray, params: Mapping[str, fl
     * H (N,n,n, symmetric), C (N,n,n,n; C[:,i,k,l] = C^(i+1)_(k+1)(l+1), both halves), hG (N,n),
       n being nv (the degrees of freedom; n + 6 for a floating base);
     * tau (N,n), c (N,n) = q̇ᵀ C q̇, Cmat (N,n,n), the Coriolis matrix (Cmat q̇ = c);
-    * for closed chains B (N,n,6) of eq. (11) and the matrices of eq. (8) (see
-      :mod:`compiler.forms.closing`): A and At (Ã) (N,3,6), Bu (B) and Bt (B̃) (N,3,n-6), Cq (C)
-      (N,3,3).
+    * for loops and contacts B (N,n,r) of eq. (11), r the length of Σ, and for one 6d loop the
+      matrices of eq. (8) (see :mod:`compiler.forms.closing`): A and At (Ã) (N,3,6), Bu (B) and
+      Bt (B̃) (N,3,n-6), Cq (C) (N,3,3).
     """
     n = graph.nv
     ev = evaluator or Evaluator(graph, params)
     q2 = np.atleast_2d(np.asarray(q, dtype=float))
     vals = ev.outputs_at(q2, **inputs)
     N = q2.shape[0]
-    size = {"n": n, "u": n - 6}
+    size = {"n": n, "u": n - 6, "r": reactions(graph)}
     out: dict[str, np.ndarray] = {}
     zero = np.zeros(N)
     for name, (shape, entries) in declared_arrays(graph).items():

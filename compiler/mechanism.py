@@ -35,7 +35,24 @@ A closed chain (eqs. (7)-(11)) is cut at its end link; one ``[[loop]]`` table sa
     on_axes = [[1, 0, 0], [0, 1, 0], [0, 0, 1]]   # optional: Q'_1, Q'_2, Q'_3 as rows
 
 The chain is closed where Q and Q' coincide. The axes default to the link's own axes and must be
-orthonormal and right-handed; the loop must hold at least six joints.
+orthonormal and right-handed. ``kind = "6d"`` (the default) welds Q to Q' (six reactions: the force
+R* and the moment M* about ρ); ``"3d"`` holds the point ρ on ρ' (the three forces R*), ``"2d"`` the
+point in the plane of Q'_1 and Q'_2 (R*_1, R*_2: a pin of a planar mechanism). A mechanism may
+close any number of loops; a ``[[contact]]`` table closes a link on the world:
+
+.. code-block:: toml
+
+    [[contact]]
+    link = "r_ankle"           # a joint's name, or "base" for a floating base's body
+    point = [0.1, 0, -0.05]    # the contact point: from the link's CoM (from the base origin for
+                               # "base"), in its frame
+    axes = [[1, 0, 0], [0, 1, 0], [0, 0, 1]]  # optional: the axes of Σ, rows, in the world frame
+    kind = "3d"                # "6d" (default), "3d" or "2d", as for a loop
+
+The reactions Σ are stacked in file order, the loops' first, then the contacts'
+(:attr:`Mechanism.loops` holds both, in that order). A loop needs at least as many joints as it has
+reactions, and its joints must move the closing frame in every direction its reactions act along
+(:func:`check_closures`).
 
 A free-floating mechanism (a legged robot, a humanoid) says so at the top level, and may give the
 floating base's own body (its frame is the base frame the joints hang from as from ``"base"``):
@@ -211,14 +228,25 @@ class Joint:
         return self.type is JointType.REVOLUTE
 
 
+WORLD = -2
+"""The link a contact closes onto: the world (for a fixed base, the base frame)."""
+
+KINDS = {"6d": 6, "3d": 3, "2d": 2}
+"""The kinds of closure and their reactions: a weld (R* and M*), a point (R*) and a point of a planar
+mechanism (R* along the first two axes of Q')."""
+
+
 @attrs.frozen
 class LoopClosure:
-    """A closed chain cut at its end link (eqs. (7)-(11)).
+    """A closed chain cut at its end link (eqs. (7)-(11)), or a contact of a link on the world.
 
     The equivalent open chain ends at link ``end``. Its frame Q (origin ``point`` from the end
     link's CoM and axes ``axes`` as rows, both in the end link's frame) must coincide with the
     frame Q' on link ``other`` (:data:`BASE` or a joint index; ``other_point`` from that link's CoM,
-    or from the base origin, and ``other_axes``, in that link's frame).
+    or from the base origin, and ``other_axes``, in that link's frame). A contact has ``other`` =
+    :data:`WORLD`: Q' is fixed in the world, ``other_axes`` in the world frame; its ``end`` may be
+    :data:`BASE` (the body of a floating base; ``point`` then from the base origin). ``kind``
+    (:data:`KINDS`) says which reactions close it.
     """
 
     end: int
@@ -227,6 +255,16 @@ class LoopClosure:
     axes: Mat3 = attrs.field(converter=_number_rows)
     other_point: Vec3 = attrs.field(converter=_numbers)
     other_axes: Mat3 = attrs.field(converter=_number_rows)
+    kind: str = attrs.field(default="6d", validator=attrs.validators.in_(tuple(KINDS)))
+
+    @property
+    def reactions(self) -> int:
+        """The length of this closure's part of Σ."""
+        return KINDS[self.kind]
+
+    @property
+    def contact(self) -> bool:
+        return self.other == WORLD
 
 
 BASES = ("fixed", "floating")
@@ -251,8 +289,8 @@ class BaseBody:
 
 @attrs.frozen
 class Mechanism:
-    """A mechanism: named joints in parent-first order, gravity, closing loops, and the body of
-    its floating base (None for a fixed base)."""
+    """A mechanism: named joints in parent-first order, gravity, closing loops and contacts (the
+    loops first, in the order of Σ), and the body of its floating base (None for a fixed base)."""
 
     name: str
     joints: tuple[Joint, ...] = attrs.field(converter=tuple)
@@ -278,6 +316,29 @@ class Mechanism:
     def nv(self) -> int:
         """The length of v (and of q̈, τ): the joints, and the free-flyer's 6 velocities first."""
         return self.n + (FREE_FLYER_NV if self.floating else 0)
+
+    @property
+    def reactions(self) -> int:
+        """The length of Σ: the reactions of every loop and contact."""
+        return sum(lp.reactions for lp in self.loops)
+
+    def reaction_offsets(self) -> list[int]:
+        """Where each loop's (and contact's) reactions start in Σ (0-based), in the order of ``loops``."""
+        out, at = [], 0
+        for lp in self.loops:
+            out.append(at)
+            at += lp.reactions
+        return out
+
+    def closure_names(self) -> list[str]:
+        """``loop #k`` and ``contact #k`` (1-based, as the file numbers its tables), in the order
+        of ``loops``."""
+        count = {False: 0, True: 0}
+        out = []
+        for lp in self.loops:
+            count[lp.contact] += 1
+            out.append(f"{'contact' if lp.contact else 'loop'} #{count[lp.contact]}")
+        return out
 
     def index(self, name: str) -> int:
         for i, j in enumerate(self.joints):
@@ -332,10 +393,14 @@ class Mechanism:
 
 JOINT_KEYS = {"name", "type", "parent", "axis", "from_parent", "to_joint", "mass", "inertia", "rpy"}
 JOINT_REQUIRED = ("name", "axis", "from_parent", "to_joint", "mass", "inertia")
-TOP_KEYS = {"name", "gravity", "joint", "loop", "base", "base_body"}
+TOP_KEYS = {"name", "gravity", "joint", "loop", "contact", "base", "base_body"}
 BASE_BODY_KEYS = {"mass", "com", "inertia"}
-LOOP_KEYS = {"end", "closes_on", "end_point", "end_axes", "on_point", "on_axes"}
+LOOP_KEYS = {"end", "closes_on", "end_point", "end_axes", "on_point", "on_axes", "kind"}
 LOOP_REQUIRED = ("end", "closes_on", "end_point", "on_point")
+CONTACT_KEYS = {"link", "point", "axes", "kind"}
+CONTACT_REQUIRED = ("link", "point")
+CONSTRAINT_KEYS = {"loop", "contact"}
+"""The tables of a constraints file (``--constraints``): the closures of a URDF's mechanism."""
 UNIT_TOLERANCE = 1e-9
 
 
@@ -348,6 +413,15 @@ class Where:
 
     def error(self, message: str, key: str | None = None) -> InputError:
         return InputError(message, file=self.file, element=self.element, key=key)
+
+    def check_keys(self, table: dict[str, Any], known: set[str], required: Sequence[str] = ()) -> None:
+        """Every key of ``table`` is ``known`` and every ``required`` one is there."""
+        for key in table:
+            if key not in known:
+                raise self.error(f"unknown key (expected one of {', '.join(sorted(known))})", key)
+        for key in required:
+            if key not in table:
+                raise self.error("missing key", key)
 
     def describe(self, key: str | None = None) -> str:
         """``file: element: key 'k'``, as an error message starts."""
@@ -525,12 +599,7 @@ def mechanism_from_dict(data: dict[str, Any], file: str = "<mechanism>") -> Mech
     for i, t in enumerate(tables):
         label = t.get("name") if isinstance(t.get("name"), str) else None
         where = Where(file, f"joint '{label}'" if label else f"joint #{i + 1}")
-        for key in t:
-            if key not in JOINT_KEYS:
-                raise where.error(f"unknown key (expected one of {', '.join(sorted(JOINT_KEYS))})", key)
-        for key in JOINT_REQUIRED:
-            if key not in t:
-                raise where.error("missing key", key)
+        where.check_keys(t, JOINT_KEYS, JOINT_REQUIRED)
         name = t["name"]
         if not isinstance(name, str) or not name.strip():
             raise where.error("expected a non-empty string", "name")
@@ -578,9 +647,7 @@ def mechanism_from_dict(data: dict[str, Any], file: str = "<mechanism>") -> Mech
                             continuous))
     mech = Mechanism(data["name"], tuple(joints), gravity, (), file, _base_body(top, data))
     check_symbols(mech)
-    if "loop" in data:
-        mech = attrs.evolve(mech, loops=_loops(data["loop"], mech, file))
-    return mech
+    return with_closures(mech, data, file)
 
 
 def _base_body(top: Where, data: dict[str, Any]) -> BaseBody | None:
@@ -599,9 +666,7 @@ def _base_body(top: Where, data: dict[str, Any]) -> BaseBody | None:
     where = Where(top.file, "base_body")
     if not isinstance(table, dict):
         raise top.error("expected a [base_body] table", "base_body")
-    for key in table:
-        if key not in BASE_BODY_KEYS:
-            raise where.error(f"unknown key (expected one of {', '.join(sorted(BASE_BODY_KEYS))})", key)
+    where.check_keys(table, BASE_BODY_KEYS)
     mass = _scalar(where, "mass", table.get("mass", 0), mass_code(0))
     if isinstance(mass, Fraction) and mass < 0:
         raise where.error(f"mass must not be negative, got {float(mass):g}", "mass")
@@ -619,66 +684,227 @@ def with_base(mech: Mechanism, base: str | None, where: str = "--base") -> Mecha
     if base not in BASES:
         raise InputError(f"expected 'fixed' or 'floating', got {_brief(base)}", file=where)
     if base == "fixed":
-        return attrs.evolve(mech, base=None)
+        fixed = attrs.evolve(mech, base=None)
+        check_closures(fixed, where)
+        return fixed
     return mech if mech.floating else attrs.evolve(mech, base=BaseBody())
 
 
-def _link(where: Where, key: str, value: Any, mech: Mechanism, allow_base: bool) -> int:
+@attrs.frozen
+class Place:
+    """Where a named frame of a closure's table is: on link ``link`` (a joint index or
+    :data:`BASE`), its axes ``rotation`` (columns, in the link's frame) and its origin ``origin``
+    (from the link's CoM, or from the base origin for the base), so that a point p given in the
+    frame is ``rotation``·p + ``origin`` in the link's terms. A mechanism file names its links
+    (joints' names, points from the CoM: the identity); a URDF's constraints file names the URDF's
+    links, whose frames :func:`compiler.urdf.read_urdf` places on the bodies they are merged into."""
+
+    link: int
+    rotation: Mat3 = attrs.field(default=IDENTITY, converter=_number_rows)
+    origin: Vec3 = attrs.field(default=(ZERO, ZERO, ZERO), converter=_numbers)
+
+    def point(self, p: Sequence[Fraction]) -> Vec3:
+        return tuple(sum((self.rotation[k][l] * p[l] for l in range(3)), self.origin[k])  # type: ignore[misc]
+                     for k in range(3))
+
+    def axes(self, rows: Mat3) -> Mat3:
+        """Axes given as rows in the frame, as rows in the link's frame."""
+        return tuple(tuple(sum((self.rotation[k][l] * row[l] for l in range(3)), ZERO) for k in range(3))
+                     for row in rows)  # type: ignore[return-value]
+
+
+def _place(where: Where, key: str, value: Any, mech: Mechanism, places: dict[str, Place] | None,
+           allow_base: bool) -> Place:
+    """The link named ``value`` (``places`` names them; None: the mechanism's joints and "base")."""
     if not isinstance(value, str):
-        raise where.error(f"expected a link (joint) name or 'base', got {_brief(value)}", key)
-    if value == "base":
-        if allow_base:
-            return BASE
+        raise where.error(f"expected a link name or 'base', got {_brief(value)}", key)
+    if places is not None and value in places:
+        place = places[value]
+    elif value == "base":
+        place = Place(BASE)
+    elif places is None and any(j.name == value for j in mech.joints):
+        place = Place(mech.index(value))
+    else:
+        raise where.error(f"unknown link '{value}'", key)
+    if place.link == BASE and not allow_base:
         raise where.error("the end link cannot be the base", key)
-    try:
-        return mech.index(value)
-    except KeyError:
-        raise where.error(f"unknown link '{value}'", key) from None
+    return place
 
 
-def _loops(tables: Any, mech: Mechanism, file: str) -> tuple[LoopClosure, ...]:
-    if not isinstance(tables, list) or not tables or not all(isinstance(t, dict) for t in tables):
-        raise InputError("expected a [[loop]] table", file=file, key="loop")
-    if len(tables) > 1:
-        raise InputError(f"{len(tables)} [[loop]] tables; calcgraph closes one chain per mechanism",
-                         file=file, element="loop #2", key="loop")
-    loops = []
-    for i, t in enumerate(tables):
-        where = Where(file, f"loop #{i + 1}")
-        for key in t:
-            if key not in LOOP_KEYS:
-                raise where.error(f"unknown key (expected one of {', '.join(sorted(LOOP_KEYS))})", key)
-        for key in LOOP_REQUIRED:
-            if key not in t:
-                raise where.error("missing key", key)
-        end = _link(where, "end", t["end"], mech, allow_base=False)
-        other = _link(where, "closes_on", t["closes_on"], mech, allow_base=True)
-        if other == end:
-            raise where.error(f"the end link '{t['end']}' cannot close onto itself", "closes_on")
-        point = _vector(where, "end_point", t["end_point"])
-        other_point = _vector(where, "on_point", t["on_point"])
-        axes = _frame_axes(where, "end_axes", t["end_axes"]) if "end_axes" in t else IDENTITY
-        other_axes = _frame_axes(where, "on_axes", t["on_axes"]) if "on_axes" in t else IDENTITY
-        loop = LoopClosure(end, other, point, axes, other_point, other_axes)
-        count = len(loop_chain(mech, loop))
-        if count < 6:
-            raise where.error(f"the closed chain from '{t['closes_on']}' to '{t['end']}' has {count} "
-                              f"joint{'s' if count != 1 else ''}; closing a chain takes at least six "
-                              "(the supplementary set of eq. (7))", "end")
-        loops.append(loop)
-    return tuple(loops)
+def with_closures(mech: Mechanism, data: dict[str, Any], file: str,
+                  places: dict[str, Place] | None = None) -> Mechanism:
+    """``mech`` with the ``[[loop]]`` and ``[[contact]]`` tables of ``data`` (a mechanism file's or
+    a constraints file's), validated (:func:`check_closures`)."""
+    loops: list[LoopClosure] = []
+    for what, keys, required, build in (("loop", LOOP_KEYS, LOOP_REQUIRED, _loop),
+                                        ("contact", CONTACT_KEYS, CONTACT_REQUIRED, _contact)):
+        tables = data.get(what)
+        if tables is None:
+            continue
+        if not isinstance(tables, list) or not tables or not all(isinstance(t, dict) for t in tables):
+            raise InputError(f"expected [[{what}]] tables", file=file, key=what)
+        for i, t in enumerate(tables):
+            where = Where(file, f"{what} #{i + 1}")
+            where.check_keys(t, keys, required)
+            kind = t.get("kind", "6d")
+            if kind not in KINDS:
+                raise where.error(f"expected one of {', '.join(repr(k) for k in KINDS)}, got {_brief(kind)}",
+                                  "kind")
+            loops.append(build(where, t, mech, places, kind))
+    if not loops:
+        return mech
+    out = attrs.evolve(mech, loops=tuple(mech.loops) + tuple(loops))
+    check_closures(out, file)
+    return out
+
+
+def _loop(where: Where, t: dict[str, Any], mech: Mechanism, places: dict[str, Place] | None,
+          kind: str) -> LoopClosure:
+    end = _place(where, "end", t["end"], mech, places, allow_base=False)
+    other = _place(where, "closes_on", t["closes_on"], mech, places, allow_base=True)
+    if other.link == end.link:
+        raise where.error(f"the end link '{t['end']}' cannot close onto itself (a loop joins two links)",
+                          "closes_on")
+    point = end.point(_vector(where, "end_point", t["end_point"]))  # type: ignore[arg-type]
+    other_point = other.point(_vector(where, "on_point", t["on_point"]))  # type: ignore[arg-type]
+    axes = end.axes(_frame_axes(where, "end_axes", t["end_axes"]) if "end_axes" in t else IDENTITY)
+    other_axes = other.axes(_frame_axes(where, "on_axes", t["on_axes"]) if "on_axes" in t else IDENTITY)
+    return LoopClosure(end.link, other.link, point, axes, other_point, other_axes, kind)
+
+
+def _contact(where: Where, t: dict[str, Any], mech: Mechanism, places: dict[str, Place] | None,
+             kind: str) -> LoopClosure:
+    link = _place(where, "link", t["link"], mech, places, allow_base=True)
+    point = link.point(_vector(where, "point", t["point"]))  # type: ignore[arg-type]
+    axes = _frame_axes(where, "axes", t["axes"]) if "axes" in t else IDENTITY
+    return LoopClosure(link.link, WORLD, point, IDENTITY, (ZERO, ZERO, ZERO), axes, kind)
 
 
 def loop_chain(mech: Mechanism, loop: LoopClosure) -> list[tuple[int, int]]:
     """The joints of the closed chain in the order of the equivalent open chain, from the link
     ``loop.other`` to the end link, each with its side: ``(joint, +1)`` for a joint in the end link's
     series of "+" joints, ``(joint, -1)`` for one in the other link's series. Joints that both
-    series share move the two closing frames alike and are not in the loop."""
+    series share move the two closing frames alike once the chain is closed and are not in the
+    loop (:func:`shared_joints`). A contact's chain is its link's series (on a floating base the
+    free-flyer too moves the link against the world: :func:`moves_base`)."""
     to_end = mech.path(loop.end)
-    to_other = mech.path(loop.other) if loop.other != BASE else []
+    to_other = mech.path(loop.other) if loop.other >= 0 else []
     shared = set(to_end) & set(to_other)
     return ([(j, -1) for j in reversed(to_other) if j not in shared]
             + [(j, +1) for j in to_end if j not in shared])
+
+
+def shared_joints(mech: Mechanism, loop: LoopClosure) -> list[int]:
+    """The joints in both links' series (base first): each turns ρ and ρ' alike, which moves ρ
+    against ρ' only while they are apart (e × (ρ − ρ') per unit rate, zero once closed)."""
+    to_other = set(mech.path(loop.other)) if loop.other >= 0 else set()
+    return [j for j in mech.path(loop.end) if j in to_other]
+
+
+def moves_base(mech: Mechanism, loop: LoopClosure) -> bool:
+    """Whether the free-flyer is in the loop: a contact of a floating mechanism (its base moves
+    the link against the world). A loop between two bodies of a floating mechanism shares it."""
+    return mech.floating and loop.contact
+
+
+def check_closures(mech: Mechanism, file: str | None = None) -> None:
+    """Every loop and contact of ``mech`` can hold its reactions: a contact on the base needs a
+    floating base (a fixed base is the world), and a loop needs at least as many joints as it has
+    reactions, which must move its closing frame independently in the directions of its reactions
+    at a generic configuration (the rank of its Jacobian, at random configurations): otherwise some
+    reaction could take any value, and no model determines it (with parallel axes, a planar
+    mechanism's point moves in its plane only: a planar loop is ``kind = "2d"``)."""
+    names = mech.closure_names()
+    for name, loop in zip(names, mech.loops):  # what the tables say, before what the joints allow
+        if loop.contact and loop.end == BASE and not mech.floating:
+            raise Where(file or mech.source or mech.name, name).error(
+                "a contact on the base needs a floating base (a fixed base is the world already)", "link")
+    for name, loop in zip(names, mech.loops):
+        where = Where(file or mech.source or mech.name, name)
+        dof = len(loop_chain(mech, loop)) + (FREE_FLYER_NV if moves_base(mech, loop) else 0)
+        key = "link" if loop.contact else "end"
+        reactions = f"its {loop.reactions} reactions (kind '{loop.kind}')"
+        if dof < loop.reactions:
+            between = "the link and the world" if loop.contact else "its two links"
+            raise where.error(f"{between} are joined by {dof} joint{'s' if dof != 1 else ''}; {reactions} "
+                              f"need at least {loop.reactions} (a loop needs as many joints as the "
+                              "reactions it makes independent)", key)
+        rank = generic_rank(mech, loop)
+        if rank is not None and rank < loop.reactions:
+            planar = "; a planar loop is kind = \"2d\"" if loop.kind == "3d" and rank == 2 else ""
+            raise where.error(f"{reactions} are not independent: its joints move the closing frame in "
+                              f"only {rank} of those {loop.reactions} directions at any configuration "
+                              f"(its Jacobian's rank at random configurations){planar}", "kind")
+
+
+RANK_SAMPLES = 3
+"""How many random configurations :func:`generic_rank` tries."""
+
+
+def generic_rank(mech: Mechanism, loop: LoopClosure) -> int | None:
+    """The rank of the loop's Jacobian over its own joints (:func:`chain_jacobian`) at random
+    configurations: the rank it has almost everywhere. None when its geometry holds symbols."""
+    if is_symbolic([[jt.from_parent, jt.to_joint] for jt in mech.joints]):
+        return None
+    import numpy as np
+
+    rng = np.random.default_rng(0)
+    best = 0
+    for _ in range(RANK_SAMPLES):
+        J = chain_jacobian(mech, loop, rng.uniform(-np.pi, np.pi, mech.n))
+        scale = max(1.0, float(np.abs(J).max()))
+        best = max(best, int(np.linalg.matrix_rank(J, tol=1e-9 * scale)))
+    return best
+
+
+def chain_jacobian(mech: Mechanism, loop: LoopClosure, q) -> Any:
+    """The loop's Jacobian at the joint coordinates ``q`` (floats; a floating base at rest in the
+    world's axes), over its chain (:func:`loop_chain`) and, for a contact of a floating base, the
+    free-flyer's six velocities: the rows of Σ (:attr:`LoopClosure.kind`), the velocity of ρ
+    against ρ' and the angular velocity of m against o in Q' components; one column per joint of
+    the chain (free-flyer first). Used to check the loop (:func:`check_closures`); the forms
+    (:mod:`compiler.forms.closing`) form it exactly."""
+    import numpy as np
+
+    def arr(v: Any) -> Any:
+        return np.array([[float(x) for x in r] for r in v] if isinstance(v[0], (tuple, list)) else
+                        [float(x) for x in v])
+
+    R: list[Any] = []
+    O: list[Any] = []
+    for i, jt in enumerate(mech.joints):
+        p = jt.parent
+        Rp, Op = (np.eye(3), np.zeros(3)) if p == BASE else (R[p], O[p])
+        e, A0 = arr(jt.axis), arr(jt.rotation)
+        d = arr(jt.from_parent) - (arr(mech.joints[p].to_joint) if p != BASE else 0)
+        if jt.revolute:
+            K = np.array([[0, -e[2], e[1]], [e[2], 0, -e[0]], [-e[1], e[0], 0]])
+            R.append(Rp @ A0 @ (np.eye(3) + np.sin(q[i]) * K + (1 - np.cos(q[i])) * K @ K))
+        else:
+            R.append(Rp @ A0)
+            d = d + q[i] * (A0 @ e)
+        O.append(Op + Rp @ d)
+
+    def where(link: int, point: Any) -> Any:
+        if link < 0:
+            return arr(point)
+        return O[link] + R[link] @ (arr(point) - arr(mech.joints[link].to_joint))
+
+    rho, rho_o = where(loop.end, loop.point), where(loop.other, loop.other_point)
+    C = arr(loop.other_axes) @ (R[loop.other].T if loop.other >= 0 else np.eye(3))  # rows: Q' in the world
+    cols = []
+    if moves_base(mech, loop):
+        cols += [np.concatenate([C @ e, np.zeros(3)]) for e in np.eye(3)]
+        cols += [np.concatenate([C @ np.cross(e, rho), C @ e]) for e in np.eye(3)]
+    for j, side in loop_chain(mech, loop):
+        jt = mech.joints[j]
+        e = R[j] @ arr(jt.axis)
+        if jt.revolute:
+            cols.append(side * np.concatenate([C @ np.cross(e, (rho if side > 0 else rho_o) - O[j]), C @ e]))
+        else:
+            cols.append(side * np.concatenate([C @ e, np.zeros(3)]))
+    J = np.array(cols).T if cols else np.zeros((6, 0))
+    return J[:loop.reactions]
 
 
 SYMBOLIC_CHOICES = ("inertial", "all")

@@ -144,6 +144,9 @@ class UrdfModel:
     merged: tuple[tuple[str, ...], ...]
     continuous: frozenset[str]
     root: str
+    frames: dict[str, tuple[int, Transform]] = attrs.field(factory=dict)
+    """Every URDF link: the body it is part of (a joint index, or BASE) and its frame in that
+    body's frame (the joint frame; the root link's frame for the base)."""
 
 
 # --------------------------------------------------------------------------------------------
@@ -383,6 +386,7 @@ def read_urdf(path: str | Path, base: str = "fixed") -> UrdfModel:
     # depth first from the root, as pinocchio adds the joints
     built: list[_Placed] = []
     parts: dict[int, list[tuple[str, MassPart]]] = {BASE: [(root, links[root])]}
+    frames: dict[str, tuple[int, Transform]] = {root: (BASE, Transform())}
     reached = {root}
     # stack items: (joint, body that carries its parent link, parent link frame in the body
     # frame, the non-identity rpy rotations on the way from the body frame)
@@ -396,12 +400,14 @@ def read_urdf(path: str | Path, base: str = "fixed") -> UrdfModel:
         reached.add(j.child)
         if j.type == "fixed":
             parts[body].append((j.child, links[j.child].moved(here)))
+            frames[j.child] = (body, here)
             below = (body, here, chain)
         else:
             index = len(built)
             rpy = chain[0] if len(chain) == 1 else (ORIGIN if not chain else None)
             built.append(_Placed(j, body, here, rpy))
             parts[index] = [(j.child, links[j.child])]
+            frames[j.child] = (index, Transform())
             below = (index, Transform(), [])
         stack.extend((c, *below) for c in reversed(children[j.child]))
     if len(reached) < len(links):
@@ -433,7 +439,7 @@ def read_urdf(path: str | Path, base: str = "fixed") -> UrdfModel:
     mech = Mechanism(robot.get("name") or path.stem, tuple(mech_joints), DEFAULT_GRAVITY, (), file, body)
     return UrdfModel(mech, tuple(b.rpy for b in built),
                      tuple(tuple(n for n, _ in parts[i]) for i in range(len(built))),
-                     frozenset(b.joint.name for b in built if b.joint.type == "continuous"), root)
+                     frozenset(b.joint.name for b in built if b.joint.type == "continuous"), root, frames)
 
 
 def load_urdf(path: str | Path, base: str = "fixed") -> Mechanism:

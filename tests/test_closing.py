@@ -24,7 +24,7 @@ from calcgraph.compiler.forms.closing import loop_sets
 from calcgraph.compiler.errors import InputError
 from calcgraph.compiler.evaluate import Evaluator, model_arrays
 from calcgraph.compiler.forms import form_model
-from calcgraph.compiler.mechanism import BASE, LoopClosure, loop_chain
+from calcgraph.compiler.mechanism import BASE, LoopClosure, loop_chain, shared_joints
 from calcgraph.compiler.loading import load_mechanism
 from calcgraph.compiler.numbers import rotation_from_quaternion
 from mechanisms import random_mechanism, vector
@@ -66,8 +66,10 @@ class ClosureReference(PinocchioReference):
         return self.data.oMf[self.fq].copy(), self.data.oMf[self.fo].copy()
 
     def jacobian(self, q):
-        """(J, C): the relative Jacobian of Q with respect to Q' over the loop's joints (file
-        order, zero columns elsewhere) in Q' components, and C (rows: the Q' axes in the base)."""
+        """(J, C): the relative Jacobian of Q with respect to Q' (the difference of their frame
+        Jacobians, file order) in Q' components, and C (rows: the Q' axes in the base). Joints
+        outside both links' series have zero columns; those both share move ρ against ρ' only
+        while the chain is open."""
         qp = self._to_pin(q)
         pin.computeJointJacobians(self.model, self.data, qp)
         pin.updateFramePlacements(self.model, self.data)
@@ -76,10 +78,8 @@ class ClosureReference(PinocchioReference):
         jo = pin.getFrameJacobian(self.model, self.data, self.fo, lwa)
         C = self.data.oMf[self.fo].rotation.T
         J = np.zeros((6, self.n))
-        for j, side in self.chain:
-            t = self.order.index(j)
-            J[:3, j] = C @ (jq[:3, t] if side > 0 else -jo[:3, t])
-            J[3:, j] = C @ (jq[3:, t] if side > 0 else -jo[3:, t])
+        J[:3, self.perm] = C @ (jq[:3] - jo[:3])
+        J[3:, self.perm] = C @ (jq[3:] - jo[3:])
         return J, C
 
     def gap(self, q):
@@ -175,7 +175,7 @@ def test_B_is_minus_the_transposed_closing_jacobian(seed, n, onto_link):
         J, C = ref.jacobian(Q[t])
         np.testing.assert_allclose(arr["B"][t], -J.T, rtol=0, atol=1e-9, err_msg=f"B at q={Q[t]}")
         np.testing.assert_allclose(arr["Cq"][t], C, rtol=0, atol=1e-12)
-    in_loop = {j for j, _ in chain}
+    in_loop = {j for j, _ in chain} | set(shared_joints(mech, mech.loops[0]))
     for i in range(1, n + 1):
         if i - 1 not in in_loop:
             assert all(not g[f"B_{i}_{j}"].formula for j in range(1, 7))  # exactly zero
@@ -450,7 +450,7 @@ def test_loop_onto_another_link_takes_both_branches(tmp_path):
 
 
 BAD_LOOPS = [
-    ("too few joints", ('end = "j5"', 'end = "j3"'), "loop #1", "end", "at least six"),
+    ("too few joints", ('end = "j5"', 'end = "j3"'), "loop #1", "end", "joined by 4 joints; its 6 reactions"),
     ("unknown end link", ('end = "j5"', 'end = "toe"'), "loop #1", "end", "unknown link 'toe'"),
     ("unknown closing link", ('closes_on = "base"', 'closes_on = "wall"'), "loop #1", "closes_on",
      "unknown link 'wall'"),
@@ -465,7 +465,6 @@ BAD_LOOPS = [
      "loop #1", "on_axes", "3 rows"),
     ("missing point", ("on_point = [0.3, -0.1, 0.0]\n", ""), "loop #1", "on_point", "missing"),
     ("unknown key", ("on_point = [", "weight = 2\non_point = ["), "loop #1", "weight", "unknown key"),
-    ("two loops", (LOOP.strip(), LOOP.strip() + "\n" + LOOP.strip()), "loop #2", "loop", "one chain"),
 ]
 
 

@@ -101,21 +101,24 @@ def test_the_c_compiles_as_cpp_with_restrict(emitted):
 
 def test_closed_chain_tau_takes_no_sigma_and_closure_gives_b(tmp_path):
     """τ of the form tau for a closed chain is emitted with Σ = 0: the same P as the closed form's
-    eq. (1), and B from NAME_closure."""
+    eq. (1), and B from NAME_closure, taken from the form that gives it cheaper (tau's link
+    frames, on the locomotion mechanism), equal to the closed form's."""
     mech = load_mechanism(ROOT / "examples" / "locomotion_8dof.toml")
     tau = build(mech, "zero-one", form="tau").graph
     assert tau.inputs("sigma") and not without_reaction(tau).inputs("sigma")
     closed = build(mech, "zero-one", form="closed").graph
     steps = plan([without_reaction(tau), closed], ["tau", "closure"])
-    assert [form_of(g) for g, _ in steps] == ["tau", "closed"]
+    cheaper = min((tau, closed), key=lambda g: CodePrinter(g).cost("closure").total)
+    assert [form_of(g) for g, _ in steps] == ["tau", form_of(cheaper)] == ["tau", "tau"]
     py = import_target({k: v for k, v in emit_files(steps, ["python"]).items()}, tmp_path / "loop")
-    ref = import_target({k: v for k, v in emit_files(plan([closed], ["tau"]), ["python"]).items()},
+    ref = import_target({k: v for k, v in emit_files(plan([closed], ["tau", "closure"]), ["python"]).items()},
                         tmp_path / "closed")
     rng = np.random.default_rng(2)
     for _ in range(3):
         q, v, a = rng.uniform(-1, 1, mech.n), rng.normal(size=mech.n), rng.normal(size=mech.n)
         np.testing.assert_allclose(py.tau(q, v, a), ref.tau(q, v, a), atol=1e-9)
         assert py.closure(q).shape == (mech.n, 6)
+        np.testing.assert_allclose(py.closure(q), ref.closure(q), atol=1e-12)
 
 
 def test_emit_cli_picks_functions_and_forms(paper_path, tmp_path, capsys):

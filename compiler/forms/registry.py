@@ -41,10 +41,6 @@ class Form:
             raise InputError(f"the form '{self.name}' does not model a floating base (the forms that "
                              f"do: {which}); use one of them, or --base fixed", file="--form",
                              element=mech.source or mech.name)
-        if mech.floating and mech.loops:
-            raise InputError("a closed chain ([[loop]]) on a floating base is not modelled yet; "
-                             "remove the loop, or use --base fixed", file=mech.source or mech.name,
-                             key="loop")
         graph = self.former(mech)
         graph.meta["form"] = self.name
         return graph

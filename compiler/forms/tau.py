@@ -23,10 +23,12 @@ backward recursion, from the leaves: f_i = F_i + Σ_c ``fp_c``, n_i = N_i + Σ_c
 fp_c = R_c f_c and np_c = R_c n_c + d_c × fp_c; and τ_i = e_i · n_i (revolute) or e_i · f_i
 (prismatic), the outputs ``tau_i``. Only what τ needs survives ``zero-one``'s pruning.
 
-For a closed chain (:mod:`.closing`), the reaction Σ = (R*, M*) that the closing link exerts on the
-end link is an input (``sigma_1..6``, Q' components, the moment about the closing point) and
-τ = RNEA(q, q̇, q̈) + BΣ (eq. (11)): the wrench acts on the end link m and its opposite on the link
-o it closes onto, so that the drives supply JᵀΣ less.
+For loops and contacts (:mod:`.closing`), the reactions Σ that the closing links (or the world)
+exert on the end links are an input (``sigma_1..``, each loop's R* and M* in its Q' components, the
+moment about the closing point, stacked over the loops and then the contacts) and
+τ = RNEA(q, q̇, q̈) + BΣ (eq. (11)): each wrench acts on its end link m and its opposite on the link
+o it closes onto (a floating base's body too), so that the drives supply JᵀΣ less. B itself is an
+output (``B_i_j``), formed in link frames.
 """
 
 from __future__ import annotations
@@ -212,21 +214,25 @@ class Rnea:
 
 
 @register("tau", "inverse dynamics τ(q, q̇, q̈) by the recursive Newton-Euler algorithm in link frames",
-          gives=("tau",), floating=True)
+          gives=("tau",), closed_chain=("B",), floating=True)
 def form_tau(mech: Mechanism) -> CalculatingGraph:
-    """The starting graph of τ_i (outputs ``tau_i``); + BΣ for a closed chain (input ``sigma``)."""
+    """The starting graph of τ_i (outputs ``tau_i``); for loops and contacts + BΣ (input
+    ``sigma``) and B itself (outputs ``B_i_j``, :class:`~.closing.LinkClosures`)."""
     lf = LinkFrames(mech, velocity=True, acceleration=True)
     rnea = Rnea(lf)
     rnea.forward()
     rnea.body()
-    external = None
+    closures = None
     if mech.loops:
-        from .closing import reaction_wrenches
+        from .closing import LinkClosures
 
-        external = reaction_wrenches(lf)
-    rnea.backward(external)
-    graph = lf.run_outputs(rnea.projections("tau"))
-    if mech.loops:
-        graph.meta["reaction"] = True
-    return graph
+        closures = LinkClosures(lf)
+    rnea.backward(closures.wrenches() if closures else None)
+    outputs = rnea.projections("tau")
+    if closures:
+        from .closing import closure_meta
 
+        outputs += closures.outputs()
+        closure_meta(lf.g, mech)
+        lf.g.meta["reaction"] = True
+    return lf.run_outputs(outputs)
