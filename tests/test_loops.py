@@ -449,3 +449,80 @@ def test_constraints_apply_to_a_urdf_only(tmp_path, capsys):
     capsys.readouterr()
     assert main(["eval", str(db), "--constraints", str(SOLO_CONTACTS), "--q=0,0,0,0"]) == 2
     assert "--constraints applies to a URDF" in capsys.readouterr().err
+
+
+# ------------------------------------------------- the acceleration constraint (constrained FD's parts)
+
+def bias_graph(mech):
+    """J̇q̇ of every closure (LinkClosures.bias over Newton-Euler's forward recursion at q̈ = 0
+    without gravity): what the constrained forward dynamics adds to B."""
+    from calcgraph.compiler.forms.closing import LinkClosures
+    from calcgraph.compiler.forms.links import LinkFrames
+    from calcgraph.compiler.forms.tau import Rnea
+
+    lf = LinkFrames(mech, velocity=True)
+    motion = Rnea(lf, acceleration=False, gravity=False)
+    motion.forward()
+    outputs = LinkClosures(lf).bias(motion)
+    graph = lf.run_outputs(outputs)
+    graph.verify()
+    return graph, outputs
+
+
+@pytest.mark.parametrize("which", [*IDS, *EXAMPLE_NAMES])
+def test_bias_is_the_rate_of_the_jacobian(which):
+    """J̇q̇ = d/dt(J) q̇ at any velocity, against Pinocchio's frame velocities and classical
+    accelerations (tests/constraints.py's bias)."""
+    from calcgraph.compiler.evaluate import Evaluator
+
+    mech = random_case(RANDOM[IDS.index(which)]) if which in IDS else example(which)
+    graph, outputs = bias_graph(mech)
+    ref = ConstraintReference(mech)
+    Q, V, _ = random_state(mech, np.random.default_rng(5), 4)
+    values = Evaluator(graph).outputs_at(Q, qd=V)
+    for t in range(len(Q)):
+        assert _relative(np.array([values[c][t] for c in outputs]), ref.bias(Q[t], V[t])) < 1e-9
+
+
+def test_constrained_dynamics_from_calcgraphs_parts_is_pinocchios():
+    """H (inertia), h = τ at q̈ = 0 (tau), B and J̇q̇: the KKT solve [[H, B], [−Bᵀ, 0]] [q̈; Σ] =
+    [τ − h; −J̇q̇] gives Pinocchio's q̈ and Σ (its crba, nonLinearEffects and frame Jacobians), and,
+    at velocities that keep the contacts (Jq̇ = 0), its constraintDynamics with 3D contacts in
+    LOCAL_WORLD_ALIGNED, whose λ is Σ, the ground's force on each foot."""
+    from calcgraph.compiler.evaluate import Evaluator
+    from reference import PinocchioUrdfReference
+
+    mech = example("solo12")
+    tau_graph, H_graph = form_model(mech, "tau"), form_model(mech, "inertia")
+    bias, outputs = bias_graph(mech)
+    ref = ConstraintReference(mech)
+    urdf = PinocchioUrdfReference(SOLO, mech)
+    models = pin.StdVec_RigidConstraintModel()
+    for foot in ("FL_FOOT", "FR_FOOT", "HL_FOOT", "HR_FOOT"):
+        frame = urdf.model.frames[urdf.model.getFrameId(foot)]
+        models.append(pin.RigidConstraintModel(pin.ContactType.CONTACT_3D, urdf.model, frame.parentJoint,
+                                               frame.placement, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED))
+    datas = pin.StdVec_RigidConstraintData()
+    for m in models:
+        datas.append(m.createData())
+    pin.initConstraintDynamics(urdf.model, urdf.data, models, datas)
+    rng = np.random.default_rng(9)
+    Q, V, _ = random_state(mech, rng, 4)
+    for t in range(len(Q)):
+        q, tau = Q[t], rng.normal(scale=5, size=mech.nv)
+        B = b_of(tau_graph, q)[0]
+        J = -B.T
+        v = V[t] - np.linalg.pinv(J) @ (J @ V[t])  # keeps the contacts
+        zero = np.zeros(mech.nv)
+        h = model_arrays(tau_graph, q, qd=v, qdd=zero, sigma=np.zeros(mech.reactions))["tau"][0]
+        H = model_arrays(H_graph, q)["H"][0]
+        b = np.array([Evaluator(bias).outputs_at(q, qd=v)[c][0] for c in outputs])
+        r = mech.reactions
+        x = np.linalg.solve(np.block([[H, B], [-B.T, np.zeros((r, r))]]), np.concatenate([tau - h, -b]))
+        qdd, sigma = x[:mech.nv], x[mech.nv:]
+        qdd_ref, sigma_ref = ref.constrained(q, v, tau)
+        assert _relative(qdd, qdd_ref) < 1e-9 and _relative(sigma, sigma_ref) < 1e-9
+        a = pin.constraintDynamics(urdf.model, urdf.data, urdf._q_to_pin(q), urdf._to_pin(v), urdf._to_pin(tau),
+                                   models, datas)
+        assert _relative(qdd, urdf._to_file_vec(a)) < 1e-9
+        assert _relative(sigma, np.concatenate([d.contact_force.linear for d in datas])) < 1e-9

@@ -150,10 +150,10 @@ class LinkChristoffel:
           gives=("H", "C", "hG"))
 def form_closed_links(mech: Mechanism) -> CalculatingGraph:
     """The starting graph of the closed form's outputs ``H_i_k``, ``C_i_k_l`` and ``hG_i``, formed
-    in link frames (open chains and trees; a closed chain's B needs ``--form closed``)."""
+    in link frames (open chains and trees; a closed chain's B needs ``--form closed`` or ``tau``)."""
     if mech.loops:
         raise InputError("the form closed-links models open chains and trees; a closed chain's B needs "
-                         "--form closed", file="--form", element=mech.name)
+                         "--form closed or --form tau", file="--form", element=mech.name)
     lf = LinkFrames(mech)
     ch = LinkChristoffel(lf)
     outs = inertia_outputs(lf, ch.entries) + ch.outputs()

@@ -326,10 +326,17 @@ class LinkClosures:
             at = up
         return out
 
-    def columns(self, l: int) -> dict[int, list[Terms]]:
-        """Loop l's entries of B: v index (0-based) → the terms of each of its reactions' columns."""
+    def _vector(self, code: str, comps: list[Terms]) -> Vec:
+        """``code_1..3`` (:meth:`LinkFrames.vector`), formed once however often it is asked for."""
+        if any(f"{code}_{k}" in self.lf.g for k in (1, 2, 3)):
+            return [f"{code}_{k}" if f"{code}_{k}" in self.lf.g else None for k in (1, 2, 3)]
+        return self.lf.vector(code, comps)
+
+    def columns(self, l: int, rows: list[tuple[bool, int]] | None = None) -> dict[int, list[Terms]]:
+        """Loop l's entries of B: v index (0-based) → the terms of each of its reactions' columns
+        (``rows``: (angular, axis) of J's rows, by default those of the loop's kind)."""
         lf, loop, t = self.lf, self.m.loops[l], tag(self.m, l)
-        rows = reaction_rows(loop)
+        rows = reaction_rows(loop) if rows is None else rows
         axes = self.axes[l]
         out: dict[int, list[Terms]] = {}
         for j, side in loop_chain(self.m, loop):
@@ -337,7 +344,7 @@ class LinkClosures:
             c = axes[j]
             if lf.rev[j]:
                 P = (self.ends if side > 0 else self.others)[l][j]
-                v = lf.vector(f"QV{t}_{j + 1}", cross(e, P))
+                v = self._vector(f"QV{t}_{j + 1}", cross(e, P))
                 out[lf.v_index(j)] = [dot(c[a], e, -side) if angular else dot(c[a], v, -side) for angular, a in rows]
             else:
                 out[lf.v_index(j)] = [[] if angular else dot(c[a], e, -side) for angular, a in rows]
@@ -349,9 +356,10 @@ class LinkClosures:
             c = axes[BASE] if BASE in axes else None
             for r in range(3):  # the free-flyer's linear velocity, then angular, along base axis r
                 if moves_base(self.m, loop):
-                    arm = [lf.formula(f"QX{t}_{a + 1}_{r + 1}", cross(self.ends[l][BASE], c[a])[r]) for a in range(3)]
+                    arm = [self._vector(f"QX{t}_{a + 1}", cross(self.ends[l][BASE], c[a]))[r] for a in range(3)]
                     out[r] = [[] if angular else [(-1, [c[a][r]])] for angular, a in rows]
-                    out[3 + r] = [[(-1, [c[a][r]])] if angular else [(-1, [arm[a]])] for angular, a in rows]
+                    out[3 + r] = [[(-1, [c[a][r]])] if angular else [(-1, [arm[a]])] if arm[a] else []
+                                  for angular, a in rows]
                 elif BASE in W:
                     out[3 + r] = [[] if angular else [(-1, [W[BASE][a][r]])] for angular, a in rows]
         return out
@@ -366,6 +374,54 @@ class LinkClosures:
                     entries[row, offset + j] = [x for x in terms if all(f is not None for f in x[1])]
         return [lf.formula(f"B_{i + 1}_{j + 1}", entries.get((i, j), []))
                 for i in range(self.m.nv) for j in range(self.m.reactions)]
+
+    def bias(self, motion) -> list[str]:
+        """J̇q̇ of every reaction (codes ``Cb_j``, j = 1..total), the time derivative of J along
+        q̇ applied to q̇, for the acceleration constraint J q̈ + J̇q̇ = 0 of the constrained
+        dynamics. ``motion`` is the forward recursion of Newton-Euler over the same link frames
+        at q̈ = 0 and without gravity (:class:`~.tau.Rnea`: ω, α, the origins' classical
+        accelerations a and U = [ω]ײ + [α]× of each link, and of a floating base).
+
+        With x = J q̇ over all six rows (the velocity of ρ against ρ' and of m's rotation against
+        o's, Q' components), the accelerations of the closing points at q̈ = 0, a_ρ = a_m + U_m
+        (ρ − O_m) in m's frame (``Qa``) and likewise a_ρ' in o's (``Qb``), and ω_o in Q'
+        components (``Qw``): J̇q̇ = Q'·(a_ρ − a_ρ') − ω_o × x for the linear rows and
+        Q'·(α_m − α_o) − ω_o × x_angular for the angular ones (Q' turns with o). For a
+        velocity that keeps the closure (x = 0 in the rows of its kind, and for a planar 2d loop
+        in all three linear rows) the last term vanishes."""
+        lf, out = self.lf, []
+        qd = ([*lf.base.v, *lf.base.w] if lf.floating else []) + list(lf.qd)
+
+        def frame(link: int) -> tuple[Vec, Vec, Vec, list]:
+            if link == BASE:
+                return motion.base_w, motion.base_dw, motion.base_a, motion.base_U
+            return motion.w[link], motion.dw[link], motion.a[link], motion.U[link]
+
+        for l, loop in enumerate(self.m.loops):
+            t = tag(self.m, l)
+            axes = self.axes[l]
+            _, dw_m, a_m, U_m = frame(loop.end)
+            acc = self._vector(f"Qa{t}", plus(terms_of(a_m), matvec(U_m, self.ends[l][loop.end])))
+            lin = [dot(axes[loop.end][j], acc) for j in range(3)]
+            ang = [dot(axes[loop.end][j], dw_m) for j in range(3)]
+            if self.others[l]:
+                w_o, dw_o, a_o, U_o = frame(loop.other)
+                acc_o = self._vector(f"Qb{t}", plus(terms_of(a_o), matvec(U_o, self.others[l][loop.other])))
+                lin = [lin[j] + dot(axes[loop.other][j], acc_o, -1) for j in range(3)]
+                ang = [ang[j] + dot(axes[loop.other][j], dw_o, -1) for j in range(3)]
+                W = self._vector(f"Qw{t}", [dot(axes[loop.other][j], w_o) for j in range(3)])
+                every = [(angular, a) for angular in (False, True) for a in range(3)]
+                x: list[Terms] = [[] for _ in every]
+                for v, cols in self.columns(l, every).items():
+                    for r, terms in enumerate(cols):
+                        x[r] += [(-c, [qd[v], *f]) for c, f in terms if all(f)]
+                x_lin, x_ang = self._vector(f"Qx{t}", x[:3]), self._vector(f"Qr{t}", x[3:])
+                lin = plus(lin, cross(W, x_lin, -1))
+                ang = plus(ang, cross(W, x_ang, -1))
+            at = self.m.reaction_offsets()[l]
+            for r, (angular, a) in enumerate(reaction_rows(loop)):
+                out.append(lf.formula(f"Cb_{at + r + 1}", (ang if angular else lin)[a]))
+        return out
 
     def wrenches(self) -> dict[int, tuple[list, list]]:
         """For the form ``tau`` (:mod:`.tau`): the reactions Σ (inputs ``sigma_1..``: each loop's R*
