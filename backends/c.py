@@ -684,16 +684,19 @@ def c_header(plan: "list[tuple[CPrinter, str]]") -> str:
     """``NAME.h`` of the functions of ``plan``, (printer, function) each."""
     first, sym = plan[0][0], _symbolic(plan)
     closed = any(p.layout.B for p, _ in plan)
+    r = next((p.layout.r for p, _ in plan if p.layout.B), 0)  # Σ's length: B's columns
     lines = [f"/* {first.name}.h: the dynamic model, {origin(first.graph)}.",
              " * P = H q'' + q'^T C q' + h^G" + (" + B Sigma" if closed else "")
              + "; arrays are row-major, 0-based: H[i*n+k], C[(i*n+k)*n+l] = C^(i+1)_(k+1)(l+1)"
-             + ", hG[i], tau[i], Cmat[i*n+k]" + (", B[i*6+j]" if closed else "")
+             + ", hG[i], tau[i], Cmat[i*n+k]" + (f", B[i*{r}+j]" if closed else "")
              + "".join(f", {a}[i*{p.shape(a)[1]}+j]" for p, f in plan for a in p.ARRAYS.get(f, ())
                        if a in p.layout.declared) + ".",
              *_described(plan), " */",
              f"#ifndef {first.guard}", f"#define {first.guard}", "",
              f"#define {first.dof_macro} {first.n}", f"#define {first.name.upper()}_NQ {first.nq}",
-             f"#define {first.name.upper()}_NV {first.n}", *(sym.theta_header() if sym else []), "",
+             f"#define {first.name.upper()}_NV {first.n}",
+             *([f"#define {first.name.upper()}_NSIGMA {r}"] if closed else []),
+             *(sym.theta_header() if sym else []), "",
              "#ifdef __cplusplus", 'extern "C" {', "#endif", ""]
     lines += [p.signature(f) + ";" for p, f in plan]
     if sym is not None:

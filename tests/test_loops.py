@@ -383,7 +383,8 @@ def test_emitted_code_fills_b_of_every_closure(tmp_path):
     for t in range(len(Q)):
         np.testing.assert_allclose(np.array(py.closure(Q[t])), B[t], rtol=0, atol=1e-12)
     header = next(v for k, v in files.items() if k.endswith(".h"))
-    assert "_closure(const double *q, double *B)" in header
+    assert "_closure(const double *q, double *B)" in header and "#define SOLO_NSIGMA 12" in header
+    assert "B[i*12+j]" in header
     lib = compile_c({k: v for k, v in files.items() if k.endswith((".c", ".h"))}, where)
     import ctypes
 

@@ -10,10 +10,10 @@ form       what its graph computes                                  outputs (inp
 ========== ======================================================= ============================
 closed     H, the Christoffel symbols C and h^G of                  ``H_i_k``, ``C_i_k_l``,
            P = H q̈ + q̇ᵀ C q̇ + h^G (eqs. (1)-(6)), and B of eq.     ``hG_i``, ``B_i_j`` (q)
-           (11) for a closed chain (:mod:`.closed`, :mod:`.closing`)
-tau        inverse dynamics τ(q, q̇, q̈) by the recursive            ``tau_i`` (q, qd, qdd; sigma
-           Newton-Euler algorithm in link frames, + BΣ for a closed  for a closed chain)
-           chain (:mod:`.tau`)
+           (11) for loops and contacts (:mod:`.closed`, :mod:`.closing`)
+tau        inverse dynamics τ(q, q̇, q̈) by the recursive            ``tau_i``, ``B_i_j`` (q, qd,
+           Newton-Euler algorithm in link frames, + BΣ and B for     qdd; sigma for loops and
+           loops and contacts (:mod:`.tau`, :mod:`.closing`)       contacts)
 inertia    H(q) by composite rigid bodies in link frames (:mod:`.inertia`) ``H_i_k`` (q)
 gravity    h^G(q) from the composite first moments (:mod:`.gravity`) ``hG_i`` (q)
 coriolis   c = q̇ᵀ C q̇ and the Coriolis matrix Cmat(q, q̇)            ``c_i``, ``Cmat_i_k``
