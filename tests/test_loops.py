@@ -485,45 +485,54 @@ def test_bias_is_the_rate_of_the_jacobian(which):
         assert _relative(np.array([values[c][t] for c in outputs]), ref.bias(Q[t], V[t])) < 1e-9
 
 
-def test_constrained_dynamics_from_calcgraphs_parts_is_pinocchios():
-    """H (inertia), h = τ at q̈ = 0 (tau), B and J̇q̇: the KKT solve [[H, B], [−Bᵀ, 0]] [q̈; Σ] =
-    [τ − h; −J̇q̇] gives Pinocchio's q̈ and Σ (its crba, nonLinearEffects and frame Jacobians), and,
-    at velocities that keep the contacts (Jq̇ = 0), its constraintDynamics with 3D contacts in
-    LOCAL_WORLD_ALIGNED, whose λ is Σ, the ground's force on each foot."""
-    from calcgraph.compiler.evaluate import Evaluator
-    from reference import PinocchioUrdfReference
-
-    mech = example("solo12")
-    tau_graph, H_graph = form_model(mech, "tau"), form_model(mech, "inertia")
-    bias, outputs = bias_graph(mech)
-    ref = ConstraintReference(mech)
-    urdf = PinocchioUrdfReference(SOLO, mech)
+def _pinocchio_constraints(ref: ConstraintReference):
+    """Pinocchio's own constraint models of the mechanism's 3d closures (CONTACT_3D between the
+    frames of Q and Q', LOCAL_WORLD_ALIGNED), their data, initialised for constraintDynamics."""
     models = pin.StdVec_RigidConstraintModel()
-    for foot in ("FL_FOOT", "FR_FOOT", "HL_FOOT", "HR_FOOT"):
-        frame = urdf.model.frames[urdf.model.getFrameId(foot)]
-        models.append(pin.RigidConstraintModel(pin.ContactType.CONTACT_3D, urdf.model, frame.parentJoint,
-                                               frame.placement, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED))
+    for loop, (fq, fo) in zip(ref.mech.loops, ref.frames):
+        assert loop.kind == "3d"
+        a, b = ref.model.frames[fq], ref.model.frames[fo]
+        models.append(pin.RigidConstraintModel(pin.ContactType.CONTACT_3D, ref.model, a.parentJoint, a.placement,
+                                               b.parentJoint, b.placement, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED))
     datas = pin.StdVec_RigidConstraintData()
     for m in models:
         datas.append(m.createData())
-    pin.initConstraintDynamics(urdf.model, urdf.data, models, datas)
+    pin.initConstraintDynamics(ref.model, ref.data, models, datas)
+    return models, datas
+
+
+@pytest.mark.parametrize("name", ["solo12", "delta_robot", "five_bar", "locomotion_8dof_contacts"])
+def test_constrained_dynamics_from_calcgraphs_parts_is_pinocchios(name):
+    """H (inertia), h = τ at q̈ = 0 (tau), B and J̇q̇: the KKT solve [[H, B], [−Bᵀ, 0]] [q̈; Σ] =
+    [τ − h; −J̇q̇] gives Pinocchio's q̈ and Σ (its crba, nonLinearEffects and frame Jacobians), and,
+    for 3d closures at velocities that keep them (Jq̇ = 0), its constraintDynamics with CONTACT_3D
+    in LOCAL_WORLD_ALIGNED, whose λ is Σ, the force on the end link. (Pinocchio's 6D constraint is
+    the relative twist at the first frame, which is calcgraph's J only where the frames meet.)"""
+    from calcgraph.compiler.evaluate import Evaluator
+
+    mech = example(name)
+    tau_graph, H_graph = form_model(mech, "tau"), form_model(mech, "inertia")
+    bias, outputs = bias_graph(mech)
+    ref = ConstraintReference(mech)
+    pinocchio = _pinocchio_constraints(ref) if all(lp.kind == "3d" for lp in mech.loops) else None
     rng = np.random.default_rng(9)
     Q, V, _ = random_state(mech, rng, 4)
+    r, zero = mech.reactions, np.zeros(mech.nv)
     for t in range(len(Q)):
         q, tau = Q[t], rng.normal(scale=5, size=mech.nv)
         B = b_of(tau_graph, q)[0]
         J = -B.T
-        v = V[t] - np.linalg.pinv(J) @ (J @ V[t])  # keeps the contacts
-        zero = np.zeros(mech.nv)
-        h = model_arrays(tau_graph, q, qd=v, qdd=zero, sigma=np.zeros(mech.reactions))["tau"][0]
+        v = V[t] - np.linalg.pinv(J) @ (J @ V[t])  # keeps the closures
+        h = model_arrays(tau_graph, q, qd=v, qdd=zero, sigma=np.zeros(r))["tau"][0]
         H = model_arrays(H_graph, q)["H"][0]
         b = np.array([Evaluator(bias).outputs_at(q, qd=v)[c][0] for c in outputs])
-        r = mech.reactions
         x = np.linalg.solve(np.block([[H, B], [-B.T, np.zeros((r, r))]]), np.concatenate([tau - h, -b]))
         qdd, sigma = x[:mech.nv], x[mech.nv:]
         qdd_ref, sigma_ref = ref.constrained(q, v, tau)
         assert _relative(qdd, qdd_ref) < 1e-9 and _relative(sigma, sigma_ref) < 1e-9
-        a = pin.constraintDynamics(urdf.model, urdf.data, urdf._q_to_pin(q), urdf._to_pin(v), urdf._to_pin(tau),
-                                   models, datas)
-        assert _relative(qdd, urdf._to_file_vec(a)) < 1e-9
-        assert _relative(sigma, np.concatenate([d.contact_force.linear for d in datas])) < 1e-9
+        if pinocchio is not None:
+            models, datas = pinocchio
+            a = pin.constraintDynamics(ref.model, ref.data, ref._q_to_pin(q), ref._to_pin(v), ref._to_pin(tau),
+                                       models, datas)
+            assert _relative(qdd, ref._to_file_vec(a)) < 1e-9
+            assert _relative(sigma, np.concatenate([d.contact_force.linear for d in datas])) < 1e-9
