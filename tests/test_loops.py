@@ -344,7 +344,7 @@ def test_eval_prints_b_and_takes_sigma_of_its_length(capsys):
     sigma = [0.5 * k for k in range(12)]
     csv = lambda x: ",".join(map(str, x))  # noqa: E731
     args = ["eval", str(SOLO), "--base", "floating", "--constraints", str(SOLO_CONTACTS), "--form", "tau",
-            f"--q={csv(q)}", f"--qd={csv(v)}", f"--qdd={csv(v)}", "--json"]
+            "--pipeline", "zero-one", f"--q={csv(q)}", f"--qd={csv(v)}", f"--qdd={csv(v)}", "--json"]
     assert main(args + [f"--sigma={csv(sigma[:6])}"]) == 2
     err = capsys.readouterr().err
     assert err.startswith("calcgraph: error: --sigma") and "expected 12" in err
@@ -517,16 +517,19 @@ def test_constrained_dynamics_from_calcgraphs_parts_is_pinocchios(name):
     pinocchio = _pinocchio_constraints(ref) if all(lp.kind == "3d" for lp in mech.loops) else None
     rng = np.random.default_rng(9)
     Q, V, _ = random_state(mech, rng, 4)
-    r, zero = mech.reactions, np.zeros(mech.nv)
+    T = rng.normal(scale=5, size=V.shape)
+    r = mech.reactions
+    B = b_of(tau_graph, Q)
+    for t in range(len(Q)):  # velocities that keep the closures
+        J = -B[t].T
+        V[t] -= np.linalg.pinv(J) @ (J @ V[t])
+    h = model_arrays(tau_graph, Q, qd=V, qdd=0 * V, sigma=np.zeros((len(Q), r)))["tau"]
+    H = model_arrays(H_graph, Q)["H"]
+    values = Evaluator(bias).outputs_at(Q, qd=V)
+    b = np.stack([values[c] for c in outputs], axis=1)
     for t in range(len(Q)):
-        q, tau = Q[t], rng.normal(scale=5, size=mech.nv)
-        B = b_of(tau_graph, q)[0]
-        J = -B.T
-        v = V[t] - np.linalg.pinv(J) @ (J @ V[t])  # keeps the closures
-        h = model_arrays(tau_graph, q, qd=v, qdd=zero, sigma=np.zeros(r))["tau"][0]
-        H = model_arrays(H_graph, q)["H"][0]
-        b = np.array([Evaluator(bias).outputs_at(q, qd=v)[c][0] for c in outputs])
-        x = np.linalg.solve(np.block([[H, B], [-B.T, np.zeros((r, r))]]), np.concatenate([tau - h, -b]))
+        q, v, tau = Q[t], V[t], T[t]
+        x = np.linalg.solve(np.block([[H[t], B[t]], [-B[t].T, np.zeros((r, r))]]), np.concatenate([tau - h[t], -b[t]]))
         qdd, sigma = x[:mech.nv], x[mech.nv:]
         qdd_ref, sigma_ref = ref.constrained(q, v, tau)
         assert _relative(qdd, qdd_ref) < 1e-9 and _relative(sigma, sigma_ref) < 1e-9
