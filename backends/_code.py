@@ -72,10 +72,11 @@ def read_origin(text: str) -> str | None:
 
 SHAPES: dict[str, tuple[str | int, ...]] = {
     "H": ("n", "n"), "C": ("n", "n", "n"), "hG": ("n",), "B": ("n", "r"), "tau": ("n",), "c": ("n",),
-    "Cmat": ("n", "n"), "qdd": ("n",), "Minv": ("n", "n")}
+    "Cmat": ("n", "n"), "qdd": ("n",), "Minv": ("n", "n"), "sigma": ("r",)}
 """The arrays a program fills, by kind of output (``n`` the degrees of freedom, ``r`` the length of
 Σ): H, the Christoffel symbols C, h^G and B of the closed form; τ, c and the Coriolis matrix of the
-recursive forms (and B of ``tau``); q̈ of forward dynamics and H⁻¹."""
+recursive forms (and B of ``tau``); q̈ of forward dynamics (and Σ, the reactions of loops and
+contacts, of ``fd-constrained``) and H⁻¹."""
 
 SYMMETRIC: dict[str, tuple[int, ...]] = {"H": (1, 0), "C": (0, 2, 1), "Minv": (1, 0)}
 """The kinds whose outputs hold one of two symmetric halves, and the permutation to the other."""
@@ -191,6 +192,9 @@ FUNCTIONS: dict[str, Function] = {f.name: f for f in (
              "the base regressor Yb (n x b), tau = Yb theta_b, theta_b the base parameters"),
     Function("fd", ("q", "qd", "tau"), ("qdd",), "forward dynamics qdd = H^-1 (tau - qd^T C qd - h^G)"),
     Function("minv", ("q",), ("Minv",), "the inverse Minv = H^-1 of the inertia matrix"),
+    Function("fd_constrained", ("q", "qd", "tau"), ("qdd", "sigma"),
+             "constrained forward dynamics: qdd and the reactions Sigma of the loops and contacts "
+             "(H qdd + h + B Sigma = tau, J qdd + Jdot qd = 0)"),
 )}
 """Every function a program target may emit, in the order it emits them."""
 

@@ -378,7 +378,8 @@ class CPrinter(CodePrinter):
         "model": ("q", "H", "C", "hG"), "inertia": ("q", "H"), "tau": ("q", "qd", "qdd", "tau"),
         "gravity": ("q", "g"), "coriolis": ("q", "qd", "Cmat"), "closure": ("q", "B"),
         "regressor": ("q", "qd", "qdd", "Y"), "base_regressor": ("q", "qd", "qdd", "Yb"),
-        "fd": ("q", "qd", "tau", "qdd"), "minv": ("q", "Minv")}
+        "fd": ("q", "qd", "tau", "qdd"), "minv": ("q", "Minv"),
+        "fd_constrained": ("q", "qd", "tau", "qdd", "sigma")}
     """The arrays each function takes: its inputs (read: q, qd, qdd, tau) and the arrays it fills."""
     PARAMS: ClassVar[dict[tuple[str, str], str]] = {("gravity", "hG"): "g"}
     """The argument that an array goes to where it is not named after the array (NAME_gravity(q, g))."""
@@ -694,20 +695,22 @@ def c_header(plan: "list[tuple[CPrinter, str]]") -> str:
     """``NAME.h`` of the functions of ``plan``, (printer, function) each."""
     first, sym = plan[0][0], _symbolic(plan)
     closed = any(p.layout.B for p, _ in plan)
-    r = next((p.layout.r for p, _ in plan if p.layout.B), 0)  # Σ's length: B's columns
+    reactions = any(f == "fd_constrained" for _, f in plan)
+    r = next((p.layout.r for p, f in plan if p.layout.B or f == "fd_constrained"), 0)  # Σ's length
     lines = [f"/* {first.name}.h: the dynamic model, {origin(first.graph)}.",
              " * P = H q'' + q'^T C q' + h^G" + (" + B Sigma" if closed else "")
              + "; arrays are row-major, 0-based: H[i*n+k], C[(i*n+k)*n+l] = C^(i+1)_(k+1)(l+1)"
              + ", hG[i], tau[i], Cmat[i*n+k]" + (f", B[i*{r}+j]" if closed else "")
              + (", qdd[i]" if any(f == "fd" for _, f in plan) else "")
              + (", Minv[i*n+k]" if any(f == "minv" for _, f in plan) else "")
+             + (", sigma[j]" if reactions else "")
              + "".join(f", {a}[i*{p.shape(a)[1]}+j]" for p, f in plan for a in p.ARRAYS.get(f, ())
                        if a in p.layout.declared) + ".",
              *_described(plan), *_divisions(plan), " */",
              f"#ifndef {first.guard}", f"#define {first.guard}", "",
              f"#define {first.dof_macro} {first.n}", f"#define {first.name.upper()}_NQ {first.nq}",
              f"#define {first.name.upper()}_NV {first.n}",
-             *([f"#define {first.name.upper()}_NSIGMA {r}"] if closed else []),
+             *([f"#define {first.name.upper()}_NSIGMA {r}"] if closed or reactions else []),
              *(sym.theta_header() if sym else []), "",
              "#ifdef __cplusplus", 'extern "C" {', "#endif", ""]
     lines += [p.signature(f) + ";" for p, f in plan]

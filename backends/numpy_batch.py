@@ -40,7 +40,8 @@ class NumpyPrinter(PythonPrinter):
                                       "gravity": "Q, out=None", "closure": "Q, out=None",
                                       "tau": "Q, Qd, Qdd, out=None", "coriolis": "Q, Qd, out=None",
                                       "regressor": "Q, Qd, Qdd, out=None", "base_regressor": "Q, Qd, Qdd, out=None",
-                                      "fd": "Q, Qd, Tau, out=None", "minv": "Q, out=None"}
+                                      "fd": "Q, Qd, Tau, out=None", "minv": "Q, out=None",
+                                      "fd_constrained": "Q, Qd, Tau, out=None"}
     docs: ClassVar[dict[str, str]] = {
         "model": "H (N, n, n), C (N, n, n, n) with C[j, i, k, l] = C^i_kl, and h^G (N, n) at the "
                  "configurations Q (N, n).",
@@ -57,6 +58,10 @@ class NumpyPrinter(PythonPrinter):
               "by pivots: where one is 0 the row is infinite or NaN (numpy warns).",
         "minv": "H^-1 (N, n, n) at the configurations Q (N, n). It divides by pivots: where one is 0 the "
                 "matrix is infinite or NaN (numpy warns).",
+        "fd_constrained": "Constrained forward dynamics: q'' (N, n) and the reactions Sigma (N, r) of the loops "
+                          "and contacts at the rows of Q, Qd = q' and Tau (H q'' + h + B Sigma = tau, "
+                          "J q'' + J' q' = 0). Where the closures are redundant the row is infinite or NaN "
+                          "(numpy warns).",
     }
     docs = {k: v + "\n\n    out: what an earlier call returned for as many configurations, to be filled "
             "again in place.\n    " for k, v in docs.items()}

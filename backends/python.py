@@ -35,7 +35,8 @@ class PythonPrinter(CodePrinter):
     imports: ClassVar[tuple[str, ...]] = ("from math import cos, sin", "", "import numpy as np")
     args: ClassVar[dict[str, str]] = {"model": "q", "inertia": "q", "gravity": "q", "closure": "q",
                                       "tau": "q, qd, qdd", "coriolis": "q, qd", "regressor": "q, qd, qdd",
-                                      "base_regressor": "q, qd, qdd", "fd": "q, qd, tau", "minv": "q"}
+                                      "base_regressor": "q, qd, qdd", "fd": "q, qd, tau", "minv": "q",
+                                      "fd_constrained": "q, qd, tau"}
     docs: ClassVar[dict[str, str]] = {
         "model": "H (n, n), C (n, n, n) with C[i, k, l] = C^i_kl, and h^G (n,) at the configuration q.",
         "inertia": "H (n, n) at the configuration q.",
@@ -52,6 +53,10 @@ class PythonPrinter(CodePrinter):
               "target).",
         "minv": "H^-1 (n, n) at the configuration q. It divides by pivots: where one is 0 the result is "
                 "infinite or NaN (ZeroDivisionError in this target).",
+        "fd_constrained": "Constrained forward dynamics: q'' (n,) and the reactions Sigma (r,) of the loops and "
+                          "contacts at q, q' = qd and the joint forces tau (H q'' + h + B Sigma = tau, "
+                          "J q'' + J' q' = 0). It divides by pivots: where the closures are redundant the "
+                          "result is infinite or NaN (ZeroDivisionError in this target).",
     }
 
     def function_names(self) -> set[str]:

@@ -168,6 +168,9 @@ def cmd_eval(args: argparse.Namespace) -> int:
     for name, text in given.items():  # an input the model does not need must still be well formed
         if text is not None and name not in inputs:
             _parse_q(text, reactions(result.graph) if name == "sigma" else result.graph.nv, f"--{name}")
+    from calcgraph.compiler.forms.constrained import check_solvable
+
+    check_solvable(result.graph, q, inputs, params)  # redundant closures at this state: exit 2
     if args.only is not None:  # bottom-up navigation: the needed variables alone (section 2.2.3)
         values = {c: float(v[0]) for c, v in evaluator.outputs_at(q, **inputs).items()}
         doc = {"values": values, "evaluated": len(evaluator.order), "variables": len(result.graph.live())}
@@ -246,7 +249,7 @@ def make_parser() -> argparse.ArgumentParser:
                    help="--q is Pinocchio's configuration: a continuous joint as cos θ, sin θ")
     e.add_argument("--qd", help="joint velocities, for the forms tau and coriolis")
     e.add_argument("--qdd", help="joint accelerations, for the form tau")
-    e.add_argument("--tau", help="joint forces, for the forward dynamics forms fd and fd-crba")
+    e.add_argument("--tau", help="joint forces, for the forward dynamics forms fd, fd-crba and fd-constrained")
     e.add_argument("--sigma", help="the reactions of the loops and contacts (each loop's R*, then M*, "
                    "in file order, loops first: as many numbers as B has columns), for tau")
     e.add_argument("--form", help=FORM_HELP)

@@ -158,10 +158,13 @@ def _rotation(rng: random.Random):
                                       for i in range(4)))
 
 
-def random_closures(seed: int, n: int, loops: int, contacts: int = 0, floating: bool = False):
+def random_closures(seed: int, n: int, loops: int, contacts: int = 0, floating: bool = False,
+                    independent: bool = False):
     """A random tree of ``n`` joints (prismatic ones among them) with ``loops`` loops and
     ``contacts`` contacts of random kinds and exact random frames, each one that
-    :func:`check_closures` accepts; a floating base with a random body when ``floating``."""
+    :func:`check_closures` accepts; a floating base with a random body when ``floating``; with
+    ``independent``, closures whose reactions are independent together (J's rank at a random
+    state), as the constrained dynamics needs."""
     rng = random.Random(seed)
     mech = random_mechanism(seed, n, tree=True, prismatic=0.3)
     if floating:
@@ -185,6 +188,11 @@ def random_closures(seed: int, n: int, loops: int, contacts: int = 0, floating: 
                 check_closures(attrs.evolve(mech, loops=(loop,)))
             except InputError:
                 continue
+            if independent:
+                trial = attrs.evolve(mech, loops=tuple(closures) + (loop,))
+                q = random_state(trial, np.random.default_rng(seed), 1)[0][0]
+                if np.linalg.matrix_rank(ConstraintReference(trial).jacobian(q)) < trial.reactions:
+                    continue
             closures.append(loop)
             made += 1
         assert made == want, f"seed {seed}: no {'contact' if contact else 'loop'} fits"

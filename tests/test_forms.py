@@ -105,11 +105,26 @@ def test_tau_of_a_closed_chain_adds_b_sigma():
     np.testing.assert_allclose(model_arrays(graph, Q, qd=V, qdd=A, sigma=S)["tau"], P, atol=1e-9)
 
 
+def with_contact(mech):
+    """``mech`` with its last link on the world by a point contact: what ``fd-constrained`` solves."""
+    import attrs
+
+    from calcgraph.compiler.mechanism import WORLD, LoopClosure
+
+    eye = ((1, 0, 0), (0, 1, 0), (0, 0, 1))
+    return attrs.evolve(mech, loops=(LoopClosure(mech.n - 1, WORLD, (0, 0, 0), eye, (0, 0, 0), eye, "3d"),))
+
+
+def mechanism_for(form: str, mech):
+    """The mechanism a form takes: ``mech``, with a contact for the form that needs one."""
+    return with_contact(mech) if form == "fd-constrained" else mech
+
+
 def test_the_registry_names_each_form_and_its_outputs():
     assert list(FORMS) == ["closed", "tau", "inertia", "gravity", "coriolis", "regressor", "closed-links", "fd",
-                           "fd-crba", "minv"]
-    mech = random_mechanism(2, 3)
+                           "fd-crba", "minv", "fd-constrained"]
     for name, form in FORMS.items():
+        mech = mechanism_for(name, random_mechanism(2, 3))
         graph = form.form(mech)
         assert form_of(graph) == name == graph.meta["form"]
         kinds = {code.rsplit("_", 1)[0].rstrip("_0123456789") for code in graph.outputs}
@@ -120,11 +135,11 @@ def test_the_registry_names_each_form_and_its_outputs():
 
 def test_inputs_of_each_form():
     mech = random_mechanism(4, 3)
-    kinds = {f: Evaluator(form_model(mech, f)).kinds for f in FORMS}
+    kinds = {f: Evaluator(form_model(mechanism_for(f, mech), f)).kinds for f in FORMS}
     assert kinds["closed"] == kinds["closed-links"] == kinds["inertia"] == kinds["gravity"] == [Func.COORDINATE]
     assert kinds["tau"] == [Func.COORDINATE, Func.VELOCITY, Func.ACCELERATION]
     assert kinds["coriolis"] == [Func.COORDINATE, Func.VELOCITY]
-    assert kinds["fd"] == kinds["fd-crba"] == [Func.COORDINATE, Func.VELOCITY, Func.TORQUE]
+    assert kinds["fd"] == kinds["fd-crba"] == kinds["fd-constrained"] == [Func.COORDINATE, Func.VELOCITY, Func.TORQUE]
     assert kinds["minv"] == [Func.COORDINATE]
     with pytest.raises(InputError, match="needs qdd"):
         Evaluator(form_model(mech, "tau")).values(np.zeros(3), qd=np.zeros(3))

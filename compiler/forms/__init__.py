@@ -43,4 +43,4 @@ from __future__ import annotations
 
 from .registry import DEFAULT_FORM, FORMS, Form, Former, form_model, form_of, get_form, register  # noqa: F401
 
-from . import closed, tau, inertia, gravity, coriolis, regressor, closed_links, fd, minv  # noqa: E402,F401,I001  (they register themselves, in this order)
+from . import closed, tau, inertia, gravity, coriolis, regressor, closed_links, fd, minv, constrained  # noqa: E402,F401,I001  (they register themselves, in this order)

@@ -269,6 +269,8 @@ class LinkClosures:
         """Per loop: link of the shared series (and the base) → (ρ − ρ') × Q'_j, in its frame."""
         self.top: list[int] = []
         """Per loop: the deepest link both sides share, or BASE."""
+        self.given: list[list[Vec]] = []
+        """Per loop: Q'’s axes as given (``laO``), in o's frame (the world's for a contact)."""
         for l in range(len(self.m.loops)):
             self._loop(l)
 
@@ -282,6 +284,7 @@ class LinkClosures:
         top = shared[-1] if shared else BASE
         # the axes: where they are given, then along the chain
         rows = lf.params.matrix(f"laO{t}", loop.other_axes)
+        self.given.append(rows)
         frame = loop.other if loop.other >= 0 else BASE
         if loop.contact and lf.floating:  # world components -> base frame: Rbᵀ a
             R = lf.base.R
@@ -364,18 +367,29 @@ class LinkClosures:
                     out[3 + r] = [[] if angular else [(-1, [W[BASE][a][r]])] for angular, a in rows]
         return out
 
-    def outputs(self) -> list[str]:
-        """``B_i_j``, row by row over v (nv rows) and Σ (its total columns)."""
-        lf = self.lf
-        entries: dict[tuple[int, int], Terms] = {}
+    def _terms(self) -> dict[tuple[int, int], Terms]:
+        """B's entries that are not 0 by construction: (v index, column) → terms (0-based)."""
+        out: dict[tuple[int, int], Terms] = {}
         for l, offset in enumerate(self.m.reaction_offsets()):
             for row, cols in self.columns(l).items():
                 for j, terms in enumerate(cols):
-                    entries[row, offset + j] = [x for x in terms if all(f is not None for f in x[1])]
-        return [lf.formula(f"B_{i + 1}_{j + 1}", entries.get((i, j), []))
+                    kept = [x for x in terms if all(f is not None for f in x[1])]
+                    if kept:
+                        out[row, offset + j] = kept
+        return out
+
+    def outputs(self) -> list[str]:
+        """``B_i_j``, row by row over v (nv rows) and Σ (its total columns)."""
+        entries = self._terms()
+        return [self.lf.formula(f"B_{i + 1}_{j + 1}", entries.get((i, j), []))
                 for i in range(self.m.nv) for j in range(self.m.reactions)]
 
-    def bias(self, motion) -> list[str]:
+    def entries(self) -> dict[tuple[int, int], str]:
+        """B's entries that are not 0 by construction as formulas ``B_i_j``: (v index, column) →
+        code (0-based), for a form that computes with B rather than giving it."""
+        return {(i, j): self.lf.formula(f"B_{i + 1}_{j + 1}", t) for (i, j), t in sorted(self._terms().items())}
+
+    def bias(self, motion, gravity: bool = False) -> list[str]:
         """J̇q̇ of every reaction (codes ``Cb_j``, j = 1..total), the time derivative of J along
         q̇ applied to q̇, for the acceleration constraint J q̈ + J̇q̇ = 0 of the constrained
         dynamics. ``motion`` is the forward recursion of Newton-Euler over the same link frames
@@ -388,7 +402,11 @@ class LinkClosures:
         components (``Qw``): J̇q̇ = Q'·(a_ρ − a_ρ') − ω_o × x for the linear rows and
         Q'·(α_m − α_o) − ω_o × x_angular for the angular ones (Q' turns with o). For a
         velocity that keeps the closure (x = 0 in the rows of its kind, and for a planar 2d loop
-        in all three linear rows) the last term vanishes."""
+        in all three linear rows) the last term vanishes.
+
+        With ``gravity`` the recursion's accelerations hold −g (the base accelerating at −g, as
+        Newton-Euler takes it): the same uniform field on both sides of a loop, whose Q'·a_ρ −
+        Q'·a_ρ' it leaves as it is, and where Q' is fixed in the world it is taken back, + Q'·g."""
         lf, out = self.lf, []
         qd = ([*lf.base.v, *lf.base.w] if lf.floating else []) + list(lf.qd)
 
@@ -418,6 +436,8 @@ class LinkClosures:
                 x_lin, x_ang = self._vector(f"Qx{t}", x[:3]), self._vector(f"Qr{t}", x[3:])
                 lin = plus(lin, cross(W, x_lin, -1))
                 ang = plus(ang, cross(W, x_ang, -1))
+            elif gravity:
+                lin = [lin[j] + dot(self.given[l][j], lf.gravity) for j in range(3)]
             at = self.m.reaction_offsets()[l]
             for r, (angular, a) in enumerate(reaction_rows(loop)):
                 out.append(lf.formula(f"Cb_{at + r + 1}", (ang if angular else lin)[a]))

@@ -22,7 +22,7 @@ factorisation H = Lᵀ D L of the joint-space inertia matrix of a tree, and the 
 
 from __future__ import annotations
 
-from typing import Mapping, Sequence
+from typing import Callable, Mapping, Sequence
 
 from ..errors import InputError, ZeroDivisor
 from ..graph import CalculatingGraph, Func
@@ -36,9 +36,9 @@ def open_tree(mech: Mechanism, form: str) -> None:
     chain's q̈ and Σ together, from H q̈ + h + BΣ = τ and the loop's acceleration constraint, are
     not built yet)."""
     if mech.loops:
-        raise InputError(f"the form {form} models open chains and trees; the forward dynamics of a closed "
-                         "chain (q'' and the closing reaction together) is not built yet: for its inverse "
-                         "dynamics use --form tau or closed", file="--form", element=mech.name)
+        raise InputError(f"the form {form} models open chains and trees; the forward dynamics of loops and "
+                         "contacts (q'' and the reactions together) is --form fd-constrained", file="--form",
+                         element=mech.name)
 
 
 def torque_inputs(lf: LinkFrames) -> list[str]:
@@ -103,16 +103,26 @@ class TreeLTDL:
 
     def solve(self, b: Sequence[str | None], prefix: str) -> list[str]:
         """x of H x = b (b per joint, None for 0), as ``{prefix}_k``."""
+        return self.downward(self.upward(b, prefix), prefix)
+
+    def upward(self, b: Sequence[str | None], prefix: str) -> list[str | None]:
+        """y of Lᵀ y = b, from the leaves (``{prefix}y_k``, None for 0): the first half of
+        :meth:`solve`, so that bᵀ H⁻¹ c = Σ_k y_k z_k / D_k for y, z of b and c."""
         lf, n = self.lf, self.n
         y: list[str | None] = [None] * n
-        for j in reversed(range(n)):  # Lᵀ y = b, from the leaves
+        for j in reversed(range(n)):
             terms: Terms = [(1, [b[j]])] if b[j] is not None else []
             terms += [(-1, [self.L[c, j], y[c]]) for c in lf.subtree(j) if c != j
                       and self.L.get((c, j)) is not None and y[c] is not None]
             y[j] = lf.formula(f"{prefix}y_{j + 1}", terms) if terms else None
+        return y
+
+    def downward(self, y: Sequence[str | None], prefix: str) -> list[str]:
+        """x of L x = D⁻¹ y, from the base (``{prefix}_k``): the second half of :meth:`solve`."""
+        lf, n = self.lf, self.n
         x: list[str] = [""] * n
-        for i in range(n):  # L x = D⁻¹ y, from the base
-            terms = [(1, [y[i], self.iD[i]])] if y[i] is not None else []
+        for i in range(n):
+            terms: Terms = [(1, [y[i], self.iD[i]])] if y[i] is not None else []
             terms += [(-1, [self.L[i, a], x[a]]) for a in ancestors(self.parent, i) if self.L.get((i, a)) is not None]
             x[i] = lf.formula(f"{prefix}_{i + 1}", terms)
         return x
@@ -155,10 +165,11 @@ class TreeLTDL:
 
 
 def check_pivots(graph: CalculatingGraph, mech: Mechanism, pivots: Mapping[str, int], what: str,
-                 states: int = 2) -> None:
+                 states: int = 2, refusal: Callable[[str], InputError] | None = None) -> None:
     """Refuse a mechanism one of whose pivots (the reciprocals ``pivots``, each with its joint) is
     0 as a function of the state: an input error naming the link (see the module's docstring).
-    ``what`` says what the pivot is, for the message."""
+    ``what`` says what the pivot is, for the message; ``refusal`` (a reciprocal's code → the
+    error) says it otherwise, for pivots that are not a joint's (``pivots`` then only orders them)."""
     if mech.symbols() or not pivots:
         return
     from ..identification import exact_values, rational_states
@@ -174,6 +185,8 @@ def check_pivots(graph: CalculatingGraph, mech: Mechanism, pivots: Mapping[str, 
             zero.setdefault(exc.code, 0)
             zero[exc.code] += 1
     code = max(zero, key=lambda c: (zero[c], -pivots[c]))  # zero at every state: the first such
+    if refusal is not None:
+        raise refusal(code)
     jt = mech.joints[pivots[code]]
     raise InputError(f"{what} of link '{jt.name}' is 0 at every state (a massless chain end, or a "
                      "subtree without inertia about the joint's axis): forward dynamics would divide "
