@@ -35,11 +35,10 @@ from ..errors import InputError
 from ..graph import CalculatingGraph, Func
 from ..mechanism import BASE, FREE_FLYER_NV, Mechanism
 from .closing import LinkClosures, closure_meta
-from .fd import inertia_entries
+from .fd import free_forces, inertia_entries
 from .joint_space import TreeLTDL, check_pivots, torque_inputs
 from .links import LinkFrames
 from .registry import register
-from .tau import Rnea
 from .vectors import Terms
 
 SINGULAR = 1e-10
@@ -98,17 +97,11 @@ def form_fd_constrained(mech: Mechanism) -> CalculatingGraph:
                          "this mechanism has none: use --form fd or fd-crba", file="--form",
                          element=mech.name)
     lf = LinkFrames(mech, velocity=True)
-    tau = base_torques(lf)
-    motion = Rnea(lf, acceleration=False)
-    motion.forward()
-    motion.body()
-    motion.backward()
-    h = motion.projections("h")
+    motion, b = free_forces(lf, base_torques(lf))
     closures = LinkClosures(lf)
     bias = closures.bias(motion, gravity=True)
     B = closures.entries()
     nv, r = mech.nv, mech.reactions
-    b = [lf.formula(f"b_{i + 1}", [(1, [tau[i]]), (-1, [h[i]])]) for i in range(nv)]
     tree = velocity_tree(lf)
     ltdl = TreeLTDL(tree, inertia_entries(lf))  # type: ignore[arg-type]
     y = ltdl.upward(b, "t")

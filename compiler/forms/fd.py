@@ -46,19 +46,24 @@ def inertia_entries(lf: LinkFrames) -> dict[tuple[int, int], str]:
             for (i, k), t in sorted(entries.items())}
 
 
+def free_forces(lf: LinkFrames, tau: list[str]) -> tuple[Rnea, list[str]]:
+    """The forces that accelerate the mechanism, b = τ − h (``b_i``, over ``tau``'s entries), h = c +
+    h^G by Newton-Euler at q̈ = 0, and that recursion (its link motions at q̈ = 0, with gravity)."""
+    rnea = Rnea(lf, acceleration=False)
+    rnea.forward()
+    rnea.body()
+    rnea.backward()
+    h = rnea.projections("h")
+    return rnea, [lf.formula(f"b_{i + 1}", [(1, [t]), (-1, [h[i]])]) for i, t in enumerate(tau)]
+
+
 @register("fd-crba", "forward dynamics q̈(q, q̇, τ) from H (composite rigid bodies), c + h^G "
           "(Newton-Euler) and H's tree-sparse LTDL factorisation", gives=("qdd",))
 def form_fd_crba(mech: Mechanism) -> CalculatingGraph:
     """The starting graph of q̈ = H⁻¹ (τ − c − h^G) by LTDL (outputs ``qdd_i``)."""
     open_tree(mech, "fd-crba")
     lf = LinkFrames(mech, velocity=True)
-    tau = torque_inputs(lf)
-    rnea = Rnea(lf, acceleration=False)
-    rnea.forward()
-    rnea.body()
-    rnea.backward()
-    h = rnea.projections("h")
-    b = [lf.formula(f"b_{i0 + 1}", [(1, [tau[i0]]), (-1, [h[i0]])]) for i0 in range(lf.n)]
+    _, b = free_forces(lf, torque_inputs(lf))
     ltdl = TreeLTDL(lf, inertia_entries(lf))
     graph = lf.run_outputs(ltdl.solve(b, "qdd"))
     check_pivots(graph, mech, ltdl.pivots(), PIVOT)
