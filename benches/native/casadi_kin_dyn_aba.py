@@ -19,6 +19,8 @@ from casadi_kin_dyn import CasadiKinDyn  # first: it loads the libcasadi that it
 
 import casadi as ca  # noqa: E402
 
+from casadi_counts import instruction_counts  # noqa: E402
+
 
 def main() -> int:
     urdf, out, prefix = sys.argv[1], sys.argv[2], sys.argv[3]
@@ -32,15 +34,7 @@ def main() -> int:
     gen = ca.CodeGenerator(f"{prefix}.c", {"with_header": True, "casadi_real": "double"})
     gen.add(fd)
     gen.generate(out + os.sep)
-    counts = {"mult": 0, "add": 0, "sin": 0, "cos": 0, "other": 0}
-    for k in range(fd.n_instructions()):
-        op = fd.instruction_id(k)
-        key = {ca.OP_MUL: "mult", ca.OP_SQ: "mult", ca.OP_ADD: "add", ca.OP_SUB: "add", ca.OP_SIN: "sin",
-               ca.OP_COS: "cos"}.get(op)
-        if key is not None:
-            counts[key] += 1
-        elif op in (ca.OP_DIV, ca.OP_INV):
-            counts["other"] += 1
+    counts = instruction_counts(fd)
     print(json.dumps({"function": f"{prefix}_fd", "counts": counts, "instructions": fd.n_instructions(),
                       "casadi": ca.__version__}))
     return 0
