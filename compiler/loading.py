@@ -36,7 +36,7 @@ def with_constraints(model: UrdfModel, path: str | Path) -> Mechanism:
     URDF's links (the links merged into a body by fixed joints too; the root link is the base),
     and whose points and axes are given in those links' frames, from their origins."""
     file = str(path)
-    data = read_toml(path, "a constraints file", key="--constraints", parse_float=Decimal)
+    data = read_toml(path, "a constraints file", option="--constraints", parse_float=Decimal)
     for key in data:
         if key not in CONSTRAINT_KEYS:
             raise Where(file).error(f"unknown key (a constraints file holds {', '.join(sorted(CONSTRAINT_KEYS))} "

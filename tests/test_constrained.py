@@ -20,7 +20,7 @@ from calcgraph.compiler.evaluate import Evaluator, model_arrays
 from calcgraph.compiler.forms import form_model
 from calcgraph.compiler.loading import load_mechanism
 from constraints import ConstraintReference, random_closures, random_state
-from test_loops import EXAMPLES, _pinocchio_constraints, _relative, _write, b_of, bias_graph, example
+from test_loops import EXAMPLES, b_of, bias_graph, example, pinocchio_constraints, relative, write_file
 
 # (seed, joints, loops, contacts, floating), closures independent together: 1-4 loops, fixed and floating
 RANDOM = [(1, 8, 1, 0, False), (3, 9, 2, 1, False), (8, 11, 4, 0, False), (1, 8, 1, 2, True),
@@ -57,7 +57,7 @@ def test_qdd_and_sigma_are_the_kkt_solution(which):
     assert arr["qdd"].shape == (5, mech.nv) and arr["sigma"].shape == (5, mech.reactions)
     for t in range(len(Q)):
         qdd, sigma = ref.constrained(Q[t], V[t], T[t])
-        assert _relative(arr["qdd"][t], qdd) < 1e-9 and _relative(arr["sigma"][t], sigma) < 1e-9, t
+        assert relative(arr["qdd"][t], qdd) < 1e-9 and relative(arr["sigma"][t], sigma) < 1e-9, t
 
 
 @pytest.mark.parametrize("name", ["delta_robot", "solo12"])
@@ -67,7 +67,7 @@ def test_qdd_and_sigma_are_pinocchios_constraint_dynamics(name):
     mech = example(name)
     graph = form_model(mech, "fd-constrained")
     ref = ConstraintReference(mech)
-    models, datas = _pinocchio_constraints(ref)
+    models, datas = pinocchio_constraints(ref)
     rng = np.random.default_rng(4)
     Q, V, _ = random_state(mech, rng, 4)
     V = consistent(mech, Q, V)
@@ -76,8 +76,8 @@ def test_qdd_and_sigma_are_pinocchios_constraint_dynamics(name):
     for t in range(len(Q)):
         a = pin.constraintDynamics(ref.model, ref.data, ref._q_to_pin(Q[t]), ref._to_pin(V[t]),
                                    ref._to_pin(T[t]), models, datas)
-        assert _relative(arr["qdd"][t], ref._to_file_vec(a)) < 1e-9
-        assert _relative(arr["sigma"][t], np.concatenate([d.contact_force.linear for d in datas])) < 1e-9
+        assert relative(arr["qdd"][t], ref._to_file_vec(a)) < 1e-9
+        assert relative(arr["sigma"][t], np.concatenate([d.contact_force.linear for d in datas])) < 1e-9
 
 
 def test_qdd_and_sigma_satisfy_the_inverse_forms():
@@ -191,7 +191,7 @@ kind = "2d"
 
 
 def test_eval_prints_qdd_and_sigma_and_refuses_a_singular_state(tmp_path, capsys):
-    p = _write(tmp_path, ARM)
+    p = write_file(tmp_path, ARM)
     args = ["eval", str(p), "--form", "fd-constrained", "--qd=0.1,-0.2", "--tau=1,2", "--json"]
     assert main(args + ["--q=0.3,0.5"]) == 0
     doc = json.loads(capsys.readouterr().out)
@@ -205,7 +205,7 @@ def test_eval_prints_qdd_and_sigma_and_refuses_a_singular_state(tmp_path, capsys
 
 def test_closures_redundant_at_every_state_are_refused(tmp_path, capsys):
     """Two contacts that hold the same point: G = BᵀH⁻¹B is singular at every state."""
-    p = _write(tmp_path, ARM + ARM[ARM.index("[[contact]]"):])
+    p = write_file(tmp_path, ARM + ARM[ARM.index("[[contact]]"):])
     mech = load_mechanism(p)  # each contact on its own is fine
     with pytest.raises(InputError, match="redundant with the other closures' at every state") as info:
         form_model(mech, "fd-constrained")

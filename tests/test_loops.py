@@ -61,7 +61,7 @@ def b_of(graph, Q):
     return model_arrays(graph, Q, evaluator=Evaluator(graph, only=only))["B"]
 
 
-def _relative(a, b) -> float:
+def relative(a, b) -> float:
     return float(np.abs(a - b).max() / max(1.0, np.abs(b).max()))
 
 
@@ -78,11 +78,11 @@ def check_against_pinocchio(mech, forms, samples=6, seed=0):
         arr = model_arrays(g, Q, qd=V, qdd=A, sigma=S) if form == "tau" else model_arrays(g, Q)
         assert arr["B"].shape == (samples, mech.nv, mech.reactions)
         for t in range(samples):
-            assert _relative(arr["B"][t], -J[t].T) < 1e-9, (form, t)
+            assert relative(arr["B"][t], -J[t].T) < 1e-9, (form, t)
             if form == "tau":
                 by_force = ref.rnea_with_reactions(Q[t], V[t], A[t], S[t])
                 by_jacobian = ref.rnea(Q[t], V[t], A[t]) - J[t].T @ S[t]
-                assert _relative(arr["tau"][t], by_force) < 1e-9 and _relative(by_force, by_jacobian) < 1e-9
+                assert relative(arr["tau"][t], by_force) < 1e-9 and relative(by_force, by_jacobian) < 1e-9
 
 
 # ----------------------------------------------------------------------------- against Pinocchio
@@ -253,14 +253,14 @@ kind = "3d"
 """)
 
 
-def _write(tmp_path, text, name="m.toml"):
+def write_file(tmp_path, text, name="m.toml"):
     p = tmp_path / name
     p.write_text(text)
     return p
 
 
 def test_several_loops_and_contacts_load_in_the_order_of_sigma(tmp_path):
-    mech = load_mechanism(_write(tmp_path, SEVERAL))
+    mech = load_mechanism(write_file(tmp_path, SEVERAL))
     assert [(lp.end, lp.other, lp.kind) for lp in mech.loops] == [(2, 3, "3d"), (1, BASE, "2d"),
                                                                   (3, WORLD, "6d"), (BASE, WORLD, "3d")]
     assert mech.closure_names() == ["loop #1", "loop #2", "contact #1", "contact #2"]
@@ -309,7 +309,7 @@ def test_bad_closure_is_a_clear_error(tmp_path, capsys, what, edit, element, key
     text = SEVERAL.replace(edit[0], edit[1], 1)
     if key == "contact":  # a top-level key cannot follow the [[contact]] tables
         text = text[:text.index("[[contact]]")]
-    p = _write(tmp_path, text, "bad.toml")
+    p = write_file(tmp_path, text, "bad.toml")
     with pytest.raises(InputError) as info:
         load_mechanism(p)
     assert (info.value.element, info.value.key) == (element, key), str(info.value)
@@ -324,12 +324,12 @@ def test_bad_closure_is_a_clear_error(tmp_path, capsys, what, edit, element, key
 def test_a_planar_loop_of_kind_3d_is_refused_naming_2d(tmp_path):
     text = (EXAMPLES / "five_bar.toml").read_text().replace('kind = "2d"', 'kind = "3d"')
     with pytest.raises(InputError, match='only 2 of those 3 directions.*a planar loop is kind = "2d"') as info:
-        load_mechanism(_write(tmp_path, text))
+        load_mechanism(write_file(tmp_path, text))
     assert (info.value.element, info.value.key) == ("loop #1", "kind")
 
 
 def test_a_fixed_base_refuses_a_contact_on_the_base(tmp_path, capsys):
-    p = _write(tmp_path, SEVERAL)
+    p = write_file(tmp_path, SEVERAL)
     assert main(["eval", str(p), "--base", "fixed", "--q=0,0,0,0"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "contact #2" in err and "needs a floating base" in err
@@ -404,7 +404,7 @@ def test_constraints_file_gives_a_urdf_its_contacts_and_converts(tmp_path):
     assert [lp.kind for lp in mech.loops] == ["3d"] * 4 and all(lp.contact for lp in mech.loops)
     text = convert_text(SOLO, base="floating", constraints=SOLO_CONTACTS)
     assert text.count("[[contact]]") == 4
-    back = load_mechanism(_write(tmp_path, text))
+    back = load_mechanism(write_file(tmp_path, text))
     assert [j.name for j in back.joints] == [j.name for j in mech.joints] and len(back.loops) == 4
     for a, b in zip(back.loops, mech.loops):  # numbers that do not terminate: 40 digits
         assert (a.end, a.other, a.kind, a.other_axes) == (b.end, b.other, b.kind, b.other_axes)
@@ -430,7 +430,7 @@ BAD_CONSTRAINTS = [
 
 @pytest.mark.parametrize("what,text,base,where,words", BAD_CONSTRAINTS, ids=[b[0] for b in BAD_CONSTRAINTS])
 def test_bad_constraints_file(tmp_path, capsys, what, text, base, where, words):
-    p = _write(tmp_path, text, "constraints.toml")
+    p = write_file(tmp_path, text, "constraints.toml")
     args = ["print", str(SOLO), "--constraints", str(p), "--form", "tau", "-o", str(tmp_path / "out.txt")]
     assert main(args + (["--base", base] if base else [])) == 2
     err = capsys.readouterr().err
@@ -482,10 +482,10 @@ def test_bias_is_the_rate_of_the_jacobian(which):
     Q, V, _ = random_state(mech, np.random.default_rng(5), 4)
     values = Evaluator(graph).outputs_at(Q, qd=V)
     for t in range(len(Q)):
-        assert _relative(np.array([values[c][t] for c in outputs]), ref.bias(Q[t], V[t])) < 1e-9
+        assert relative(np.array([values[c][t] for c in outputs]), ref.bias(Q[t], V[t])) < 1e-9
 
 
-def _pinocchio_constraints(ref: ConstraintReference):
+def pinocchio_constraints(ref: ConstraintReference):
     """Pinocchio's own constraint models of the mechanism's 3d closures (CONTACT_3D between the
     frames of Q and Q', LOCAL_WORLD_ALIGNED), their data, initialised for constraintDynamics."""
     models = pin.StdVec_RigidConstraintModel()
@@ -514,7 +514,7 @@ def test_constrained_dynamics_from_calcgraphs_parts_is_pinocchios(name):
     tau_graph, H_graph = form_model(mech, "tau"), form_model(mech, "inertia")
     bias, outputs = bias_graph(mech)
     ref = ConstraintReference(mech)
-    pinocchio = _pinocchio_constraints(ref) if all(lp.kind == "3d" for lp in mech.loops) else None
+    pinocchio = pinocchio_constraints(ref) if all(lp.kind == "3d" for lp in mech.loops) else None
     rng = np.random.default_rng(9)
     Q, V, _ = random_state(mech, rng, 4)
     T = rng.normal(scale=5, size=V.shape)
@@ -532,10 +532,10 @@ def test_constrained_dynamics_from_calcgraphs_parts_is_pinocchios(name):
         x = np.linalg.solve(np.block([[H[t], B[t]], [-B[t].T, np.zeros((r, r))]]), np.concatenate([tau - h[t], -b[t]]))
         qdd, sigma = x[:mech.nv], x[mech.nv:]
         qdd_ref, sigma_ref = ref.constrained(q, v, tau)
-        assert _relative(qdd, qdd_ref) < 1e-9 and _relative(sigma, sigma_ref) < 1e-9
+        assert relative(qdd, qdd_ref) < 1e-9 and relative(sigma, sigma_ref) < 1e-9
         if pinocchio is not None:
             models, datas = pinocchio
             a = pin.constraintDynamics(ref.model, ref.data, ref._q_to_pin(q), ref._to_pin(v), ref._to_pin(tau),
                                        models, datas)
-            assert _relative(qdd, ref._to_file_vec(a)) < 1e-9
-            assert _relative(sigma, np.concatenate([d.contact_force.linear for d in datas])) < 1e-9
+            assert relative(qdd, ref._to_file_vec(a)) < 1e-9
+            assert relative(sigma, np.concatenate([d.contact_force.linear for d in datas])) < 1e-9
