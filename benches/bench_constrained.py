@@ -12,8 +12,11 @@ For each robot (a mechanism with loops or contacts of kind 3d):
   composite-rigid-body algorithm and c + h^G by Newton–Euler (``benches/native/sx_dynamics.py``),
   the closing points ρ, ρ' and Q'’s axes C by forward kinematics, J = C · ∂(ρ − ρ')/∂q by
   algorithmic differentiation, J̇q̇ = ∂(J q̇)/∂q · q̇, and ``casadi.solve`` of
-  [[H, −Jᵀ], [J, 0]] [q̈; Σ] = [τ − c − h^G; −J̇q̇], generated with ``cse``. (sx_dynamics has no
-  free-flyer: a floating base has no CasADi row);
+  [[H, −Jᵀ], [J, 0]] [q̈; Σ] = [τ − c − h^G; −J̇q̇], generated with ``cse``; for a floating base
+  (whose velocities are not the rates of q, so that J is not ∂/∂q of the points) with
+  ``--casadi-kin-dyn PYTHON``, casadi_kin_dyn's Pinocchio algorithms on SX instead
+  (``benches/native/casadi_kin_dyn_kkt.py``: crba, rnea, frame Jacobians and classical
+  accelerations), and otherwise no CasADi row;
 * Pinocchio: ``constraintDynamics`` with a ``RigidConstraintModel`` CONTACT_3D in
   LOCAL_WORLD_ALIGNED per closure, between the frames of Q and Q' (``benches/native/constrained_impl.cpp``,
   the wheel's ``libpinocchio_default``, which instantiates it), on the model of tests/constraints.py
@@ -128,7 +131,8 @@ def forward_kinematics(mech: Mechanism, q) -> tuple[list, list]:
 def casadi_kkt(mech: Mechanism, prefix: str, out: Path) -> dict:
     """CasADi's C of the KKT solve (see the module's docstring): q̈ then Σ from (q, qd, tau)."""
     if mech.floating:
-        raise ValueError("sx_dynamics has no free-flyer")
+        raise ValueError("this bench's SX KKT differentiates the closing points over q: a fixed base "
+                         "(--casadi-kin-dyn for a floating one)")
     n = mech.n
     q, qd, tau = ca.SX.sym("q", n), ca.SX.sym("qd", n), ca.SX.sym("tau", n)
     qs, qds = [q[i] for i in range(n)], [qd[i] for i in range(n)]
