@@ -3,7 +3,7 @@
 ``NAME_model(q, H, C, hG)`` fills row-major full arrays, H[i*n+k], C[(i*n+k)*n+l] (C^(i+1)_(k+1)(l+1),
 both halves) and hG[i]; ``NAME_inertia(q, H)`` fills H alone; ``NAME_tau(q, qd, qdd, tau)`` computes
 P = H q̈ + q̇ᵀ C q̇ + h^G (eq. (1)) straight from the graph's temporaries, without a C tensor; for a
-closed chain, ``NAME_closure(q, B)`` fills the n×6 matrix B (row-major). Every function is the
+loops and contacts, ``NAME_closure(q, B)`` fills the n×r matrix B (row-major, r the length of Σ). Every function is the
 shared walk of :func:`backends.base.program` over the outputs it needs.
 
 The arrays are filled two entries at a time, ``cg_store2(&C[2j], a, b)``: one 16-byte store with
@@ -378,7 +378,8 @@ class CPrinter(CodePrinter):
         "model": ("q", "H", "C", "hG"), "inertia": ("q", "H"), "tau": ("q", "qd", "qdd", "tau"),
         "gravity": ("q", "g"), "coriolis": ("q", "qd", "Cmat"), "closure": ("q", "B"),
         "regressor": ("q", "qd", "qdd", "Y"), "base_regressor": ("q", "qd", "qdd", "Yb"),
-        "fd": ("q", "qd", "tau", "qdd"), "minv": ("q", "Minv")}
+        "fd": ("q", "qd", "tau", "qdd"), "minv": ("q", "Minv"),
+        "fd_constrained": ("q", "qd", "tau", "qdd", "sigma")}
     """The arrays each function takes: its inputs (read: q, qd, qdd, tau) and the arrays it fills."""
     PARAMS: ClassVar[dict[tuple[str, str], str]] = {("gravity", "hG"): "g"}
     """The argument that an array goes to where it is not named after the array (NAME_gravity(q, g))."""
@@ -753,18 +754,23 @@ def c_header(plan: "list[tuple[CPrinter, str]]") -> str:
     """``NAME.h`` of the functions of ``plan``, (printer, function) each."""
     first, sym = plan[0][0], _symbolic(plan)
     closed = any(p.layout.B for p, _ in plan)
+    reactions = any(f == "fd_constrained" for _, f in plan)
+    r = next((p.layout.r for p, f in plan if p.layout.B or f == "fd_constrained"), 0)  # Σ's length
     lines = [f"/* {first.name}.h: the dynamic model, {origin(first.graph)}.",
              " * P = H q'' + q'^T C q' + h^G" + (" + B Sigma" if closed else "")
              + "; arrays are row-major, 0-based: H[i*n+k], C[(i*n+k)*n+l] = C^(i+1)_(k+1)(l+1)"
-             + ", hG[i], tau[i], Cmat[i*n+k]" + (", B[i*6+j]" if closed else "")
+             + ", hG[i], tau[i], Cmat[i*n+k]" + (f", B[i*{r}+j]" if closed else "")
              + (", qdd[i]" if any(f == "fd" for _, f in plan) else "")
              + (", Minv[i*n+k]" if any(f == "minv" for _, f in plan) else "")
+             + (", sigma[j]" if reactions else "")
              + "".join(f", {a}[i*{p.shape(a)[1]}+j]" for p, f in plan for a in p.ARRAYS.get(f, ())
                        if a in p.layout.declared) + ".",
              *_described(plan), *_divisions(plan), " */",
              f"#ifndef {first.guard}", f"#define {first.guard}", "",
              f"#define {first.dof_macro} {first.n}", f"#define {first.name.upper()}_NQ {first.nq}",
-             f"#define {first.name.upper()}_NV {first.n}", *(sym.theta_header() if sym else []), "",
+             f"#define {first.name.upper()}_NV {first.n}",
+             *([f"#define {first.name.upper()}_NSIGMA {r}"] if closed or reactions else []),
+             *(sym.theta_header() if sym else []), "",
              "#ifdef __cplusplus", 'extern "C" {', "#endif", ""]
     lines += [p.signature(f) + ";" for p, f in plan]
     if sym is not None:

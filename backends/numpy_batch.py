@@ -2,7 +2,7 @@
 
 ``model(Q)`` takes Q of shape (N, n) and returns H (N, n, n), C (N, n, n, n) and h^G (N, n);
 ``inertia(Q)`` returns H, ``gravity(Q)`` h^G, ``tau(Q, Qd, Qdd)`` P (N, n), ``coriolis(Q, Qd)`` the
-Coriolis matrices (N, n, n), and for a closed chain ``closure(Q)`` returns B (N, n, 6). Each takes ``out=``, the arrays of an earlier call for as many
+Coriolis matrices (N, n, n), and for a closed chain ``closure(Q)`` returns B (N, n, r), r the length of Σ. Each takes ``out=``, the arrays of an earlier call for as many
 configurations, to fill them again instead of new memory (at N = 100,000, C alone is 173 MB for a
 6-joint mechanism, and first-touching new memory costs more than computing it). The body is the
 Python target's, one array operation per operation of the graph, run over blocks of ``CHUNK``
@@ -40,13 +40,14 @@ class NumpyPrinter(PythonPrinter):
                                       "gravity": "Q, out=None", "closure": "Q, out=None",
                                       "tau": "Q, Qd, Qdd, out=None", "coriolis": "Q, Qd, out=None",
                                       "regressor": "Q, Qd, Qdd, out=None", "base_regressor": "Q, Qd, Qdd, out=None",
-                                      "fd": "Q, Qd, Tau, out=None", "minv": "Q, out=None"}
+                                      "fd": "Q, Qd, Tau, out=None", "minv": "Q, out=None",
+                                      "fd_constrained": "Q, Qd, Tau, out=None"}
     docs: ClassVar[dict[str, str]] = {
         "model": "H (N, n, n), C (N, n, n, n) with C[j, i, k, l] = C^i_kl, and h^G (N, n) at the "
                  "configurations Q (N, n).",
         "inertia": "H (N, n, n) at the configurations Q (N, n).",
         "gravity": "h^G (N, n) at the configurations Q (N, n).",
-        "closure": "B (N, n, 6) of the closed chain at the configurations Q (N, n).",
+        "closure": "B (N, n, r) of the loops and contacts (r reactions) at the configurations Q (N, n).",
         "tau": "P = H q'' + q'^T C q' + h^G (N, n) at the rows of Q, Qd = q' and Qdd = q''.",
         "coriolis": "The Coriolis matrices (N, n, n) at the rows of Q and Qd = q'.",
         "regressor": "The joint torque regressors Y (N, n, 10n) at the rows of Q, Qd = q' and Qdd = q'': "
@@ -57,6 +58,10 @@ class NumpyPrinter(PythonPrinter):
               "by pivots: where one is 0 the row is infinite or NaN (numpy warns).",
         "minv": "H^-1 (N, n, n) at the configurations Q (N, n). It divides by pivots: where one is 0 the "
                 "matrix is infinite or NaN (numpy warns).",
+        "fd_constrained": "Constrained forward dynamics: q'' (N, n) and the reactions Sigma (N, r) of the loops "
+                          "and contacts at the rows of Q, Qd = q' and Tau (H q'' + h + B Sigma = tau, "
+                          "J q'' + J' q' = 0). Where the closures are redundant the row is infinite or NaN "
+                          "(numpy warns).",
     }
     docs = {k: v + "\n\n    out: what an earlier call returned for as many configurations, to be filled "
             "again in place.\n    " for k, v in docs.items()}

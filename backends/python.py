@@ -3,7 +3,7 @@
 ``model(q)`` returns ``(H, C, hG)`` as numpy arrays (C[i, k, l] = C^(i+1)_(k+1)(l+1)),
 ``inertia(q)`` returns H, ``gravity(q)`` h^G, ``tau(q, qd, qdd)`` P = H q̈ + q̇ᵀ C q̇ + h^G (from the
 form tau, or by eq. (1) over the closed form's temporaries), ``coriolis(q, qd)`` the Coriolis matrix
-(n×n), and for a closed chain ``closure(q)`` returns B (n×6). Each function is the shared walk of
+(n×n), and for loops and contacts ``closure(q)`` returns B (n×r, r the length of Σ). Each function is the shared walk of
 :func:`backends.base.program` over the graph of the form it comes from: one assignment per variable,
 in level order.
 """
@@ -35,12 +35,13 @@ class PythonPrinter(CodePrinter):
     imports: ClassVar[tuple[str, ...]] = ("from math import cos, sin", "", "import numpy as np")
     args: ClassVar[dict[str, str]] = {"model": "q", "inertia": "q", "gravity": "q", "closure": "q",
                                       "tau": "q, qd, qdd", "coriolis": "q, qd", "regressor": "q, qd, qdd",
-                                      "base_regressor": "q, qd, qdd", "fd": "q, qd, tau", "minv": "q"}
+                                      "base_regressor": "q, qd, qdd", "fd": "q, qd, tau", "minv": "q",
+                                      "fd_constrained": "q, qd, tau"}
     docs: ClassVar[dict[str, str]] = {
         "model": "H (n, n), C (n, n, n) with C[i, k, l] = C^i_kl, and h^G (n,) at the configuration q.",
         "inertia": "H (n, n) at the configuration q.",
         "gravity": "h^G (n,) at the configuration q.",
-        "closure": "B (n, 6) of the closed chain at the configuration q.",
+        "closure": "B (n, r) of the loops and contacts (r reactions) at the configuration q.",
         "tau": "P = H q'' + q'^T C q' + h^G (n,) at q, q' = qd and q'' = qdd.",
         "coriolis": "The Coriolis matrix (n, n) at q and q' = qd (its product with qd is q'^T C q').",
         "regressor": "The joint torque regressor Y (n, 10n) at q, q' = qd and q'' = qdd: tau = Y theta, theta "
@@ -52,6 +53,10 @@ class PythonPrinter(CodePrinter):
               "target).",
         "minv": "H^-1 (n, n) at the configuration q. It divides by pivots: where one is 0 the result is "
                 "infinite or NaN (ZeroDivisionError in this target).",
+        "fd_constrained": "Constrained forward dynamics: q'' (n,) and the reactions Sigma (r,) of the loops and "
+                          "contacts at q, q' = qd and the joint forces tau (H q'' + h + B Sigma = tau, "
+                          "J q'' + J' q' = 0). It divides by pivots: where the closures are redundant the "
+                          "result is infinite or NaN (ZeroDivisionError in this target).",
     }
 
     def function_names(self) -> set[str]:

@@ -73,20 +73,20 @@ def pipeline_form(values: list[str] | None) -> str | None:
 
 def build_forms(mechanism, forms: list[str], pipelines: dict[str, str | None], *, form_given: bool = True,
                 budget: Budget | None = None, symbolic: str | None = None,
-                base: str | None = None) -> list[CalculatingGraph]:
+                base: str | None = None, constraints: str | None = None) -> list[CalculatingGraph]:
     """The graph of each form, each reduced by its pipeline (a stored model without ``form_given``
-    is built in the form it has)."""
+    is built in the form it has); ``constraints``: a URDF's constraints file."""
     graphs = []
     for form in forms:
         stored = is_model_file(mechanism)
         result = build(mechanism, pipelines[form], form=None if stored and not form_given else form,
-                       budget=budget, symbolic=symbolic, base=base)
+                       budget=budget, symbolic=symbolic, base=base, constraints=constraints)
         graphs.append(without_reaction(result.graph))
     return graphs
 
 
 def chosen_plan(mechanism, functions: list[str] | None, *, seconds: float, quick: bool, budget: Budget,
-                symbolic: str | None, base: str | None, progress=None) -> Plan:
+                symbolic: str | None, base: str | None, constraints: str | None = None, progress=None) -> Plan:
     """The plan of ``emit`` without ``--form``: every function from its cheapest form and pipeline,
     measured within ``seconds`` (:mod:`calcgraph.choice`), the choice recorded for the header."""
     from . import choice
@@ -95,7 +95,7 @@ def chosen_plan(mechanism, functions: list[str] | None, *, seconds: float, quick
         raise InputError("the code of a symbolic model comes from one form (its constants k): give --form",
                          file="--symbolic")
     cands = choice.candidates(mechanism, seconds=seconds, quick=quick, memory=budget.memory, base=base,
-                              progress=progress)
+                              constraints=constraints, progress=progress)
     steps, costs = choice.choose(cands, functions)
     missing = [f for f in functions or () if f not in costs]
     if missing:
@@ -137,14 +137,15 @@ def cmd_emit(args: argparse.Namespace) -> int:
             forms = forms_of(args.form if args.form is not None else pipeline_form(args.pipeline))
             pipelines = pipelines_of(args.pipeline, forms)
             graphs = build_forms(args.mechanism, forms, pipelines, form_given=args.form is not None,
-                                 budget=budget_of(args), symbolic=args.symbolic, base=args.base)
+                                 budget=budget_of(args), symbolic=args.symbolic, base=args.base,
+                                 constraints=args.constraints)
             where = "--functions" if functions is not None else str(args.mechanism)
             steps = plan(graphs, functions, where, needs_whole(args.target))
         else:
             seconds = parse_duration(args.budget, "--budget") if args.budget is not None else DEFAULT_SECONDS
             steps = chosen_plan(args.mechanism, functions, seconds=seconds, quick=args.quick,
                                 budget=budget_of(args), symbolic=args.symbolic, base=args.base,
-                                progress=progress)
+                                constraints=args.constraints, progress=progress)
     finally:
         if progress is not None:
             progress("")

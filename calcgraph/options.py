@@ -30,7 +30,8 @@ def one_form(text: str | None) -> str | None:
 
 
 def add_mechanism_options(p: argparse.ArgumentParser) -> None:
-    """``--strict``, ``--symbolic`` and ``--base``: every command that reads a mechanism takes them."""
+    """``--strict``, ``--symbolic``, ``--base`` and ``--constraints``: every command that reads a
+    mechanism takes them."""
     p.add_argument("--strict", action="store_true",
                    help="refuse doubtful input (an inertia that no rigid body has) with exit status 2 "
                         "instead of a warning")
@@ -43,6 +44,10 @@ def add_mechanism_options(p: argparse.ArgumentParser) -> None:
                         "or floating (the root link is Pinocchio's free-flyer: q = [position, quaternion "
                         "x, y, z, w, joints], v = [linear, angular velocity in the base frame, joints]); "
                         "overrides a mechanism file's base key")
+    p.add_argument("--constraints", metavar="FILE.toml",
+                   help="the loops and contacts of a URDF, which cannot describe a closed chain: a TOML "
+                        "file of [[loop]] and [[contact]] tables naming the URDF's links, points and axes "
+                        "in their frames")
 
 
 def add_input_option(p: argparse.ArgumentParser) -> None:

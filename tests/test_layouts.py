@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import ctypes
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -90,6 +91,16 @@ def test_emit_without_form_chooses(paper_path, tmp_path, capsys):
         assert f"void industrial_6dof_{f}(" in header
     assert "closed (auto)" not in header  # --quick: the recursive forms alone
     assert "(chosen: closed-links (recursive)" in header
+
+
+def test_emit_without_form_solves_a_closed_chain_with_its_reactions(tmp_path):
+    """A mechanism with loops: the forms of open trees only are no candidates, fd-constrained is,
+    and its q'' and Sigma are emitted; the closed form still gives the model with B."""
+    delta = Path(__file__).parent.parent / "examples" / "delta_robot.toml"
+    assert main(["emit", str(delta), "--quick", "--quiet", "--target", "c", "-o", str(tmp_path)]) == 0
+    header = (tmp_path / "delta_robot.h").read_text()
+    assert "void delta_robot_fd_constrained(" in header and "void delta_robot_closure(" in header
+    assert "minv" not in header and "closed-links" not in header and "fd-crba" not in header
 
 
 @pytest.mark.parametrize("argv, message", [
