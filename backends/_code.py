@@ -70,6 +70,24 @@ def read_origin(text: str) -> str | None:
     return m.group(1) if m else None
 
 
+def system_lines(graph: CalculatingGraph, prefix: str, width: int = 96) -> list[str]:
+    """For a polynomial system's ``eval``: which input each entry of x is and which output each
+    entry of out is, as comment lines starting with ``prefix``."""
+    inputs = [str(c) for c in graph.meta.get("inputs", ())]  # type: ignore[union-attr]
+    out = list(graph.outputs)
+    lines: list[str] = []
+    for head, array, names in (("inputs", "x", inputs), ("outputs", "out", out)):
+        row = f"{prefix}{head}:"
+        for j, name in enumerate(names):
+            item = f" {array}[{j}] = {re.sub(r'[^A-Za-z0-9_.]', '_', name)}" + ("," if j + 1 < len(names) else ".")
+            if len(row) + len(item) > width:
+                lines.append(row)
+                row = prefix + " "
+            row += item
+        lines.append(row)
+    return lines
+
+
 SHAPES: dict[str, tuple[str | int, ...]] = {
     "H": ("n", "n"), "C": ("n", "n", "n"), "hG": ("n",), "B": ("n", 6), "tau": ("n",), "c": ("n",),
     "Cmat": ("n", "n")}
@@ -186,6 +204,7 @@ FUNCTIONS: dict[str, Function] = {f.name: f for f in (
              "the joint torque regressor Y (n x 10n), tau = Y theta, theta the standard inertial parameters"),
     Function("base_regressor", ("q", "qd", "qdd"), ("Yb",),
              "the base regressor Yb (n x b), tau = Yb theta_b, theta_b the base parameters"),
+    Function("eval", ("x",), ("out",), "the outputs of a polynomial system, out[j] its j-th output"),
 )}
 """Every function a program target may emit, in the order it emits them."""
 
@@ -315,6 +334,9 @@ class CodePrinter(Printer):
         self.name = module_name(graph, name)
         self.layout = Layout.of(graph)
         self.n = self.layout.n
+        self.input_array = str(graph.meta.get("input_array", "q"))
+        """The argument the coordinates are read from: q, or x for a polynomial system
+        (:mod:`compiler.system`)."""
         self.block = constants_block(graph)
         """θ and k of a symbolic model (None for a numeric one, whose code keeps its signatures):
         every function but ``params`` reads the constants k (:mod:`backends._params`)."""
@@ -396,8 +418,9 @@ class CodePrinter(Printer):
                     out.append(Statement(tuple(lines), reads=tuple(gone)))
             ident = self.symbol(st.code)
             if st.kind == "input":
-                out.append(Statement((self.assign(ident, self.coordinate(st.array, st.index)),),  # type: ignore[arg-type]
-                                     (st.code,), arrays=(st.array,)))  # type: ignore[arg-type]
+                array = self.input_array if st.array == "q" else st.array
+                out.append(Statement((self.assign(ident, self.coordinate(array, st.index)),),  # type: ignore[arg-type]
+                                     (st.code,), arrays=(array,)))  # type: ignore[arg-type]
             elif st.kind == "value":
                 if st.value is None:
                     raise GraphError(f"parameter '{st.code}' has no value: code can only be emitted "

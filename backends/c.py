@@ -41,7 +41,7 @@ from calcgraph.compiler.errors import GraphError
 from calcgraph.compiler.forms import form_of
 from calcgraph.compiler.graph import CalculatingGraph
 
-from ._code import FUNCTIONS, CodePrinter, Dependencies, Statement, lines_of, origin
+from ._code import FUNCTIONS, CodePrinter, Dependencies, Statement, lines_of, origin, system_lines
 from ._sincos import sincos_constants
 
 TABLE = 256
@@ -337,7 +337,7 @@ class CPrinter(CodePrinter):
     """C99: ``const double`` temporaries, row-major output arrays, restrict pointers."""
 
     reserved: ClassVar[frozenset[str]] = C99_KEYWORDS | MATH_H | frozenset(
-        "q qd qdd sigma k theta H C hG g tau Cmat B Y Yb cg_sincos cg_sincos_libm cg_sincos2 cg_sincos2_libm cg_sincos4 cg_sin "
+        "q qd qdd sigma k theta x out H C hG g tau Cmat B Y Yb cg_sincos cg_sincos_libm cg_sincos2 cg_sincos2_libm cg_sincos4 cg_sin "
         "cg_cos cg_table cg_store2 cg_w CG_INLINE CG_COLD CG_PART CG_RESTRICT CALCGRAPH_LIBM_TRIG "
         "CALCGRAPH_NO_SIMD".split())
     reserved_prefixes: ClassVar[tuple[str, ...]] = ("cg_", "CG_", "CALCGRAPH_")
@@ -376,9 +376,10 @@ class CPrinter(CodePrinter):
     ARGS: ClassVar[dict[str, tuple[str, ...]]] = {
         "model": ("q", "H", "C", "hG"), "inertia": ("q", "H"), "tau": ("q", "qd", "qdd", "tau"),
         "gravity": ("q", "g"), "coriolis": ("q", "qd", "Cmat"), "closure": ("q", "B"),
-        "regressor": ("q", "qd", "qdd", "Y"), "base_regressor": ("q", "qd", "qdd", "Yb")}
+        "regressor": ("q", "qd", "qdd", "Y"), "base_regressor": ("q", "qd", "qdd", "Yb"),
+        "eval": ("x", "out")}
     """The arrays each function takes: the inputs q, qd, qdd (read) and the arrays it fills."""
-    INPUTS: ClassVar[frozenset[str]] = frozenset({"q", "qd", "qdd", "theta"})
+    INPUTS: ClassVar[frozenset[str]] = frozenset({"q", "qd", "qdd", "theta", "x"})
     PARAMS: ClassVar[dict[tuple[str, str], str]] = {("gravity", "hG"): "g"}
     """The argument that an array goes to where it is not named after the array (NAME_gravity(q, g))."""
 
@@ -683,12 +684,14 @@ def c_header(plan: "list[tuple[CPrinter, str]]") -> str:
     """``NAME.h`` of the functions of ``plan``, (printer, function) each."""
     first, sym = plan[0][0], _symbolic(plan)
     closed = any(p.layout.B for p, _ in plan)
-    lines = [f"/* {first.name}.h: the dynamic model, {origin(first.graph)}.",
-             " * P = H q'' + q'^T C q' + h^G" + (" + B Sigma" if closed else "")
-             + "; arrays are row-major, 0-based: H[i*n+k], C[(i*n+k)*n+l] = C^(i+1)_(k+1)(l+1)"
-             + ", hG[i], tau[i], Cmat[i*n+k]" + (", B[i*6+j]" if closed else "")
-             + "".join(f", {a}[i*{p.shape(a)[1]}+j]" for p, f in plan for a in p.ARRAYS.get(f, ())
-                       if a in p.layout.declared) + ".",
+    system = [line for p, f in plan if f == "eval" for line in system_lines(p.graph, " * ")]
+    lines = [f"/* {first.name}.h: the {'polynomial system' if system else 'dynamic model'}, {origin(first.graph)}.",
+             *(system or (
+                 " * P = H q'' + q'^T C q' + h^G" + (" + B Sigma" if closed else "")
+                 + "; arrays are row-major, 0-based: H[i*n+k], C[(i*n+k)*n+l] = C^(i+1)_(k+1)(l+1)"
+                 + ", hG[i], tau[i], Cmat[i*n+k]" + (", B[i*6+j]" if closed else "")
+                 + "".join(f", {a}[i*{p.shape(a)[1]}+j]" for p, f in plan for a in p.ARRAYS.get(f, ())
+                           if a in p.layout.declared) + ".",)),
              *_described(plan), " */",
              f"#ifndef {first.guard}", f"#define {first.guard}", "",
              f"#define {first.dof_macro} {first.n}", *(sym.theta_header() if sym else []), "",
@@ -718,7 +721,8 @@ def c_source(plan: "list[tuple[CPrinter, str]]") -> str:
             helpers.append(_SINGLE.format(f="sin", v="s"))
         if "cg_cos(" in code:
             helpers.append(_SINGLE.format(f="cos", v="c"))
-    head = [f"/* {first.name}.c: the dynamic model, {origin(first.graph)}.",
+    system = any(f == "eval" for _, f in plan)
+    head = [f"/* {first.name}.c: the {'polynomial system' if system else 'dynamic model'}, {origin(first.graph)}.",
             *_described(plan),
             " * Costs are as compiler.counting counts; -DCALCGRAPH_LIBM_TRIG takes sin and cos from libm. */",
             f'#include "{first.name}.h"', "", "#include <float.h>", "#include <math.h>",

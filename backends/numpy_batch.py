@@ -39,7 +39,8 @@ class NumpyPrinter(PythonPrinter):
     args: ClassVar[dict[str, str]] = {"model": "Q, out=None", "inertia": "Q, out=None",
                                       "gravity": "Q, out=None", "closure": "Q, out=None",
                                       "tau": "Q, Qd, Qdd, out=None", "coriolis": "Q, Qd, out=None",
-                                      "regressor": "Q, Qd, Qdd, out=None", "base_regressor": "Q, Qd, Qdd, out=None"}
+                                      "regressor": "Q, Qd, Qdd, out=None", "base_regressor": "Q, Qd, Qdd, out=None",
+                                      "eval": "X, out=None"}
     docs: ClassVar[dict[str, str]] = {
         "model": "H (N, n, n), C (N, n, n, n) with C[j, i, k, l] = C^i_kl, and h^G (N, n) at the "
                  "configurations Q (N, n).",
@@ -52,11 +53,12 @@ class NumpyPrinter(PythonPrinter):
                      "tau = Y theta, theta each link's m, mx, my, mz, Ixx, Ixy, Iyy, Ixz, Iyz, Izz about its joint.",
         "base_regressor": "The base regressors Yb (N, n, b) at the rows of Q, Qd = q' and Qdd = q'': "
                           "tau = Yb theta_b, theta_b the base parameters (calcgraph base-params).",
+        "eval": "The outputs (N, m) of the polynomial system at the rows of X (N, DOF).",
     }
     docs = {k: v + "\n\n    out: what an earlier call returned for as many configurations, to be filled "
             "again in place.\n    " for k, v in docs.items()}
     # the scaffolding names start with "_", which no temporary does; these are the rest
-    reserved: ClassVar[frozenset[str]] = PythonPrinter.reserved | frozenset({"CHUNK", "Q", "Qd", "Qdd"})
+    reserved: ClassVar[frozenset[str]] = PythonPrinter.reserved | frozenset({"CHUNK", "Q", "Qd", "Qdd", "X"})
 
     def __init__(self, graph: CalculatingGraph, name: str | None = None, chunk: int = CHUNK):
         super().__init__(graph, name)
@@ -74,7 +76,7 @@ class NumpyPrinter(PythonPrinter):
         the constants k, one number each for every configuration."""
         if array in ("theta", "k"):
             return f"float({array}[{index}])"
-        return f"_q[_s:_e, {index}]" if array == "q" else f"_{array}T[{index}, _s:_e]"
+        return f"_q[_s:_e, {index}]" if array == self.input_array else f"_{array}T[{index}, _s:_e]"
 
     def trig(self, arg: str, sin: str | None, cos: str | None) -> list[str]:
         """``S, K = _sincos(x)`` where both are needed (one range reduction for the two; about 3
@@ -94,7 +96,7 @@ class NumpyPrinter(PythonPrinter):
         ``zero`` gives the rows never written, default :meth:`zero_rows`), the body per block."""
         zero = zero or {}
         ind = self.indent
-        assert inputs[0][0] == "q"
+        assert inputs[0][0] == self.input_array
         lines = [f"_q = _columns({inputs[0][1]}, {inputs[0][1]!r}, False)"]
         lines += [f"_{a}T = _columns({arg}, {arg!r})" for a, arg in inputs[1:]]
         lines.append("_N = _q.shape[0]")
@@ -110,7 +112,7 @@ class NumpyPrinter(PythonPrinter):
         """The rows of ``array`` that :meth:`stores` never writes (its entries equal to 0)."""
         return tuple(i for i, c in self.entries(array) if self.entry_value(c) == 0)
 
-    INPUT_ARGS: ClassVar[dict[str, str]] = {"q": "Q", "qd": "Qd", "qdd": "Qdd"}
+    INPUT_ARGS: ClassVar[dict[str, str]] = {"q": "Q", "qd": "Qd", "qdd": "Qdd", "x": "X"}
 
     def stores(self, array: str) -> list[str]:
         """``_H[1, _s:_e] = _H[6, _s:_e] = H_1_2``: the rows of each non-zero output."""

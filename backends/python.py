@@ -18,7 +18,7 @@ from calcgraph.compiler.errors import GraphError
 from calcgraph.compiler.forms import form_of
 from calcgraph.compiler.graph import CalculatingGraph
 
-from ._code import FUNCTIONS, CodePrinter, lines_of, origin
+from ._code import FUNCTIONS, CodePrinter, lines_of, origin, system_lines
 
 PYTHON_RESERVED = frozenset(keyword.kwlist) | frozenset(keyword.softkwlist) | frozenset(dir(builtins))
 
@@ -28,14 +28,14 @@ class PythonPrinter(CodePrinter):
     numpy at the end."""
 
     reserved: ClassVar[frozenset[str]] = PYTHON_RESERVED | frozenset(
-        "np sin cos DOF NTHETA NK THETA_NAMES q qd qdd k theta params".split())
+        "np sin cos DOF NTHETA NK THETA_NAMES q qd qdd k theta params x".split())
     indent: ClassVar[str] = "    "
     sin_function: ClassVar[str] = "sin"
     cos_function: ClassVar[str] = "cos"
     imports: ClassVar[tuple[str, ...]] = ("from math import cos, sin", "", "import numpy as np")
     args: ClassVar[dict[str, str]] = {"model": "q", "inertia": "q", "gravity": "q", "closure": "q",
                                       "tau": "q, qd, qdd", "coriolis": "q, qd", "regressor": "q, qd, qdd",
-                                      "base_regressor": "q, qd, qdd"}
+                                      "base_regressor": "q, qd, qdd", "eval": "x"}
     docs: ClassVar[dict[str, str]] = {
         "model": "H (n, n), C (n, n, n) with C[i, k, l] = C^i_kl, and h^G (n,) at the configuration q.",
         "inertia": "H (n, n) at the configuration q.",
@@ -47,6 +47,8 @@ class PythonPrinter(CodePrinter):
                      "each link's m, mx, my, mz, Ixx, Ixy, Iyy, Ixz, Iyz, Izz about its joint.",
         "base_regressor": "The base regressor Yb (n, b) at q, q' = qd and q'' = qdd: tau = Yb theta_b, "
                           "theta_b the base parameters (calcgraph base-params).",
+        "eval": "The outputs (m,) of the polynomial system at its inputs x (DOF,), in the order of the module's "
+                "docstring.",
     }
 
     def function_names(self) -> set[str]:
@@ -173,9 +175,13 @@ class PythonPrinter(CodePrinter):
             per = " per configuration" if p.block is not None else ""
             return f"{f}() comes from the form {form_of(p.graph)} and costs {p.cost(f)}{per} (as compiler.counting counts)."
 
-        head = [f'"""The dynamic model, {origin(self.graph)}.',
+        system = [line for p, f in plan if f == "eval" for line in system_lines(p.graph, "")]
+        what = "polynomial system" if system else "dynamic model"
+        head = [f'"""The {what}, {origin(self.graph)}.',
                 "",
-                "P = H q'' + q'^T C q' + h^G. " + ", ".join(f"{f}({p.arguments(f)})" for p, f in plan) + ".",
+                ("" if system else "P = H q'' + q'^T C q' + h^G. ") + ", ".join(f"{f}({p.arguments(f)})"
+                                                                            for p, f in plan) + ".",
+                *system,
                 *(said(p, f) for p, f in plan),
                 '"""', "", *self.imports, "", f"DOF = {self.n}", *(sym.theta_lines() if sym else []), "", "", ""]
         funcs = [p.emit_function(f) for p, f in plan]

@@ -19,6 +19,7 @@ from calcgraph.compiler.mechanism import Mechanism, make_symbolic
 from calcgraph.compiler.loading import load_mechanism
 from calcgraph.compiler.pipeline import (PassManager, Pipeline, parse_pipeline, pipeline_from_toml,
                                          pipeline_text_from_toml)
+from calcgraph.compiler.system_file import is_system_file, load_system
 
 DEFAULT_PIPELINE = "zero-one"
 RECURSIVE_PIPELINE = "recursive"
@@ -128,15 +129,23 @@ def dof(result: BuildResult) -> int:
     return int(result.graph.meta.get("dof", len(result.graph.coordinates())))  # type: ignore[arg-type]
 
 
+def is_system(source: object) -> bool:
+    """A polynomial system: a system file (``.poly``) or a starting model given as a calculating
+    graph (what :func:`calcgraph.from_sympy` returns), which :func:`build` takes as it is formed."""
+    return is_system_file(source) or isinstance(source, CalculatingGraph)
+
+
 def load_source(mech: Mechanism | str | Path, symbolic: str | None = None) -> Mechanism | Path:
-    """What :func:`build` forms: a stored model's path as it is, or the mechanism (read from its
-    file), with ``symbolic`` (``"inertial"`` or ``"all"``, :func:`compiler.mechanism.make_symbolic`)
-    its numbers of that kind made symbols."""
-    if is_model_file(mech):
+    """What :func:`build` forms: a stored model's or a system file's path as it is, a starting
+    graph as it is, or the mechanism (read from its file), with ``symbolic`` (``"inertial"`` or
+    ``"all"``, :func:`compiler.mechanism.make_symbolic`) its numbers of that kind made symbols."""
+    if is_model_file(mech) or is_system(mech):
         if symbolic:
-            raise InputError("--symbolic applies to a mechanism file; a stored model keeps the "
-                             "parameters it was formed with", file=str(mech))
-        return Path(mech)  # type: ignore[arg-type]
+            kept = "a system declares its parameters" if is_system(mech) else \
+                "a stored model keeps the parameters it was formed with"
+            raise InputError(f"--symbolic applies to a mechanism file; {kept}",
+                             file=str(mech) if not isinstance(mech, CalculatingGraph) else "--symbolic")
+        return mech if isinstance(mech, CalculatingGraph) else Path(mech)  # type: ignore[arg-type]
     mechanism = mech if isinstance(mech, Mechanism) else load_mechanism(mech)
     return make_symbolic(mechanism, symbolic) if symbolic else mechanism
 
@@ -152,17 +161,21 @@ def build(mech: Mechanism | str | Path, pipeline: Pipeline | str | None = None, 
     :mod:`calcgraph.compiler.budget`); the budget covers forming and the passes. ``symbolic``
     makes the mechanism's numbers of that kind symbols (see :func:`load_source`). With ``only``
     (variable codes), those quantities are the model's outputs, and the rest is dropped before
-    the pipeline runs: the analytical expression of a desired quantity (section 2.2.3)."""
+    the pipeline runs: the analytical expression of a desired quantity (section 2.2.3). ``mech``
+    may also be a polynomial system (:func:`is_system`): its starting model takes the place of a
+    form's, so it takes no ``form``."""
     mech = load_source(mech, symbolic)
     if form is not None:
         get_form(form)  # an unknown form is refused before anything runs
+        if is_system(mech):
+            raise InputError("a polynomial system is its own model: it has no forms", file="--form")
     if pipeline is None and is_model_file(mech):
         pipeline = Pipeline(())  # a stored model is used as it is, unless a pipeline is given
     elif pipeline is None:
         pipeline = default_pipeline(form)
     if not isinstance(pipeline, Pipeline):
         pipeline = resolve_pipeline(pipeline)
-    if form is None and pipeline.form is not None and not is_model_file(mech):
+    if form is None and pipeline.form is not None and not is_model_file(mech) and not is_system(mech):
         form = pipeline.form  # the form the pipeline's file says it is made for (scale: closed-links)
     ins: list[object] = []
     if verify:
@@ -179,6 +192,10 @@ def build(mech: Mechanism | str | Path, pipeline: Pipeline | str | None = None, 
                                  file="--form")
             mechanism = None
             report = StageReport("loaded", time.perf_counter() - t0)
+        elif is_system(mech):  # read under the budget: a file may be large
+            graph = mech.copy() if isinstance(mech, CalculatingGraph) else load_system(mech)
+            mechanism = None
+            report = StageReport("formed", time.perf_counter() - t0)
         else:
             mechanism = mech if isinstance(mech, Mechanism) else load_mechanism(mech)
             t0 = time.perf_counter()

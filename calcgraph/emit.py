@@ -27,7 +27,7 @@ from calcgraph.compiler.errors import InputError
 from calcgraph.compiler.forms import FORMS, form_of, get_form
 from calcgraph.compiler.graph import CalculatingGraph, Func
 
-from .api import build, is_model_file
+from .api import build, is_model_file, is_system
 from .budget_options import add_budget_options, budget_of
 from .io import atomic_write_many
 
@@ -193,7 +193,7 @@ def build_forms(mechanism, forms: list[str], pipelines: dict[str, str | None], a
     """The graph of each form, each reduced by its pipeline."""
     graphs = []
     for form in forms:
-        stored = is_model_file(mechanism)
+        stored = is_model_file(mechanism) or is_system(mechanism)
         result = build(mechanism, pipelines[form], form=None if stored and args.form is None else form,
                        budget=budget_of(args), symbolic=getattr(args, "symbolic", None))
         graphs.append(without_reaction(result.graph))

@@ -189,10 +189,12 @@ def model_arrays(graph: CalculatingGraph, q: np.ndarray, params: Mapping[str, fl
     size = {"n": n, "u": n - 6}
     out: dict[str, np.ndarray] = {}
     zero = np.zeros(N)
+    listed: set[str] = set()
     for name, (shape, entries) in declared_arrays(graph).items():
         out[name] = np.stack([zero if c is None else vals[c] for c in entries], axis=-1).reshape(N, *shape)
+        listed.update(c for c in entries if c is not None)
     for code, v in vals.items():
-        parsed = parse_output(code)
+        parsed = None if code in listed else parse_output(code)  # (a system's output c_7 is its own)
         if parsed is None:
             continue
         kind, idx = parsed
