@@ -10,6 +10,8 @@ The library in a few calls (see README, "The library")::
     calcgraph.emit(model, ["c", "python"], "out/")          # code, as `calcgraph emit` writes it
     calcgraph.save(model, "paper.db")                        # the model's database
     again = calcgraph.open("paper.db")
+    system = calcgraph.from_sympy({"f": (a + b*x)**3}, inputs=[x])   # any polynomial system
+    reduced = calcgraph.build(system, "best")                      # (or a .poly file, README)
 
 This package ties the layers together: :mod:`calcgraph.compiler` (mechanisms, the calculating graph, model
 forming, pass infrastructure, evaluation), :mod:`calcgraph.passes` (the reductions) and :mod:`calcgraph.backends`
@@ -26,7 +28,8 @@ from . import emit as _emit_command  # noqa: E402,F401
 from .api import (BuildResult, build, emit, evaluate, load, load_pipeline, open, report,  # noqa: E402,F401
                   resolve_pipeline, save)
 from .compiler.instruments import StageReport  # noqa: E402,F401
+from .systems import from_sympy, load_system  # noqa: E402,F401
 
-__all__ = ["BuildResult", "StageReport", "build", "emit", "evaluate", "load", "load_pipeline",
-           "report", "resolve_pipeline", "save"]
+__all__ = ["BuildResult", "StageReport", "build", "emit", "evaluate", "from_sympy", "load", "load_pipeline",
+           "load_system", "report", "resolve_pipeline", "save"]
 

@@ -21,7 +21,7 @@ from typing import Any
 from calcgraph.compiler.pipeline import Pipeline
 
 from . import rows as capped
-from .api import is_model_file, load_model, model_name, resolve_pipeline
+from .api import is_model_file, is_system, load_model, load_system, model_name, resolve_pipeline
 
 
 def table_row(spec: str, row: dict[str, Any]) -> dict[str, Any]:
@@ -90,6 +90,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
     capped.check_workers(args.jobs)
     if is_model_file(args.mechanism):  # bad input stops here, before any worker starts
         name = model_name(load_model(args.mechanism))
+    elif is_system(args.mechanism):
+        name = model_name(load_system(args.mechanism))
     else:
         name = load_mechanism(args.mechanism).name
     if args.permute:

@@ -11,7 +11,7 @@ A study is a TOML file; every path in it is relative to the study file::
     seconds = 600                       # its wall time (default 600)
 
     [[mechanism]]
-    path = "../paper_6dof.toml"         # a mechanism file, .toml or .urdf
+    path = "../paper_6dof.toml"         # a mechanism file, .toml or .urdf (or a system, .poly)
     [[mechanism]]
     glob = "robots/*.urdf"              # every matching file, in sorted order
     [[mechanism]]
@@ -29,7 +29,8 @@ A study is a TOML file; every path in it is relative to the study file::
     grid = {"factor.effort" = ["fast", "high"], "trig.squares" = ["sin", "cos"]}
                                         # every combination, set on every pass of that name
 
-Rows are every (mechanism, pipeline, form). A row's identity is a digest of the mechanism's
+Rows are every (mechanism, pipeline, form); a polynomial system (a ``.poly`` file, README
+"Polynomial systems") is its own model, one row per pipeline, of the form ``system``. A row's identity is a digest of the mechanism's
 content, the pipeline spec, the form and ``verify``: running the study again (or after an
 interruption) builds only the rows that its results database does not hold. Caps come from
 ``[limits]``, overridden by a mechanism's ``limits``, overridden by a pipeline's.
@@ -58,6 +59,9 @@ TOP_KEYS = ("name", "description", "forms", "verify", "limits", "mechanism", "pi
 MECHANISM_KEYS = ("path", "glob", "random", "name", "limits")
 PIPELINE_KEYS = ("spec", "permute", "max", "seed", "grid", "label", "limits")
 LIMIT_KEYS = ("memory", "seconds")
+SUFFIXES = (".toml", ".urdf", ".poly")
+SYSTEM_FORM = "system"
+"""The form of a polynomial system's rows (compiler.system.FORM)."""
 MAX_ROWS = 100_000
 MAX_PERMUTATIONS = 10_000
 
@@ -96,6 +100,7 @@ class _Mechanism:
     payload: Mapping[str, Any]
     digest: str
     limits: Mapping[str, Any]
+    system: bool = False
 
 
 @attrs.frozen
@@ -140,12 +145,15 @@ def study_from_dict(data: Mapping[str, Any], file: str, base: Path) -> Study:
     _unique_labels(mechanisms)
     rows: dict[str, Row] = {}
     for m, p, form in itertools.product(mechanisms, pipelines, forms):
+        if m.system:
+            form = SYSTEM_FORM
         limits = capped.Limits(**{**defaults, **m.limits, **p.limits})
         ident = hashlib.sha256(json.dumps({"mechanism": m.digest, "spec": p.spec, "form": form,
                                            "verify": verify}, sort_keys=True).encode()).hexdigest()[:16]
         if ident in rows:  # the same build named twice (an ordering that is the given order) runs once
             continue
-        job = {"mechanism": dict(m.payload), "pipeline": p.spec, "form": form, "verify": verify}
+        job = {"mechanism": dict(m.payload), "pipeline": p.spec, "form": None if m.system else form,
+               "verify": verify}
         rows[ident] = Row(ident, m.label, m.source, p.label, p.spec, form, limits, job)
         if len(rows) > MAX_ROWS:
             raise err(f"names more than {MAX_ROWS} rows")
@@ -195,6 +203,7 @@ def _check_keys(table: Mapping[str, Any], known: tuple[str, ...], err) -> None:
 def _mechanism(t: Mapping[str, Any], file: str, element: str, base: Path) -> list[_Mechanism]:
     from calcgraph.compiler.loading import load_mechanism
     from calcgraph.compiler.random_mechanisms import check_random_spec, random_mechanism_from_spec
+    from calcgraph.compiler.system_file import is_system_file, load_system
 
     err = _where(file, element)
     _check_keys(t, MECHANISM_KEYS, err)
@@ -222,27 +231,28 @@ def _mechanism(t: Mapping[str, Any], file: str, element: str, base: Path) -> lis
         raise err(f"expected a path, got {pattern!r}", key)
     if key == "glob":
         found = sorted(Path(p) for p in globbing.glob(str(base / pattern), recursive=True)
-                       if Path(p).suffix.lower() in (".toml", ".urdf") and Path(p).is_file())
+                       if Path(p).suffix.lower() in SUFFIXES and Path(p).is_file())
         if not found:
-            raise err(f"matches no .toml or .urdf file (relative to {base})", key)
+            raise err(f"matches no .toml, .urdf or .poly file (relative to {base})", key)
         if label is not None and len(found) > 1:
             raise err("a name labels one mechanism; this glob matches several", "name")
     else:
         found = [base / pattern]
-        if found[0].suffix.lower() not in (".toml", ".urdf"):
-            raise err("a mechanism file is .toml or .urdf", key)
+        if found[0].suffix.lower() not in SUFFIXES:
+            raise err("a mechanism file is .toml or .urdf (a system .poly)", key)
         if not found[0].is_file():
             raise err(f"no such file (relative to {base})", key)
     out = []
     for p in found:
+        system = is_system_file(p)
         try:
-            mech = load_mechanism(p)
+            name = load_system(p).name if system else load_mechanism(p).name
         except CalcgraphError as exc:
             raise err(str(exc), key) from None
         text = p.read_text(encoding="utf-8")
         payload = {"text": text, "file": p.name}
         digest = hashlib.sha256((p.suffix.lower() + "\0" + text).encode()).hexdigest()
-        out.append(_Mechanism(label or mech.name, _relative(p, base), payload, digest, limits))
+        out.append(_Mechanism(label or name, _relative(p, base), payload, digest, limits, system))
     return out
 
 
