@@ -31,12 +31,13 @@ fills, :mod:`backends`).
 
 from __future__ import annotations
 
+import hashlib
 import re
 from fractions import Fraction
 from typing import Iterable, Sequence
 
 from . import budget
-from .graph import Addend, CalculatingGraph, Func
+from .graph import Addend, CalculatingGraph, Func, VarType
 
 FORM = "system"
 """``meta["form"]`` of a system's graph (it is no form of a mechanism: see :mod:`compiler.forms`)."""
@@ -129,7 +130,7 @@ class SystemBuilder:
 
     A reader declares the inputs and the parameters, then for each named expression calls
     :meth:`begin`, builds the expression with the operations below (each returns a :data:`Lin`)
-    and :meth:`define`\ s it, and ends with :meth:`finish` and the outputs. An expression may
+    and passes it to :meth:`define`, and ends with :meth:`finish` and the outputs. An expression may
     use a name defined later. Whatever is outside the class raises :class:`Outside`."""
 
     def __init__(self, name: str):
@@ -143,6 +144,8 @@ class SystemBuilder:
         self.owner: str | None = None
         self._atoms: dict[frozenset, str] = {}
         self._serial: dict[str, int] = {}
+        self._sums: dict[str, str] = {}  # the variables of sums: code -> owner
+        self._digest: dict[str, str] = {}  # code -> a digest of its sum (in the digests of the sums it uses)
         self._ops = 0
 
     # ---------------------------------------------------------------- declarations
@@ -248,17 +251,23 @@ class SystemBuilder:
         if len(lin) == 1:
             ((m, c),) = lin.items()
             return c, m
-        return Fraction(1), ((self._atom(lin), 1),)
+        code, sign = self._atom(lin)
+        return Fraction(sign), ((code, 1),)
 
     def mul(self, a: Lin, b: Lin) -> Lin:
-        """a·b as written: a sum of several terms is multiplied as one variable, not expanded."""
+        """a·b as written: a sum of several terms is multiplied as one variable, not expanded
+        (by ±1, its terms change sign)."""
         self._tick()
         if not a or not b:
             return {}
-        if is_constant(a):
-            return self.scale(b, constant_of(a))
         if is_constant(b):
-            return self.scale(a, constant_of(b))
+            a, b = b, a
+        if is_constant(a):  # a number times a sum: the sum is one variable (a sign is free)
+            c = constant_of(a)
+            if len(b) > 1 and c != 1 and c != -1:
+                code, sign = self._atom(b)
+                return {((code, 1),): c * sign}
+            return self.scale(b, c)
         ca, ma = self._monomial(a)
         cb, mb = self._monomial(b)
         return {merge(ma, mb): _bounded(ca * cb)}
@@ -323,18 +332,28 @@ class SystemBuilder:
         return {((code, 1),): Fraction(sign)}
 
     # ---------------------------------------------------------------- the graph
-    def _atom(self, lin: Lin) -> str:
-        """The variable of a sum of several terms (one variable for equal small sums)."""
+    def _atom(self, lin: Lin) -> tuple[str, int]:
+        """The variable of a sum of several terms and its sign: the sum is S = sign·(the
+        variable), its first term positive (in an order of the terms that does not depend on the
+        names the sums got); equal small sums are one variable."""
+        digest = self._digest
+        first = min(lin, key=lambda m: tuple((digest.get(c, c), e) for c, e in m))
+        sign = -1 if lin[first] < 0 else 1
+        if sign < 0:
+            lin = {m: -v for m, v in lin.items()}
         key = frozenset(lin.items()) if len(lin) <= MEMO_TERMS else None
         if key is not None and key in self._atoms:
-            return self._atoms[key]
+            return self._atoms[key], sign
         owner = self.owner or "expr"
         self._serial[owner] = self._serial.get(owner, 0) + 1
         code = f"{owner}.{self._serial[owner]}"
         self.graph.add_formula(code, self._addends(lin))
+        self._sums[code] = owner
+        terms = sorted(repr((tuple((digest.get(c, c), e) for c, e in m), v)) for m, v in lin.items())
+        digest[code] = hashlib.blake2b("\n".join(terms).encode(), digest_size=16).hexdigest()
         if key is not None:
             self._atoms[key] = code
-        return code
+        return code, sign
 
     def _square(self, base: str, j: int) -> str:
         """The variable base^(2^j), j ≥ 1, made from the one of 2^(j-1) by a square."""
@@ -357,13 +376,13 @@ class SystemBuilder:
 
     def _addends(self, lin: Lin) -> list[Addend]:
         out = []
-        for m, c in sorted(lin.items()):
+        for m, c in lin.items():
             factors: list[tuple[str, int]] = []
             for code, e in m:
                 factors += self._power_factors(code, e)
             out.append(Addend(c, factors))
         self._tick(len(out))
-        return out
+        return ordered(out)
 
     def finish(self, outputs: Iterable[tuple[str, object]]) -> CalculatingGraph:
         """The starting calculating graph with ``outputs`` (name, where each is listed), checked:
@@ -387,6 +406,7 @@ class SystemBuilder:
             raise Outside(f"unknown name '{name}' (not a declared input or parameter, nor a defined "
                           "expression)", where, self._user(name))
         self._check_cycles()
+        g = self.graph = self._canonical(g)
         g.prune()
         g.meta.update({"form": FORM, "mechanism": g.name, "dof": len(self.inputs),
                        "inputs": list(self.inputs), "input_array": INPUT_ARRAY,
@@ -396,6 +416,26 @@ class SystemBuilder:
         g.relevel()
         g.verify()
         return g
+
+    def _canonical(self, g: CalculatingGraph) -> CalculatingGraph:
+        """The graph with the sums of each named expression numbered in an order of their own
+        (by a digest of what each sum is), not in the order a reader met them: a file and SymPy,
+        which order the terms of a sum differently, give one graph."""
+        digest = self._digest
+        by_owner: dict[str, list[str]] = {}
+        for code, owner in self._sums.items():
+            by_owner.setdefault(owner, []).append(code)
+        rename = {}
+        for owner, codes in by_owner.items():
+            for k, code in enumerate(sorted(codes, key=lambda c: (digest[c], c)), start=1):
+                rename[code] = f"{owner}.{k}"
+        if all(k == v for k, v in rename.items()):
+            return g
+        for code in list(g):  # the squares of a sum: X^4 of f.2 is f.2^4
+            base, sep, power = code.rpartition("^")
+            if sep and base in rename:
+                rename[code] = f"{rename[base]}^{power}"
+        return renamed(g, rename)
 
     def _user(self, name: str) -> str | None:
         """The first expression that uses ``name``."""
@@ -424,3 +464,34 @@ class SystemBuilder:
                     state[nxt] = 1
                     path.append(nxt)
                     stack.append(iter(self.refs[nxt]))
+
+
+def ordered(addends: list[Addend]) -> list[Addend]:
+    """The addends of a formula in one order: by their factors, then their coefficients."""
+    return sorted(addends, key=lambda a: (a.factors, a.coef))
+
+
+def renamed(g: CalculatingGraph, rename: dict[str, str]) -> CalculatingGraph:
+    """A copy of the starting graph ``g`` with the variables of ``rename`` under new codes."""
+    new = CalculatingGraph(g.name)
+    g.relevel()
+
+    def r(code: str) -> str:
+        return rename.get(code, code)
+
+    for code in g.in_level_order():
+        var = g[code]
+        if var.type == VarType.CONSTANT:
+            new.add_constant(r(code), var.value)  # type: ignore[arg-type]
+        elif var.type == VarType.PARAMETER:
+            new.add_parameter(r(code), var.value)
+        elif var.is_input:
+            new.add_input(r(code), var.func, var.index)  # type: ignore[arg-type]
+        elif var.is_trig:
+            new.add_trig(var.func, r(var.arg), r(code))  # type: ignore[arg-type]
+        else:
+            new.add_formula(r(code), ordered([Addend(a.coef, [(r(f), e) for f, e in a.factors])
+                                              for a in var.formula]))
+    new.outputs = [r(c) for c in g.outputs]
+    new.meta = dict(g.meta)
+    return new

@@ -160,7 +160,8 @@ class Expand(Pass):
                     if users_left[f] == 0 and f not in pinned and (keep is None or f not in keep):
                         gone = memo.pop(f, None)
                         held -= len(gone) if gone else 0
-            if not budget.fits(held):
+            if not budget.fits(held):  # the expansion that passed the budget is not kept
+                memo.pop(code, None)
                 return memo, (budget.terms_note(held, "the expansions"),)
         return memo, ()
 
