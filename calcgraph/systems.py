@@ -136,10 +136,7 @@ def _combine(b: SystemBuilder, node: Any, memo: dict[Any, Lin]) -> Lin:
             b.add_into(acc, memo[a])
         return acc
     if node.is_Mul:
-        out = b.const(1)
-        for a in node.args:
-            out = b.mul(out, memo[a])
-        return out
+        return b.product([memo[a] for a in node.args])
     if node.is_Pow:
         e = node.exp
         if e.is_Integer:

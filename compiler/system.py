@@ -101,21 +101,6 @@ def _bounded(c: Fraction) -> Fraction:
     return c
 
 
-def merge(a: Mono, b: Mono) -> Mono:
-    """The product of two monomials."""
-    if not a:
-        return b
-    if not b:
-        return a
-    exps = dict(a)
-    for code, e in b:
-        exps[code] = exps.get(code, 0) + e
-    for code, e in exps.items():
-        if e > MAX_EXPONENT:
-            raise Outside(f"a power of '{code}' above {MAX_EXPONENT}")
-    return tuple(sorted(exps.items()))
-
-
 def combination_text(combo: Sequence[tuple[str, int]]) -> str:
     """An integer combination of inputs as it is written: ``x+y``, ``2*x-y``."""
     out = ""
@@ -255,31 +240,50 @@ class SystemBuilder:
         return Fraction(sign), ((code, 1),)
 
     def mul(self, a: Lin, b: Lin) -> Lin:
-        """a·b as written: a sum of several terms is multiplied as one variable, not expanded
-        (by ±1, its terms change sign)."""
-        self._tick()
-        if not a or not b:
-            return {}
-        if is_constant(b):
-            a, b = b, a
-        if is_constant(a):  # a number times a sum: the sum is one variable (a sign is free)
-            c = constant_of(a)
-            if len(b) > 1 and c != 1 and c != -1:
-                code, sign = self._atom(b)
-                return {((code, 1),): c * sign}
-            return self.scale(b, c)
-        ca, ma = self._monomial(a)
-        cb, mb = self._monomial(b)
-        return {merge(ma, mb): _bounded(ca * cb)}
+        """a·b (:meth:`product`)."""
+        return self.product((a, b))
 
-    def divide(self, a: Lin, b: Lin) -> Lin:
-        """a / b for a non-zero number b; anything else is outside the class."""
+    def product(self, factors: Iterable[Lin]) -> Lin:
+        """The product of ``factors`` as written: a sum of several terms is multiplied as one
+        variable, not expanded; a number times one such sum alone keeps the sum whole (by ±1,
+        its terms change sign)."""
+        coef = Fraction(1)
+        exps: dict[str, int] = {}
+        sums: list[Lin] = []
+        n = 0
+        for f in factors:
+            n += 1
+            if not f:
+                return {}
+            if len(f) > 1:
+                sums.append(f)
+                continue
+            ((m, c),) = f.items()
+            if c != 1:
+                coef = _bounded(coef * c)
+            for code, e in m:
+                exps[code] = exps.get(code, 0) + e
+        self._tick(n)
+        if len(sums) == 1 and not exps:
+            if coef == 1 or coef == -1:
+                return self.scale(sums[0], coef)
+        for f in sums:
+            code, sign = self._atom(f)
+            coef = -coef if sign < 0 else coef
+            exps[code] = exps.get(code, 0) + 1
+        for code, e in exps.items():
+            if e > MAX_EXPONENT:
+                raise Outside(f"a power of '{code}' above {MAX_EXPONENT}")
+        return {tuple(sorted(exps.items())): coef}
+
+    def reciprocal(self, b: Lin) -> Lin:
+        """1/b for a non-zero number b (a factor of a product); anything else is outside the class."""
         if not is_constant(b):
             raise Outside("a division by a variable (a system is polynomial: divide by numbers only)")
         c = constant_of(b)
         if not c:
             raise Outside("a division by zero")
-        return self.scale(a, 1 / c)
+        return self.const(1 / c)
 
     def power(self, a: Lin, k: int) -> Lin:
         """a^k for a whole number 0 ≤ k ≤ :data:`MAX_EXPONENT`."""

@@ -247,16 +247,21 @@ class _Reader:
 
     def term(self, depth: int) -> Lin:
         """term = factor { ("*" | "/") factor }"""
-        left = self.factor(depth)
+        factors = [self.factor(depth)]
         while self.tok.kind == "op" and self.tok.text in ("*", "/"):
             op = self.advance()
             at = self.tok
             right = self.factor(depth)
             try:
-                left = self.b.mul(left, right) if op.text == "*" else self.b.divide(left, right)
+                factors.append(right if op.text == "*" else self.b.reciprocal(right))
             except Outside as exc:
                 raise self.outside(exc, at) from None
-        return left
+        if len(factors) == 1:
+            return factors[0]
+        try:
+            return self.b.product(factors)
+        except Outside as exc:
+            raise self.outside(exc, at) from None
 
     def factor(self, depth: int) -> Lin:
         """factor = ("+" | "-") factor | power"""

@@ -15,7 +15,7 @@ from calcgraph.compiler.graph import Addend, CalculatingGraph
 from calcgraph.compiler.pipeline import PassResult
 from calcgraph.compiler.poly import poly_from_factors
 
-from .polyopt import Assignment, System, optimize_system
+from .polyopt import Assignment, System, optimize_system, split_large
 
 PREFIX = "P"
 
@@ -33,17 +33,28 @@ def pairs(n: int) -> int:
     return budget.PAIR_TERMS * (n * (n - 1) // 2)
 
 
-def batches(graph: CalculatingGraph, max_terms: int, max_expression: int) -> list[tuple[list[str], bool]]:
+def batches(graph: CalculatingGraph, max_terms: int, max_expression: int, split: int = 0
+            ) -> list[tuple[list[str], bool]]:
     """The pending expressions in groups of at most ``max_terms`` terms (each group after the ones
     it uses), so that the optimiser's work and memory stay bounded; a group's pairs of terms also
     stay within the term budget (:mod:`compiler.budget`). An expression of more than
     ``max_expression`` terms, or whose pairs alone pass the term budget, goes in a group of its
-    own, flagged: the two-term divisors of the optimiser are quadratic in its size."""
+    own, flagged: the two-term divisors of the optimiser are quadratic in its size. With
+    ``split`` (:mod:`.polyopt.split`), an expression of more terms is counted as the parts of at
+    most ``split`` terms it will be split into, and is never flagged for its size."""
     out: list[tuple[list[str], bool]] = []
     group: list[str] = []
     size = held = 0
     for code in pending(graph):
         n = len(graph.analytic[code])
+        if split and n > split:
+            if group and size + n > max_terms:
+                out.append((group, False))
+                group, size, held = [], 0, 0
+            group.append(code)
+            size += n
+            held += (n // split + 1) * pairs(split)
+            continue
         if n > max_expression or not budget.fits(pairs(n)):
             out.append(([code], True))
             continue
@@ -166,14 +177,15 @@ def install_program(graph: CalculatingGraph, program: list[Assignment], codes: l
 
 
 def programs_in_groups(graph: CalculatingGraph, name: str, max_terms: int, max_expression: int,
-                       method: str, effort: str, **options
+                       method: str, effort: str, split: int = 0, **options
                        ) -> tuple[list[tuple[list[Assignment], list[str]]], list[str]]:
     """The optimiser's programs for every pending analytical expression, in bounded groups
     (:func:`batches`; an expression too large for ``method`` is formed alone by the fast monomial
-    extraction), with the pass's notes; the graph is not changed. A group only uses the codes of
-    earlier groups as inputs, so the programs may be installed afterwards, in order."""
+    extraction, unless ``split`` splits it first: :mod:`.polyopt.split`), with the pass's notes;
+    the graph is not changed. A group only uses the codes of earlier groups as inputs, so the
+    programs may be installed afterwards, in order."""
     notes = []
-    groups = batches(graph, max_terms, max_expression)
+    groups = batches(graph, max_terms, max_expression, split)
     if len(groups) > 1:
         notes.append(f"{name}: {sum(len(g) for g, _ in groups)} expressions in {len(groups)} "
                      f"groups of at most {max_terms} terms")
@@ -183,6 +195,9 @@ def programs_in_groups(graph: CalculatingGraph, name: str, max_terms: int, max_e
             notes.extend(budget.stop_note())
             break
         S, codes = gather(graph, codes)
+        if split and split_large(S, split):
+            notes.append(f"{name}: expressions of more than {split} terms split by their most held "
+                         f"variables (e.g. {codes[0]})")
         program, _ = optimize_system(S, method="monomials-fx" if big and method == "fx" else method,
                                      effort="fast" if big else effort, **options)
         done.append((program, codes))
@@ -204,9 +219,9 @@ def install_programs(graph: CalculatingGraph, done: list[tuple[list[Assignment],
 
 
 def extract_in_groups(graph: CalculatingGraph, name: str, max_terms: int, max_expression: int,
-                      method: str, effort: str, **options) -> PassResult:
+                      method: str, effort: str, split: int = 0, **options) -> PassResult:
     """Form the calculating graph of every pending analytical expression with the optimiser's
     ``method``, in bounded groups (:func:`batches`); an expression too large for ``method`` is
     formed alone by the fast monomial extraction. What ``factor`` and ``monomials`` share."""
-    done, notes = programs_in_groups(graph, name, max_terms, max_expression, method, effort, **options)
+    done, notes = programs_in_groups(graph, name, max_terms, max_expression, method, effort, split, **options)
     return install_programs(graph, done, notes)

@@ -17,6 +17,12 @@ quadratic and most of the work). When that costs more than R times what the subg
 was chosen (mult + add of its starting set), the pass keeps it and stops, with a note: so much
 growth is not won back, and ``substitute`` will put the model back as it was; the full extraction
 would be work thrown away. The ratio is measured (README, "Scale").
+
+With ``split`` N > 0, an expression of more than N terms is first split, Horner-like, by the
+variable the most of its terms hold, recursively, until every part has at most N terms
+(:mod:`.polyopt.split`): the extraction's work grows with the square of an expression's size, and
+the parts are optimised together (for large polynomials such as resultants; README, "Polynomial
+systems").
 """
 
 from __future__ import annotations
@@ -43,6 +49,7 @@ class Factor(Pass):
     max_terms: int = 20_000
     max_expression: int = 1_500
     max_ratio: float = 0.0
+    split: int = 0
 
     def run(self, graph: CalculatingGraph) -> PassResult:
         selection = graph.selection
@@ -62,7 +69,7 @@ class Factor(Pass):
             notes = [f"factor: the subgraph formed by monomial extraction costs {trial / was_cost:.2f} "
                      f"times what it cost when chosen (max-ratio={self.max_ratio:g}): formed in full"]
             result = extract_in_groups(graph, self.name, self.max_terms, self.max_expression, "fx",
-                                       self.effort, seed=self.seed)
+                                       self.effort, self.split, seed=self.seed)
             return attrs.evolve(result, notes=tuple(notes) + result.notes)
         return extract_in_groups(graph, self.name, self.max_terms, self.max_expression, "fx",
-                                 self.effort, seed=self.seed)
+                                 self.effort, self.split, seed=self.seed)

@@ -18,6 +18,7 @@ One module per algorithm:
   division into products (eq. (16));
 * :mod:`.cleanup`: alias removal and cost-neutral inlining, ``2·P → P + P``;
 * :mod:`.search`: the pilot method and large-neighbourhood search around the greedy result;
+* :mod:`.split`: Horner splitting of expressions too large for the extraction's pair table;
 * :mod:`.driver`: :func:`optimize_system`, a method with an effort preset, within the budget.
 """
 
@@ -26,8 +27,9 @@ from .driver import BIASES, METHODS, PRESETS, optimize_system
 from .fast_extract import fast_extract
 from .paper import divide_products, extract_monomials
 from .search import pilot_extract, polish
+from .split import split_large
 from .system import Assignment, System, cost, dedupe_outputs
 
 __all__ = ["Assignment", "System", "cost", "dedupe_outputs", "fast_extract", "divide_products",
            "extract_monomials", "cleanup", "split_doubles", "pilot_extract", "polish",
-           "optimize_system", "METHODS", "PRESETS", "BIASES"]
+           "optimize_system", "split_large", "METHODS", "PRESETS", "BIASES"]
