@@ -287,15 +287,15 @@ def tool_sympy_cse(exprs, inputs, points):
 
 def tool_sympy_horner_cse(exprs, inputs, points):
     t = time.perf_counter()
-    gens = sorted({g for e in exprs for g in sp.Poly(e, *inputs_of(e, inputs)).gens}, key=str) if exprs else []
-    horner = [sp.horner(e, *[g for g in gens if e.has(g)]) if e.free_symbols else e for e in exprs]
+    horner = [sp.horner(e, *inputs_of(e)) if e.free_symbols else e for e in exprs]
     reps, red = sp.cse(horner)
     seconds = time.perf_counter() - t
     return ops([e for _, e in reps] + list(red)), seconds, run_program(reps, red, inputs, points)
 
 
-def inputs_of(expr, inputs):
-    """The generators of ``expr`` as a polynomial: its symbols, or the sines and cosines of them."""
+def inputs_of(expr):
+    """The generators of ``expr`` as a polynomial (what ``horner`` nests by, in this order): its
+    symbols by name, or the sines and cosines of them."""
     trig = sorted(expr.atoms(sp.sin, sp.cos), key=str)
     return trig + sorted((s for s in expr.free_symbols if not any(s in t.free_symbols for t in trig)), key=str) \
         if trig else sorted(expr.free_symbols, key=str)
@@ -550,6 +550,7 @@ def main(argv: list[str] | None = None) -> int:
         if t not in TOOLS:
             ap.error(f"unknown tool {t!r} (known: {', '.join(TOOLS)})")
     results: dict[str, dict[str, Any]] = {}
+    print(f"load average at the start: {os.getloadavg()[0]:.1f} ({os.cpu_count()} cores)", file=sys.stderr)
     for name in systems:
         make, sampler = SYSTEMS[name]
         exprs, inputs = make()
@@ -577,6 +578,7 @@ def main(argv: list[str] | None = None) -> int:
     print(table(results, tools))
     print()
     print(ratios(results, tools))
+    print(f"\nload average at the end: {os.getloadavg()[0]:.1f} ({os.cpu_count()} cores)")
     if args.json:
         Path(args.json).write_text(json.dumps(results, indent=1, default=str))
     return 0

@@ -212,7 +212,7 @@ def make_parser() -> argparse.ArgumentParser:
     pipeline_help = "a pipeline TOML file, a named pipeline (paper, best, large, ...), a pipeline TOML file, or a one-line spec"
 
     b = sub.add_parser("build", help="form the model, run a pipeline, print the count of each stage")
-    b.add_argument("mechanism", help="mechanism file (.toml or .urdf), or a model database (.db)")
+    b.add_argument("mechanism", help="mechanism file (.toml or .urdf), a model database (.db), or a polynomial system (.poly)")
     b.add_argument("--pipeline", help=pipeline_help + " (default: zero-one)")
     b.add_argument("--form", help=FORM_HELP)
     b.add_argument("--report", choices=("text", "json"), default="text")
@@ -227,7 +227,7 @@ def make_parser() -> argparse.ArgumentParser:
     b.set_defaults(func=cmd_build)
 
     e = sub.add_parser("eval", help="evaluate the model (H, C and h^G, or a form's outputs) at one state")
-    e.add_argument("mechanism", help="mechanism file (.toml or .urdf), or a model database (.db)")
+    e.add_argument("mechanism", help="mechanism file (.toml or .urdf), a model database (.db), or a polynomial system (.poly)")
     e.add_argument("--q", required=True, help="joint coordinates Q1,...,Qn (rad or m)")
     e.add_argument("--qd", help="joint velocities, for the forms tau and coriolis")
     e.add_argument("--qdd", help="joint accelerations, for the form tau")
@@ -246,7 +246,7 @@ def make_parser() -> argparse.ArgumentParser:
     e.set_defaults(func=cmd_eval)
 
     pr = sub.add_parser("print", help="print the model, one expression per line in level order")
-    pr.add_argument("mechanism", help="mechanism file (.toml or .urdf), or a model database (.db)")
+    pr.add_argument("mechanism", help="mechanism file (.toml or .urdf), a model database (.db), or a polynomial system (.poly)")
     pr.add_argument("--pipeline", help=pipeline_help)
     pr.add_argument("--form", help=FORM_HELP)
     pr.add_argument("-o", "--output", help="write to this file instead of stdout (- is stdout)")

@@ -122,7 +122,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 def add_parser(sub: Any) -> None:
     c = sub.add_parser("compare", help="run several pipelines, or orderings of one, and rank them")
-    c.add_argument("mechanism", help="mechanism file (.toml or .urdf), or a model database (.db)")
+    c.add_argument("mechanism", help="mechanism file (.toml or .urdf), a model database (.db), or a polynomial system (.poly)")
     c.add_argument("--pipelines", nargs="+", required=True, metavar="PIPELINE",
                    help="named pipelines, pipeline files, or one-line specs")
     c.add_argument("--permute", action="store_true",

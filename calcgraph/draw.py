@@ -117,7 +117,7 @@ def cmd_graph(args: argparse.Namespace) -> int:
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``graph`` on the CLI's subparsers."""
     g = sub.add_parser("graph", help="draw the calculating graph of a small model (Graphviz dot), by level")
-    g.add_argument("mechanism", help="mechanism file (.toml or .urdf), or a model database (.db)")
+    g.add_argument("mechanism", help="mechanism file (.toml or .urdf), a model database (.db), or a polynomial system (.poly)")
     g.add_argument("--pipeline", help="a named pipeline, a pipeline TOML file, or a one-line spec "
                    "(default: zero-one)")
     g.add_argument("--dot", action="store_true", help="print the dot text (the default without --png)")

@@ -224,7 +224,7 @@ def cmd_emit(args: argparse.Namespace) -> int:
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Register ``emit`` on the CLI's subparsers."""
     p = subparsers.add_parser("emit", help="write the model as C, Python, NumPy or text code")
-    p.add_argument("mechanism", help="mechanism file (.toml or .urdf), or a model database (.db)")
+    p.add_argument("mechanism", help="mechanism file (.toml or .urdf), a model database (.db), or a polynomial system (.poly)")
     p.add_argument("--pipeline", action="append", metavar="[FORM=]P",
                    help="a named pipeline (paper, best, large, recursive, ...), a pipeline TOML file, or a "
                    "one-line spec, for every form, or FORM=P for one form; repeat for several (default: "

@@ -129,7 +129,7 @@ def add_parser(sub: Any) -> None:
     q = sub.add_parser("query", help="navigate the model: what a quantity needs, what uses a "
                        "variable, the levels")
     q.add_argument("mechanism", help="a model database (.db), or a mechanism file (.toml, .urdf) "
-                   "formed and reduced by --pipeline")
+                   "or a polynomial system (.poly) formed and reduced by --pipeline")
     q.add_argument("action", choices=("needs", "uses", "levels"),
                    help="needs CODE: the variables it needs, level by level, and its cost; uses "
                    "CODE: the outputs that depend on it; levels: a histogram of the levels")

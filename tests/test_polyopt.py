@@ -285,3 +285,34 @@ def test_fast_extract_pair_table_stays_what_rebuilding_it_gives(kinds, sweep, mo
     monkeypatch.setattr(fe._FX, "SWEEP_MIN", 10 ** 9)
     kept = fe.fast_extract(O.System.from_outputs(outputs, variables), add_bias=2, kinds=kinds)
     assert swept.to_program() == kept.to_program()
+
+
+@settings(max_examples=int(os.environ.get("HYP_N", 30)), deadline=None,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(poly_sets(), st.integers(2, 6))
+def test_split_parts_are_small_and_keep_the_values(data, limit):
+    """factor{split=N}: every definition of the split System has at most N terms (a part too large
+    is a definition of its own), the System computes the same polynomials, and the extraction
+    after it too."""
+    outputs, variables = data
+    S = O.System.from_outputs(outputs, variables)
+    O.split_large(S, limit)
+    for v in S.live():
+        assert len(S.defs[v]) <= limit
+    check_program(S.to_program(), outputs, variables)
+    prog, _ = O.optimize_system(S, effort="fast")
+    check_program(prog, outputs, variables)
+
+
+def test_split_of_a_resultant_is_a_horner_scheme():
+    """The resultant of two quadratics split into parts of at most 3 terms: exact, and cheaper
+    than its 7 terms as written even before the extraction."""
+    names = ["a0", "a1", "a2", "b0", "b1", "b2"]
+    terms = {(2, 0, 0, 0, 0, 2): 1, (1, 1, 0, 0, 1, 1): -1, (1, 0, 1, 0, 2, 0): 1, (1, 0, 1, 1, 0, 1): -2,
+             (0, 2, 0, 0, 0, 2): 0, (0, 2, 0, 1, 0, 1): 1, (0, 1, 1, 1, 1, 0): -1, (0, 0, 2, 2, 0, 0): 1}
+    outputs = {"R": {m: Fraction(c) for m, c in terms.items() if c}}
+    S = O.System.from_outputs(outputs, names)
+    naive = sum(O.cost(S.to_program()))
+    assert O.split_large(S, 3) == 1
+    check_program(S.to_program(), outputs, names)
+    assert sum(O.cost(S.to_program())) < naive

@@ -348,3 +348,20 @@ def test_random_sympy_polynomials_are_one_model_with_their_text(seed):
     ref, pts = exact_values([expr], syms, pts)
     got = Evaluator(api).outputs_at(pts)["f"]
     assert np.allclose(got, ref[:, 0], rtol=1e-12, atol=1e-12 * max(1.0, np.abs(ref).max()))
+
+
+def test_the_readme_example_runs(tmp_path, monkeypatch):
+    """README's "Polynomial systems" library example, as printed."""
+    import re
+
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    block = next(b for b in re.findall(r"^```python\n(.*?)^```$", readme, re.S | re.M) if "from_sympy" in b)
+    monkeypatch.chdir(tmp_path)
+    env: dict = {}
+    exec(compile(block, "README.md", "exec"), env)  # noqa: S102 - the README's own example
+    model, values = env["model"], env["values"]
+    assert "void system_eval(const double *x, double *out);" in env["files"]["system.h"]
+    x, a0, a1, a2, b0, b1, b2 = sp.symbols("x a0 a1 a2 b0 b1 b2")
+    R = sp.resultant(a2 * x**2 + a1 * x + a0, b2 * x**2 + b1 * x + b0, x)
+    assert values[0] == pytest.approx(float(R.subs(dict(zip((a0, a1, a2, b0, b1, b2), range(1, 7))))), rel=1e-12)
+    assert model.report.final.total < model.report.stages[0].count.total
