@@ -218,40 +218,45 @@ def ops(exprs: list[Any]) -> dict[str, int]:
     return c
 
 
-def numeric(expr: Any, values: dict[Any, np.ndarray], memo: dict[Any, np.ndarray]) -> np.ndarray:
-    """The value of a SymPy tree at arrays of its symbols' values (no recursion)."""
+def fold(expr: Any, memo: dict[Any, Any], leaf: Callable[[Any], Any], node: Callable[[Any, list], Any]) -> Any:
+    """A SymPy tree walked bottom-up without recursion: ``leaf(x)`` of a symbol or a number,
+    ``node(x, values of its arguments)`` of the rest; each distinct sub-tree once (``memo``)."""
     stack = [(expr, False)]
     while stack:
         x, ready = stack.pop()
         if x in memo:
             continue
-        if x.is_Symbol:
-            memo[x] = values[x]
-            continue
-        if x.is_Number:
-            memo[x] = np.float64(float(x))
-            continue
-        if not ready:
+        if x.is_Symbol or x.is_Number:
+            memo[x] = leaf(x)
+        elif not ready:
             stack.append((x, True))
             stack.extend((a, False) for a in x.args)
-            continue
-        args = [memo[a] for a in x.args]
-        if x.is_Add:
-            memo[x] = sum(args[1:], args[0])
-        elif x.is_Mul:
-            v = args[0]
-            for a in args[1:]:
-                v = v * a
-            memo[x] = v
-        elif x.is_Pow:
-            memo[x] = args[0] ** int(x.exp)
-        elif isinstance(x, sp.sin):
-            memo[x] = np.sin(args[0])
-        elif isinstance(x, sp.cos):
-            memo[x] = np.cos(args[0])
         else:
-            raise ValueError(f"cannot evaluate {type(x).__name__}")
+            memo[x] = node(x, [memo[a] for a in x.args])
     return memo[expr]
+
+
+def _apply(x: Any, args: list, sin: Callable, cos: Callable) -> Any:
+    """The operation of the SymPy node ``x`` on the values of its arguments (a sum and a product
+    as binary operations, in order)."""
+    if x.is_Add or x.is_Mul:
+        v = args[0]
+        for a in args[1:]:
+            v = v + a if x.is_Add else v * a
+        return v
+    if x.is_Pow:
+        return args[0] ** int(x.exp)
+    if isinstance(x, sp.sin):
+        return sin(args[0])
+    if isinstance(x, sp.cos):
+        return cos(args[0])
+    raise ValueError(f"cannot evaluate {type(x).__name__}")
+
+
+def numeric(expr: Any, values: dict[Any, np.ndarray], memo: dict[Any, np.ndarray]) -> np.ndarray:
+    """The value of a SymPy tree at arrays of its symbols' values."""
+    return fold(expr, memo, lambda x: values[x] if x.is_Symbol else np.float64(float(x)),
+                lambda x, args: _apply(x, args, np.sin, np.cos))
 
 
 def run_program(replacements: list[tuple[Any, Any]], exprs: list[Any], inputs: list[Any],
@@ -318,72 +323,15 @@ def to_sx(exprs, inputs):
     import casadi as ca
 
     sym = {s: ca.SX.sym(str(s)) for s in inputs}
-    memo: dict[Any, Any] = dict(sym)
-    out = []
-    for e in exprs:
-        stack = [(e, False)]
-        while stack:
-            x, ready = stack.pop()
-            if x in memo:
-                continue
-            if x.is_Number:
-                memo[x] = ca.SX(float(x))
-                continue
-            if not ready:
-                stack.append((x, True))
-                stack.extend((a, False) for a in x.args)
-                continue
-            args = [memo[a] for a in x.args]
-            if x.is_Add:
-                v = args[0]
-                for a in args[1:]:
-                    v = v + a
-            elif x.is_Mul:
-                v = args[0]
-                for a in args[1:]:
-                    v = v * a
-            elif x.is_Pow:
-                v = args[0] ** int(x.exp)
-            elif isinstance(x, sp.sin):
-                v = ca.sin(args[0])
-            elif isinstance(x, sp.cos):
-                v = ca.cos(args[0])
-            else:
-                raise ValueError(type(x).__name__)
-            memo[x] = v
-        out.append(memo[e])
+    memo: dict[Any, Any] = {}
+    out = [fold(e, memo, lambda x: sym[x] if x.is_Symbol else ca.SX(float(x)),
+                lambda x, args: _apply(x, args, ca.sin, ca.cos)) for e in exprs]
     return [sym[s] for s in inputs], out
-
-
-def casadi_counts(f) -> dict[str, int]:
-    """mult, add, sin, cos of a CasADi SX Function's instructions, by the paper's rule."""
-    import casadi as ca
-
-    c = {"mult": 0, "add": 0, "sin": 0, "cos": 0, "other": 0}
-    mult = {ca.OP_MUL, ca.OP_SQ, ca.OP_TWICE}
-    add = {ca.OP_ADD, ca.OP_SUB}
-    free = {ca.OP_CONST, ca.OP_INPUT, ca.OP_OUTPUT, ca.OP_NEG, ca.OP_ASSIGN, ca.OP_PARAMETER}
-    for k in range(f.n_instructions()):
-        op = f.instruction_id(k)
-        if op in mult:
-            c["mult"] += 1
-        elif op in add:
-            c["add"] += 1
-        elif op == ca.OP_SIN:
-            c["sin"] += 1
-        elif op == ca.OP_COS:
-            c["cos"] += 1
-        elif op == ca.OP_CONSTPOW:
-            exponent = f.instruction_constant(k - 1) if f.instruction_id(k - 1) == ca.OP_CONST else None
-            c["mult"] += pow_mults(int(exponent)) if exponent is not None and float(exponent).is_integer() else 1
-            c["other"] += exponent is None
-        elif op not in free:
-            c["other"] += 1
-    return c
 
 
 def tool_casadi_cse(exprs, inputs, points):
     import casadi as ca
+    from bench_generic import count_instructions  # the same rule for CasADi's instructions
 
     xs, out = to_sx(exprs, inputs)
     t = time.perf_counter()
@@ -391,7 +339,7 @@ def tool_casadi_cse(exprs, inputs, points):
     seconds = time.perf_counter() - t
     f = ca.Function("f", [ca.vertcat(*xs)], [reduced])
     values = np.array(f(points.T)).T if len(out) else np.zeros((len(points), 0))
-    return casadi_counts(f), seconds, values.reshape(len(points), len(out))
+    return count_instructions(f), seconds, values.reshape(len(points), len(out))
 
 
 def graph_counts(graph) -> dict[str, int]:

@@ -28,12 +28,13 @@ from typing import Iterator
 from .errors import InputError
 from .graph import CalculatingGraph
 from .system import Lin, Outside, SystemBuilder, constant_of, is_constant
+from .tomlfile import read_bytes
 
 SUFFIX = ".poly"
 """The suffix of a system file."""
 
 MAX_BYTES = 64 << 20
-"""The largest system file read (64 MB: about three million terms)."""
+"""The largest system file read (64 MB: about three million terms; a multiple of 1 MB)."""
 
 MAX_DEPTH = 100
 """How deep parentheses, signs and sin/cos calls may nest (each level is a few frames of the
@@ -367,27 +368,16 @@ def parse_system(text: str, file: str = "<system>", name: str = "system") -> Cal
 
 def read_system_text(path: str | Path) -> str:
     """The text of a system file: at most :data:`MAX_BYTES`, UTF-8 (a bad byte is an error at
-    its line and column)."""
-    file = str(path)
-    p = Path(path)
+    its line and column), its line ends as newlines."""
+    data = read_bytes(path, "a system file", limit=MAX_BYTES)
     try:
-        with open(p, "rb") as f:
-            data = f.read(MAX_BYTES + 1)
-    except FileNotFoundError:
-        raise InputError("no such file", file=file) from None
-    except IsADirectoryError:
-        raise InputError("is a directory, not a system file", file=file) from None
-    except OSError as exc:
-        raise InputError(f"cannot read: {exc.strerror}", file=file) from None
-    if len(data) > MAX_BYTES:
-        raise InputError(f"larger than {MAX_BYTES >> 20} MB, the limit of a system file", file=file)
-    try:
-        return data.decode("utf-8")
+        text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
         before = data[:exc.start]
         line = before.count(b"\n") + 1
         column = len(before[before.rfind(b"\n") + 1:].decode("utf-8", "replace")) + 1
-        raise SourceError("not UTF-8 text", file, line, column) from None
+        raise SourceError("not UTF-8 text", str(path), line, column) from None
+    return text.replace("\r\n", "\n").replace("\r", "\n")
 
 
 def is_system_file(path: object) -> bool:

@@ -10,19 +10,32 @@ from typing import Any, Callable
 from .errors import InputError
 
 
-def read_text(path: str | Path, what: str = "file", key: str | None = None) -> str:
-    """The text of ``path`` (UTF-8); ``what`` names the kind of file in errors ("a mechanism file")."""
+def read_bytes(path: str | Path, what: str = "file", key: str | None = None, limit: int | None = None) -> bytes:
+    """The bytes of ``path``; ``what`` names the kind of file in errors ("a mechanism file"), and
+    a file of more than ``limit`` bytes is refused."""
     file = str(path)
     try:
-        return Path(path).read_text(encoding="utf-8")
+        with open(path, "rb") as f:
+            data = f.read() if limit is None else f.read(limit + 1)
     except FileNotFoundError:
         raise InputError("no such file", file=file, key=key) from None
     except IsADirectoryError:
         raise InputError(f"is a directory, not {what}", file=file, key=key) from None
-    except UnicodeDecodeError:
-        raise InputError("not a text file", file=file, key=key) from None
     except OSError as exc:
         raise InputError(f"cannot read: {exc.strerror}", file=file, key=key) from None
+    if limit is not None and len(data) > limit:
+        raise InputError(f"larger than {limit >> 20} MB, the limit of {what}", file=file, key=key)
+    return data
+
+
+def read_text(path: str | Path, what: str = "file", key: str | None = None) -> str:
+    """The text of ``path`` (UTF-8, its line ends as newlines); ``what`` names the kind of file in
+    errors ("a mechanism file")."""
+    try:
+        text = read_bytes(path, what, key).decode("utf-8")
+    except UnicodeDecodeError:
+        raise InputError("not a text file", file=str(path), key=key) from None
+    return text.replace("\r\n", "\n").replace("\r", "\n")
 
 
 def parse_toml(text: str, file: str, key: str | None = None,
