@@ -40,7 +40,7 @@ class NumpyPrinter(PythonPrinter):
                                       "gravity": "Q, out=None", "closure": "Q, out=None",
                                       "tau": "Q, Qd, Qdd, out=None", "coriolis": "Q, Qd, out=None",
                                       "regressor": "Q, Qd, Qdd, out=None", "base_regressor": "Q, Qd, Qdd, out=None",
-                                      "eval": "X, out=None"}
+                                      "fd": "Q, Qd, Tau, out=None", "minv": "Q, out=None", "eval": "X, out=None"}
     docs: ClassVar[dict[str, str]] = {
         "model": "H (N, n, n), C (N, n, n, n) with C[j, i, k, l] = C^i_kl, and h^G (N, n) at the "
                  "configurations Q (N, n).",
@@ -53,12 +53,16 @@ class NumpyPrinter(PythonPrinter):
                      "tau = Y theta, theta each link's m, mx, my, mz, Ixx, Ixy, Iyy, Ixz, Iyz, Izz about its joint.",
         "base_regressor": "The base regressors Yb (N, n, b) at the rows of Q, Qd = q' and Qdd = q'': "
                           "tau = Yb theta_b, theta_b the base parameters (calcgraph base-params).",
+        "fd": "Forward dynamics q'' (N, n) at the rows of Q, Qd = q' and Tau, the joint forces. It divides "
+              "by pivots: where one is 0 the row is infinite or NaN (numpy warns).",
+        "minv": "H^-1 (N, n, n) at the configurations Q (N, n). It divides by pivots: where one is 0 the "
+                "matrix is infinite or NaN (numpy warns).",
         "eval": "The outputs (N, m) of the polynomial system at the rows of X (N, DOF).",
     }
     docs = {k: v + "\n\n    out: what an earlier call returned for as many configurations, to be filled "
             "again in place.\n    " for k, v in docs.items()}
     # the scaffolding names start with "_", which no temporary does; these are the rest
-    reserved: ClassVar[frozenset[str]] = PythonPrinter.reserved | frozenset({"CHUNK", "Q", "Qd", "Qdd", "X"})
+    reserved: ClassVar[frozenset[str]] = PythonPrinter.reserved | frozenset({"CHUNK", "Q", "Qd", "Qdd", "Tau", "X"})
 
     def __init__(self, graph: CalculatingGraph, name: str | None = None, chunk: int = CHUNK):
         super().__init__(graph, name)
@@ -97,8 +101,8 @@ class NumpyPrinter(PythonPrinter):
         zero = zero or {}
         ind = self.indent
         assert inputs[0][0] == self.input_array
-        lines = [f"_q = _columns({inputs[0][1]}, {inputs[0][1]!r}, False)"]
-        lines += [f"_{a}T = _columns({arg}, {arg!r})" for a, arg in inputs[1:]]
+        lines = [f"_q = _columns({inputs[0][1]}, {inputs[0][1]!r}, NQ, False)"]
+        lines += [f"_{a}T = _columns({arg}, {arg!r}, NV)" for a, arg in inputs[1:]]
         lines.append("_N = _q.shape[0]")
         specs = ", ".join(f"({self.shape(r)}, {zero[r] if r in zero else self.zero_rows(r)})" for r in results)
         names = ", ".join("_" + r for r in results) + ("," if len(results) == 1 else "")
@@ -112,7 +116,7 @@ class NumpyPrinter(PythonPrinter):
         """The rows of ``array`` that :meth:`stores` never writes (its entries equal to 0)."""
         return tuple(i for i, c in self.entries(array) if self.entry_value(c) == 0)
 
-    INPUT_ARGS: ClassVar[dict[str, str]] = {"q": "Q", "qd": "Qd", "qdd": "Qdd", "x": "X"}
+    INPUT_ARGS: ClassVar[dict[str, str]] = {"q": "Q", "qd": "Qd", "qdd": "Qdd", "tau": "Tau", "x": "X"}
 
     def stores(self, array: str) -> list[str]:
         """``_H[1, _s:_e] = _H[6, _s:_e] = H_1_2``: the rows of each non-zero output."""
@@ -158,11 +162,11 @@ class NumpyPrinter(PythonPrinter):
         helper = f'''CHUNK = {self.chunk}
 
 
-def _columns(a, name, transpose=True):
-    """The (N, n) array ``a`` as n contiguous rows of N (or, without ``transpose``, as it is)."""
+def _columns(a, name, size, transpose=True):
+    """The (N, size) array ``a`` as size contiguous rows of N (or, without ``transpose``, as it is)."""
     a = np.asarray(a, dtype=float)
-    if a.ndim != 2 or a.shape[1] != DOF:
-        raise ValueError(f"{{name}} must have shape (N, {{DOF}}), not {{a.shape}}")
+    if a.ndim != 2 or a.shape[1] != size:
+        raise ValueError(f"{{name}} must have shape (N, {{size}}), not {{a.shape}}")
     return np.ascontiguousarray(a.T) if transpose else a
 
 

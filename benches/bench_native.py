@@ -6,6 +6,8 @@ side in one process.
     python benches/bench_native.py --robots tests/fixtures/ur5.urdf --pipeline best --form tau
     python benches/bench_native.py --robots panda,xarm7 --form closed --form closed-links \
         --form-pipeline closed-links=recursive                      # NAME_model of the two forms
+    python benches/bench_native.py --base floating --robots solo12,anymal,hyq,talos \
+        --form tau,inertia,gravity,coriolis                         # floating bases (free-flyer)
 
 For each robot:
 
@@ -18,12 +20,17 @@ For each robot:
   table's "via" column says which function each row calls;
 * CasADi's C: the SX dynamics of ``benches/native/sx_dynamics.py`` (Newton–Euler for τ, h^G, c and
   c + h^G; the composite-rigid-body algorithm for H; ½ ∂c/∂q̇ for the Coriolis matrix, and
-  ½ ∂²c/∂q̇² for the Christoffel symbols of the model), built from the same calcgraph Mechanism,
+  ½ ∂²c/∂q̇² for the Christoffel symbols of the model; the articulated-body algorithm for q̈), built from the same calcgraph Mechanism,
   ``casadi.Function`` with ``cse``, then ``CodeGenerator``;
 * Pinocchio: the wheel's ``libpinocchio_default`` (``rnea``, ``crba``,
-  ``computeGeneralizedGravity``, ``nonLinearEffects``, ``computeCoriolisMatrix``), called from
+  ``computeGeneralizedGravity``, ``nonLinearEffects``, ``computeCoriolisMatrix``, ``aba``,
+  ``computeMinverse``), called from
   ``benches/native/pinocchio_impl.cpp``; the model is ``pinocchio.buildModelFromUrdf`` of a URDF
   file (the independent reference), or for a mechanism file the model of ``tests/reference.py``.
+
+With ``--casadi-kin-dyn PYTHON`` (the Python of a virtual environment with cmeel-casadi-kin-dyn),
+casadi_kin_dyn's ``aba`` (``benches/native/casadi_kin_dyn_aba.py``, URDF robots) is generated and
+timed too, and the table's CasADi column takes the faster forward dynamics.
 
 Both generated C files are compiled once per flag set (``--flags``; by default ``-O3
 -march=native``, the same with ``-ffp-contract=fast``, and ``-O2``, all with ``-std=c99``, which
@@ -34,9 +41,9 @@ Pinocchio-calling code is compiled with ``-O3`` for the wheel's SSE2 build: it i
 between them.
 
 The harness first checks every implementation of every quantity against Pinocchio at 64 random
-states (relative difference at most ``--tol`` of max(1, max |reference|)) and times only those that
-agree (the others are listed, with their error); then it times all of them interleaved, round
-robin, ``--samples`` rounds of about ``--batch-us`` µs each, q, q̇ and q̈ taken from a table of 128
+states (relative difference at most ``--tol`` of max(1, max |reference|); forward dynamics takes
+the state's q̈ as its joint forces τ) and times only those that agree (the others are listed, with
+their error); then it times all of them interleaved, round robin, ``--samples`` rounds of about ``--batch-us`` µs each, q, q̇ and q̈ taken from a table of 128
 states on every call, two entries of each output summed into a volatile sink; it reports the
 minimum and median ns per call (thread CPU time). The "empty" rows are the same loop around a
 function that does nothing; nothing is subtracted. Operations are counted by the paper's rules
@@ -98,6 +105,8 @@ ROBOTS = {
     "panda": (ROOT / "tests" / "fixtures" / "panda_arm.urdf", "large"),
     "xarm7": (ERD / "xarm_description" / "urdf" / "xarm7.urdf", "large"),
     "solo12": (ROOT / "tests" / "fixtures" / "solo12.urdf", "best"),
+    "anymal": (ROOT / "tests" / "fixtures" / "anymal_b.urdf", "recursive"),
+    "hyq": (ERD / "hyq_description" / "robots" / "hyq_no_sensors.urdf", "recursive"),
     "talos": (ERD / "talos_data" / "robots" / "talos_reduced.urdf", "zero-one"),
 }
 """Short names, each with its file and the default pipeline (``large`` for the skew-axis arms,
@@ -118,32 +127,37 @@ PIN_FLAGS = ["-std=c++17", "-O3", "-DNDEBUG", "-DPINOCCHIO_ENABLE_TEMPLATE_INSTA
 """The Pinocchio-calling translation unit: the compile definitions of the wheel's
 ``pinocchio::pinocchio_default`` target, no ``-march`` (the library is built for SSE2)."""
 
-QUANTITIES = ("tau", "H", "hG", "nle", "c", "Cmat", "model", "Y", "Yb")
+QUANTITIES = ("tau", "H", "hG", "nle", "c", "Cmat", "model", "Y", "Yb", "fd", "Minv")
 LABELS = {"tau": "τ", "H": "H", "hG": "h^G", "nle": "c + h^G", "c": "c", "Cmat": "C(q, q̇)",
-          "model": "H, C^i_kl, h^G", "Y": "regressor Y", "Yb": "base regressor Yb"}
+          "model": "H, C^i_kl, h^G", "Y": "regressor Y", "Yb": "base regressor Yb", "fd": "q̈ (FD)",
+          "Minv": "H⁻¹"}
 FUNCTIONS = {"tau": ("tau",), "inertia": ("H",), "gravity": ("hG",), "coriolis": ("Cmat", "c"),
-             "model": ("model",), "regressor": ("Y",), "base_regressor": ("Yb",)}
+             "model": ("model",), "regressor": ("Y",), "base_regressor": ("Yb",), "fd": ("fd",),
+             "minv": ("Minv",)}
 """calcgraph's C functions that the benchmark knows, NAME_f, and the quantities each may give."""
 PARTS = {"tau": (("tau",),), "H": (("H",),), "hG": (("hG", "g"),), "c": (("c",),), "Cmat": (("Cmat", "C"),),
-         "model": (("H",), ("C",), ("hG", "g")), "Y": (("Y",),), "Yb": (("Yb",),)}
+         "model": (("H",), ("C",), ("hG", "g")), "Y": (("Y",),), "Yb": (("Yb",),), "fd": (("qdd",),),
+         "Minv": (("Minv",),)}
 """The output arrays of each quantity, in the order of its layout (bench.h), each with the names a
 prototype may give it."""
 
 
-def part_sizes(quantity: str, n: int, base: int = 0) -> list[int]:
-    """The lengths of the arrays of PARTS[quantity] (``base``: the base parameters' count)."""
-    return {"H": [n * n], "Cmat": [n * n], "model": [n * n, n ** 3, n], "Y": [10 * n * n],
+def part_sizes(quantity: str, n: int, base: int = 0, bodies: int | None = None) -> list[int]:
+    """The lengths of the arrays of PARTS[quantity] (``n`` the length of v, ``base`` the base
+    parameters' count, ``bodies`` those with inertial parameters: n, or n − 5 on a free-flyer)."""
+    return {"H": [n * n], "Cmat": [n * n], "Minv": [n * n], "model": [n * n, n ** 3, n],
+            "Y": [10 * n * (bodies or n)],
             "Yb": [n * base]}.get(quantity, [n])
 
 
 # ------------------------------------------------------------------------------------ calcgraph
 def emit_calcgraph(path: Path, pipeline: str, out: Path, form: str | None, functions: str | None,
-                   form_pipelines: list[str] | None = None) -> dict:
+                   form_pipelines: list[str] | None = None, base: str | None = None) -> dict:
     """Run ``calcgraph emit`` into ``out``; its files, wall seconds and peak memory (MB).
     ``form_pipelines``: ``FORM=P`` pipelines of single forms, passed on as ``--pipeline FORM=P``
     where ``form`` (a comma list) builds FORM."""
-    cmd = [sys.executable, "-m", "calcgraph", "emit", str(path), "--pipeline", pipeline, "--target", "c",
-           "-o", str(out)]
+    cmd = [sys.executable, "-m", "calcgraph", "emit", str(path), *(["--pipeline", pipeline] if pipeline else []),
+           "--target", "c", "-o", str(out)]
     built = (form or "closed").split(",")
     for spec in form_pipelines or []:
         if spec.partition("=")[0] in built:
@@ -152,6 +166,8 @@ def emit_calcgraph(path: Path, pipeline: str, out: Path, form: str | None, funct
         cmd += ["--form", form]
     if functions is not None:
         cmd += ["--functions", functions]
+    if base is not None:
+        cmd += ["--base", base]
     log = out / "emit.log"
     t0 = time.perf_counter()
     with open(log, "w") as sink:  # a file, not a pipe: os.wait4 gives the child's own peak memory
@@ -213,6 +229,10 @@ def c_operations(source: str, function: str) -> dict[str, int]:
         raise KeyError(function)
     body = source[start.end():source.index("\n}", start.end())]
     counts = {"mult": 0, "add": 0, "sin": 0, "cos": 0, "other": 0}
+    for part in dict.fromkeys(re.findall(r"\b(cg_\w+_\d+)\s*\(", body)):  # a large function's parts
+        for k, v in c_operations(source, part).items():
+            counts[k] += v
+        body = re.sub(rf"\b{part}\s*\([^;]*;", ";", body)
     for st in body.split(";"):
         prev = None
         for tok in _TOKEN.findall(st):
@@ -248,6 +268,25 @@ def emit_casadi(mech: Mechanism, prefix: str, out: Path, quantities, columns=Non
             "seconds": time.perf_counter() - t0, "source": out / f"{prefix}.c"}
 
 
+def emit_casadi_kin_dyn(python: str, path: Path, prefix: str, out: Path) -> dict:
+    """casadi_kin_dyn's forward dynamics (``aba``) as C, by ``benches/native/casadi_kin_dyn_aba.py``
+    run with ``python`` (the Python of a virtual environment with cmeel-casadi-kin-dyn, whose
+    ``cmeel.prefix`` site-packages go first on PYTHONPATH): the same dict as :func:`emit_casadi`."""
+    site = subprocess.run([python, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+                          capture_output=True, text=True, check=True).stdout.strip()
+    inner = next((Path(site) / "cmeel.prefix" / "lib").glob("python3*/site-packages"))
+    env = {**os.environ, "PYTHONPATH": str(inner)}
+    t0 = time.perf_counter()
+    proc = subprocess.run([python, str(NATIVE / "casadi_kin_dyn_aba.py"), str(path), str(out), prefix],
+                          capture_output=True, text=True, env=env)
+    if proc.returncode != 0:
+        raise SystemExit(f"bench_native: casadi_kin_dyn failed on {path}:\n{proc.stderr.strip()[-2000:]}")
+    doc = json.loads(proc.stdout.strip().splitlines()[-1])
+    return {"functions": {"fd": doc["function"]}, "counts": {"fd": doc["counts"]},
+            "instructions": {"fd": doc["instructions"]}, "seconds": time.perf_counter() - t0,
+            "source": out / f"{prefix}.c", "via": f"casadi_kin_dyn {doc['casadi']} aba"}
+
+
 # ------------------------------------------------------------------------------------ Pinocchio
 _JOINT_TYPES = {"JointModelRX": "RX", "JointModelRY": "RY", "JointModelRZ": "RZ",
                 "JointModelRevoluteUnaligned": "RU", "JointModelPX": "PX", "JointModelPY": "PY",
@@ -258,18 +297,18 @@ def pinocchio_model(path: Path, mech: Mechanism) -> pin.Model:
     """Pinocchio's model: ``buildModelFromUrdf`` for a URDF file, else the model that
     tests/reference.py builds from the Mechanism. Gravity from the mechanism."""
     if path.suffix.lower() == ".urdf":
-        model = pin.buildModelFromUrdf(str(path))
+        model = pin.buildModelFromUrdf(str(path), *((pin.JointModelFreeFlyer(),) if mech.floating else ()))
     else:
         from reference import PinocchioReference
 
         ref = PinocchioReference(mech)
-        if ref.order != list(range(mech.n)):
+        if ref.order != list(range(mech.n)):  # (a floating base's free-flyer is joint 1 of both)
             raise SystemExit(f"bench_native: {path}: joints are not in depth-first order")
         model = ref.model
     model.gravity.linear = np.array([float(x) for x in mech.gravity])
-    if model.nq != model.nv or model.nv != mech.n:
+    if model.nq != mech.nq or model.nv != mech.nv:
         raise SystemExit(f"bench_native: {path}: Pinocchio's model has nq = {model.nq}, nv = {model.nv} "
-                         f"for {mech.n} joints (continuous joints are not supported here)")
+                         f"for nq = {mech.nq}, nv = {mech.nv} (continuous joints are not supported here)")
     return model
 
 
@@ -284,7 +323,7 @@ def write_model(model: pin.Model, out: Path, base_columns: list[int] | None = No
         lines.append("base_columns " + " ".join(map(str, base_columns)))
     for j in range(1, model.njoints):
         jm = model.joints[j]
-        kind = _JOINT_TYPES.get(jm.shortname())
+        kind = "FF" if jm.shortname() == "JointModelFreeFlyer" and j == 1 else _JOINT_TYPES.get(jm.shortname())
         if kind is None:
             raise SystemExit(f"bench_native: joint {model.names[j]}: unsupported type {jm.shortname()}")
         axis = np.zeros(3)
@@ -316,25 +355,26 @@ def _export(rows: list[dict]) -> list[str]:
 
 
 def calcgraph_adapters(cname: str, protos: dict[str, list[tuple[bool, str]]], n: int,
-                       form: str | None = None) -> tuple[str, list[dict]]:
+                       form: str | None = None, bodies: int | None = None) -> tuple[str, list[dict]]:
     """The C file that puts calcgraph's functions behind bench.h's interface, and the rows it lists
-    (quantity, implementation, via: the function called, with the emitted ``--form``)."""
+    (quantity, implementation, via: the function called, with the emitted ``--form``); ``n`` the
+    length of v."""
     tag = f" [--form {form}]" if form else ""
     lines = ['#include "bench.h"', f'#include "{cname}.h"', "", f"#define N {n}", "static const double zero[N];",
              "static double scratch[N * N * N + 10 * N * N + N];", ""]
     rows: list[dict] = []
     have: set[str] = set()
     for func, args in protos.items():
-        if any(inp and a not in ("q", "qd", "qdd") for inp, a in args):
+        if any(inp and a not in ("q", "qd", "qdd", "tau") for inp, a in args):
             continue
         outputs = [a for inp, a in args if not inp]
         for quantity in FUNCTIONS.get(func, ()):
             found = [next((a for a in names if a in outputs), None) for names in PARTS[quantity]]
             if None in found:
                 continue
-            offsets = np.cumsum([0] + part_sizes(quantity, n, 0))
+            offsets = np.cumsum([0] + part_sizes(quantity, n, 0, bodies))
             where = {a: f"out + {offsets[k]}" for k, a in enumerate(found)}
-            call = [a if inp else where.get(a, "scratch") for inp, a in args]
+            call = [("qdd" if a == "tau" else a) if inp else where.get(a, "scratch") for inp, a in args]  # (τ: bench.h)
             fn = f"cg_{func}_{quantity}"
             lines += _adapter(fn, f"{cname}_{func}({', '.join(call)});")
             rows.append({"quantity": quantity, "impl": "calcgraph", "via": f"{cname}_{func}{tag}", "fn": fn,
@@ -404,17 +444,17 @@ def build_library(where: Path, label: str, flags: list[str], sources: list[Path]
 def prepare_robot(key: str, path: Path, pipeline: str, args, build: Path) -> dict:
     """Generate calcgraph's C (one emit per ``--form``), CasADi's C, Pinocchio's model file and the
     adapters, and compile them: per flag set, one library for each emit and one for CasADi."""
-    mech = load_mechanism(path)
+    mech = load_mechanism(path, args.base)
     where = build / re.sub(r"\W", "_", key)
     where.mkdir()
     emits, libs = [], []
     for k, form in enumerate(args.form):
         out = where / f"calcgraph{k}"
         out.mkdir()
-        emitted = emit_calcgraph(path, pipeline, out, form, args.functions, args.form_pipeline)
+        emitted = emit_calcgraph(path, pipeline, out, form, args.functions, args.form_pipeline, args.base)
         cname = emitted["header"].stem
         protos = prototypes(emitted["header"].read_text(), cname)
-        source, rows = calcgraph_adapters(cname, protos, mech.n, form)
+        source, rows = calcgraph_adapters(cname, protos, mech.nv, form, mech.n + mech.floating)
         (out / "impl.c").write_text(source)
         emits.append({**emitted, "form": form, "protos": protos, "rows": rows, "dir": out})
     # the Christoffel symbols (n³ of them) only beside a calcgraph NAME_model, the regressors
@@ -422,20 +462,32 @@ def prepare_robot(key: str, path: Path, pipeline: str, args, build: Path) -> dic
     regressor = any("regressor" in e["protos"] for e in emits)
     columns = list(grouping_rules(mech).columns) if regressor else None
     quantities = [x for x in sx_dynamics.QUANTITIES if (x != "model" or any("model" in e["protos"] for e in emits))
-                  and (x not in ("Y", "Yb") or regressor)]
+                  and (x not in ("Y", "Yb") or regressor)
+                  and not (x in ("model", "fd") and mech.floating)]  # (no SX of these for a free-flyer yet)
     cas_dir = where / "casadi"
     cas_dir.mkdir()
     cas = emit_casadi(mech, "cas_" + re.sub(r"\W", "_", key), cas_dir, quantities, columns)
     source, _ = casadi_adapters(cas, cas["source"].with_suffix(".h").name)
     (cas_dir / "impl.c").write_text(source)
+    cas_sets = [(cas_dir, cas)]
+    if args.casadi_kin_dyn and path.suffix.lower() == ".urdf":  # its URDF parser: URDF robots only
+        kd_dir = where / "casadi_kin_dyn"
+        kd_dir.mkdir()
+        kd = emit_casadi_kin_dyn(args.casadi_kin_dyn, path, "ckd_" + re.sub(r"\W", "_", key), kd_dir)
+        source, _ = casadi_adapters(kd, kd["source"].with_suffix(".h").name)
+        (kd_dir / "impl.c").write_text(source)
+        cas_sets.append((kd_dir, kd))
     model_file = where / "pinocchio_model.txt"
     write_model(pinocchio_model(path, mech), model_file, columns)
     t0 = time.perf_counter()
     for label in args.flags:
         for e in emits:
             libs.append((label, build_library(e["dir"], label, FLAGS[label], [e["source"], e["dir"] / "impl.c"])))
-        libs.append((label, build_library(cas_dir, label, FLAGS[label], [cas["source"], cas_dir / "impl.c"])))
+        for d, c in cas_sets:
+            libs.append((label, build_library(d, label, FLAGS[label], [c["source"], d / "impl.c"])))
+    casadi_counts = {c["functions"][q]: (c["counts"][q], c["instructions"][q]) for _, c in cas_sets for q in c["functions"]}
     return {"key": key, "path": path, "pipeline": pipeline, "mech": mech, "emits": emits, "cas": cas,
+            "casadi_counts": casadi_counts,
             "model_file": model_file, "libs": libs, "compile_seconds": time.perf_counter() - t0}
 
 
@@ -456,9 +508,9 @@ def measure_robot(prep: dict, args, harness: Path) -> dict:
         if e["impl"] == "calcgraph":
             e["ops"] = counts[e["via"]]
         elif e["impl"] == "casadi":
-            e["ops"] = cas["counts"][e["quantity"]]
-            e["sx_instructions"] = cas["instructions"][e["quantity"]]
-    return {"robot": prep["key"], "mechanism": mech.name, "file": _shown_path(prep["path"]), "dof": mech.n,
+            e["ops"], e["sx_instructions"] = prep["casadi_counts"][e["via"]]
+    return {"robot": prep["key"] + (" (floating)" if mech.floating else ""), "mechanism": mech.name,
+            "file": _shown_path(prep["path"]), "dof": mech.nv,
             "pipeline": prep["pipeline"],
             "emits": [{"form": e["form"], "functions": sorted(e["protos"]),
                        **{k: e[k] for k in ("seconds", "peak_mb", "command")}} for e in prep["emits"]],
@@ -472,7 +524,7 @@ def _ops(o: dict | None) -> str:
     if not o:
         return ""
     text = f"{o['mult']}/{o['add']}/{o['sin']}/{o['cos']}"
-    return text + (f" +{o['other']}" if o.get("other") else "")
+    return text + (f" +{o['other']} div" if o.get("other") else "")
 
 
 def _ns(e: dict | None) -> str:
@@ -495,6 +547,12 @@ def _ratio(a: dict | None, b: dict | None) -> str:
     return f"{a['min_ns'] / b['min_ns']:.2f}"
 
 
+def _fastest(entries: list[dict]) -> dict | None:
+    """The fastest of several CasADi implementations that agreed (the bench's SX, casadi_kin_dyn's)."""
+    ok = [e for e in entries if e["ok"]]
+    return min(ok, key=lambda e: e["min_ns"]) if ok else next(iter(entries), None)
+
+
 def table(results: list[dict], flags: str) -> str:
     """One table for the generated C compiled with ``flags``: a row per quantity and calcgraph
     function (one per ``--form`` emitted), beside Pinocchio's and CasADi's."""
@@ -505,7 +563,7 @@ def table(results: list[dict], flags: str) -> str:
         ent = r["entries"]
         for quantity in QUANTITIES:
             pi = next(iter(_find(ent, quantity, "pinocchio", flags)), None)
-            cs = next(iter(_find(ent, quantity, "casadi", flags)), None)
+            cs = _fastest(_find(ent, quantity, "casadi", flags))
             cgs = _find(ent, quantity, "calcgraph", flags) or [None]
             if cgs == [None] and pi is None and cs is None:
                 continue
@@ -546,6 +604,10 @@ def summary(results: list[dict]) -> str:
         for e in r["emits"]:
             lines.append(f"  `{e['command']}` took {e['seconds']:.1f} s, {e['peak_mb']:.0f} MB; functions "
                          f"{', '.join(e['functions'])}")
+        kinds = [e for e in r["entries"] if e["impl"] == "casadi" and e["quantity"] == "fd" and e["ok"]]
+        if len(kinds) > 1:
+            lines.append("  CasADi's forward dynamics: " + ", ".join(
+                f"{e['via']} ({e['flags']}) {e['min_ns']:.4g} ns" for e in kinds) + "; the table takes the fastest")
         for e in r["entries"]:
             if not e["ok"]:
                 lines.append(f"  NOT TIMED: {e['impl']} {e['via']} ({e['flags']}) differs from Pinocchio by "
@@ -559,12 +621,19 @@ def main(argv: list[str] | None = None) -> int:
                    help=f"comma-separated: {', '.join(ROBOTS)} or paths to .toml/.urdf files "
                         "(default: paper,ur5,panda,xarm7; talos needs --form)")
     p.add_argument("--pipeline", help="calcgraph pipeline for every robot (default: best for paper and "
-                                      "ur5, large for panda, xarm7 and files)")
+                                      "ur5, large for panda, xarm7 and files; with --base floating, each "
+                                      "form's own default)")
     p.add_argument("--form", action="append",
                    help="passed to calcgraph emit --form; repeat to emit (and time) several forms side by side")
     p.add_argument("--form-pipeline", action="append", metavar="FORM=P",
                    help="passed to calcgraph emit as --pipeline FORM=P: the pipeline of one form (repeat it)")
     p.add_argument("--functions", help="passed to calcgraph emit --functions")
+    p.add_argument("--casadi-kin-dyn", metavar="PYTHON",
+                   help="also time casadi_kin_dyn's aba (URDF robots), generated by this Python of a virtual "
+                        "environment with cmeel-casadi-kin-dyn; CasADi's column takes the faster forward dynamics")
+    p.add_argument("--base", choices=("fixed", "floating"),
+                   help="the robots' base (passed to calcgraph emit --base): floating models the root "
+                        "link as Pinocchio's free-flyer, in all three implementations")
     p.add_argument("--flags", default=",".join(FLAGS), help=f"comma-separated flag sets: {', '.join(FLAGS)}")
     p.add_argument("--samples", type=int, default=51, help="interleaved rounds (default 51)")
     p.add_argument("--batch-us", type=float, default=100.0, help="CPU µs per batch of calls (default 100)")
@@ -580,10 +649,11 @@ def main(argv: list[str] | None = None) -> int:
     robots = []
     for item in args.robots.split(","):
         if item in ROBOTS:
-            if item in NEEDS_FORM and args.form == [None]:
-                p.error(f"--robots: {item} needs --form (its closed form is far too large)")
+            if (item in NEEDS_FORM or args.base == "floating") and args.form == [None]:
+                p.error(f"--robots: {item} needs --form (" + ("a floating base has no closed form)"
+                        if args.base == "floating" else "its closed form is far too large)"))
             path, default = ROBOTS[item]
-            robots.append((item, path, args.pipeline or default))
+            robots.append((item, path, args.pipeline or (None if args.base == "floating" else default)))
         elif Path(item).is_file():
             robots.append((Path(item).stem, Path(item).resolve(), args.pipeline or "large"))
         else:

@@ -1,6 +1,15 @@
 """Polynomial systems from SymPy: :func:`from_sympy` gives the starting model that a system file
 with the same expressions gives (:mod:`calcgraph.compiler.system`), which :func:`calcgraph.build`
-reduces and :func:`calcgraph.emit` writes as it does a mechanism's."""
+reduces and :func:`calcgraph.emit` writes as it does a mechanism's.
+
+``from_sympy(outputs, inputs, parameters=(), name="system")``: ``outputs`` maps names to SymPy
+expressions (in order), ``inputs`` are symbols or names, in the order the model's code reads them
+(x[0], x[1], ...), and ``parameters`` maps symbols to exact values, or to None for a symbol, or
+lists symbols without values. An output's expression may use another output by a symbol of its
+name. The class is the system file's (README, "Polynomial systems"): sums, products, whole powers,
+exact numbers (integers, rationals, floats as the decimals they print as), and sin and cos of
+integer combinations of inputs. Anything else (a division by a variable, exp, sqrt, a non-integer
+power, an unknown symbol) is an :class:`InputError` naming the output and the sub-expression."""
 
 from __future__ import annotations
 
@@ -19,9 +28,12 @@ SHOWN = 80
 
 
 def load_system(path: str | Path) -> CalculatingGraph:
-    """The starting model of a system file (``.poly``, README "Polynomial systems"); an
-    :class:`InputError` names the file, the line and the column of a mistake."""
-    return _load_system_file(path)
+    """The starting model of a system file (``.poly``, README "Polynomial systems"; or of a
+    bundled one by its name, ``quickstart.poly``); an :class:`InputError` names the file, the line
+    and the column of a mistake."""
+    from .bundled import find
+
+    return _load_system_file(find(path, "system"))
 
 
 def _shown(expr: Any) -> str:
@@ -41,16 +53,8 @@ def _names(items: Any, what: str) -> list[str]:
 
 def from_sympy(outputs: Mapping[str, Any], inputs: Sequence[Any], parameters: Mapping[Any, Any] | Sequence[Any] = (),
                name: str = "system") -> CalculatingGraph:
-    """The starting model of the polynomial system whose outputs are the SymPy expressions
-    ``outputs`` (name → expression, in order), over the symbols ``inputs`` (in order: what the
-    model's code reads as x[0], x[1], ...) and ``parameters`` (symbol → exact value, or None for a
-    symbol; or a sequence of symbols without values). An output's expression may use another
-    output by a symbol of its name.
-
-    The class is that of the system file: sums, products, whole powers and exact numbers
-    (integers, rationals, floats as the decimals they print as), with sin and cos of integer
-    combinations of inputs. Anything else (a division by a variable, exp, sqrt, a non-integer
-    power, an unknown symbol) is an :class:`InputError` naming the output and the sub-expression."""
+    """The starting model of the polynomial system ``outputs`` (name → SymPy expression) over
+    ``inputs``, as a .poly file gives it (this module's docstring says what it takes)."""
     import sympy
 
     b = SystemBuilder(name)

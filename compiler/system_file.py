@@ -12,8 +12,8 @@ One statement per line (README, "Polynomial systems", has the grammar)::
 A line ending in an operator or a comma, or inside parentheses, goes on to the next line. Inputs
 and parameters are declared before the expressions that use them; a named expression may be used
 before its line. The reader is a small recursive-descent parser over a regular-expression scanner
-(no ``eval``), with explicit limits on the file's size (:data:`MAX_BYTES`) and on nesting
-(:data:`MAX_DEPTH`); every mistake is an :class:`SourceError` that names the file, the line and
+(no ``eval``), with explicit limits on the file's size (the input limit of :mod:`compiler.files`)
+and on nesting (:data:`MAX_DEPTH`); every mistake is an :class:`SourceError` that names the file, the line and
 the column. It builds the graph with :class:`compiler.system.SystemBuilder` as it reads.
 """
 
@@ -28,13 +28,10 @@ from typing import Iterator
 from .errors import InputError
 from .graph import CalculatingGraph
 from .system import Lin, Outside, SystemBuilder, constant_of, is_constant
-from .tomlfile import read_bytes
+from .files import read_bytes
 
 SUFFIX = ".poly"
 """The suffix of a system file."""
-
-MAX_BYTES = 64 << 20
-"""The largest system file read (64 MB: about three million terms; a multiple of 1 MB)."""
 
 MAX_DEPTH = 100
 """How deep parentheses, signs and sin/cos calls may nest (each level is a few frames of the
@@ -367,9 +364,10 @@ def parse_system(text: str, file: str = "<system>", name: str = "system") -> Cal
 
 
 def read_system_text(path: str | Path) -> str:
-    """The text of a system file: at most :data:`MAX_BYTES`, UTF-8 (a bad byte is an error at
-    its line and column), its line ends as newlines."""
-    data = read_bytes(path, "a system file", limit=MAX_BYTES)
+    """The text of a system file: a regular file within the input limit
+    (:func:`compiler.files.read_bytes`, 64 MB unless ``--max-input`` says otherwise), UTF-8 (a bad
+    byte is an error at its line and column), its line ends as newlines."""
+    data = read_bytes(path, "a system file")
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as exc:

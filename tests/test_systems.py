@@ -146,7 +146,8 @@ def test_the_commands_take_a_system_file(capsys, tmp_path):
     assert main(["emit", path, "--pipeline", "best", "--target", "c", "-o", str(tmp_path)]) == 0
     assert "void f_and_g_eval(const double *x, double *out);" in (tmp_path / "f_and_g.h").read_text()
     for argv, what in ((["build", path, "--form", "tau"], "--form: a polynomial system is its own model"),
-                       (["build", path, "--symbolic"], "a system declares its parameters")):
+                       (["build", path, "--symbolic"], "a polynomial system declares its parameters"),
+                       (["build", path, "--base", "floating"], "--base applies to a mechanism file")):
         assert main(argv) == 2
         err = capsys.readouterr().err
         assert what in err and "Traceback" not in err
@@ -165,7 +166,7 @@ def test_the_f_and_g_series_are_the_recursions():
         G.append(D(G[-1]) + F[-2])
     f = sum(F[n] * t**n / sp.factorial(n) for n in range(6))
     g = sum(G[n] * t**n / sp.factorial(n) for n in range(6))
-    model = calcgraph.load_system(SYSTEMS / "f_and_g.poly")
+    model = calcgraph.load(SYSTEMS / "f_and_g.poly")
     pts = np.random.default_rng(3).uniform(-1, 1, size=(4, 4))
     ref, pts = exact_values([f, g], (u, p, q, t), pts)
     assert np.allclose(calcgraph.evaluate(model, pts)["out"], ref, rtol=1e-14, atol=1e-14)
@@ -231,12 +232,9 @@ def test_a_file_that_is_not_text_or_too_large_is_refused(tmp_path, capsys, monke
     path.write_bytes(b"input x\nf = x \xff\noutput f\n")
     assert main(["build", str(path)]) == 2
     assert f"{path}:2:7: not UTF-8 text" in capsys.readouterr().err
-    from calcgraph.compiler import system_file
-
-    monkeypatch.setattr(system_file, "MAX_BYTES", 16)
     path.write_text("input x\nf = x + 1 + 2\noutput f\n")
-    assert main(["build", str(path)]) == 2
-    assert "the limit of a system file" in capsys.readouterr().err
+    assert main(["build", str(path), "--max-input", "16"]) == 2
+    assert "more than the input limit of 16 bytes" in capsys.readouterr().err
     assert main(["build", str(tmp_path / "none.poly")]) == 2
     assert "no such file" in capsys.readouterr().err
 
@@ -365,3 +363,19 @@ def test_the_readme_example_runs(tmp_path, monkeypatch):
     R = sp.resultant(a2 * x**2 + a1 * x + a0, b2 * x**2 + b1 * x + b0, x)
     assert values[0] == pytest.approx(float(R.subs(dict(zip((a0, a1, a2, b0, b1, b2), range(1, 7))))), rel=1e-12)
     assert model.report.final.total < model.report.stages[0].count.total
+
+
+def test_a_study_takes_a_system_as_its_own_model(tmp_path):
+    """A [[mechanism]] may be a .poly file: one row per pipeline, of the form system, whatever the
+    study's forms; the row builds."""
+    from calcgraph.rows import run_row
+    from calcgraph.study.spec import load_study
+
+    (tmp_path / "fg.poly").write_text((SYSTEMS / "f_and_g.poly").read_text())
+    (tmp_path / "s.toml").write_text('name = "s"\nforms = ["closed", "tau"]\n[[mechanism]]\npath = "fg.poly"\n'
+                                     '[[pipeline]]\nspec = "system"\n[[pipeline]]\nspec = "zero-one"\n')
+    study = load_study(tmp_path / "s.toml")
+    assert [(r.mechanism, r.form, r.pipeline) for r in study.rows] == [("fg", "system", "system"),
+                                                                        ("fg", "system", "zero-one")]
+    row = run_row(study.rows[0].job)
+    assert row["status"] == "ok" and row["form"] == "system" and row["final"]["mult"] < 46
