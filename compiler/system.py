@@ -239,10 +239,6 @@ class SystemBuilder:
         code, sign = self._atom(lin)
         return Fraction(sign), ((code, 1),)
 
-    def mul(self, a: Lin, b: Lin) -> Lin:
-        """a·b (:meth:`product`)."""
-        return self.product((a, b))
-
     def product(self, factors: Iterable[Lin]) -> Lin:
         """The product of ``factors`` as written: a sum of several terms is multiplied as one
         variable, not expanded; a number times one such sum alone keeps the sum whole (by ±1,
