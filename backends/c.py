@@ -41,7 +41,7 @@ from calcgraph.compiler.errors import GraphError
 from calcgraph.compiler.forms import form_of
 from calcgraph.compiler.graph import CalculatingGraph
 
-from ._code import FUNCTIONS, CodePrinter, Dependencies, Statement, lines_of, origin
+from ._code import FUNCTIONS, CodePrinter, Dependencies, Statement, lines_of, origin, system_lines
 from ._sincos import sincos_constants
 
 TABLE = 256
@@ -337,7 +337,7 @@ class CPrinter(CodePrinter):
     """C99: ``const double`` temporaries, row-major output arrays, restrict pointers."""
 
     reserved: ClassVar[frozenset[str]] = C99_KEYWORDS | MATH_H | frozenset(
-        "q qd qdd sigma k theta H C hG g tau Cmat B Y Yb Minv cg_sincos cg_sincos_libm cg_sincos2 cg_sincos2_libm cg_sincos4 cg_sin "
+        "q qd qdd sigma k theta x out H C hG g tau Cmat B Y Yb Minv cg_sincos cg_sincos_libm cg_sincos2 cg_sincos2_libm cg_sincos4 cg_sin "
         "cg_cos cg_table cg_store2 cg_w CG_INLINE CG_COLD CG_PART CG_RESTRICT CALCGRAPH_LIBM_TRIG "
         "CALCGRAPH_NO_SIMD".split())
     reserved_prefixes: ClassVar[tuple[str, ...]] = ("cg_", "CG_", "CALCGRAPH_")
@@ -379,7 +379,7 @@ class CPrinter(CodePrinter):
         "gravity": ("q", "g"), "coriolis": ("q", "qd", "Cmat"), "closure": ("q", "B"),
         "regressor": ("q", "qd", "qdd", "Y"), "base_regressor": ("q", "qd", "qdd", "Yb"),
         "fd": ("q", "qd", "tau", "qdd"), "minv": ("q", "Minv"),
-        "fd_constrained": ("q", "qd", "tau", "qdd", "sigma")}
+        "fd_constrained": ("q", "qd", "tau", "qdd", "sigma"), "eval": ("x", "out")}
     """The arrays each function takes: its inputs (read: q, qd, qdd, tau) and the arrays it fills."""
     PARAMS: ClassVar[dict[tuple[str, str], str]] = {("gravity", "hG"): "g"}
     """The argument that an array goes to where it is not named after the array (NAME_gravity(q, g))."""
@@ -756,15 +756,17 @@ def c_header(plan: "list[tuple[CPrinter, str]]") -> str:
     closed = any(p.layout.B for p, _ in plan)
     reactions = any(f == "fd_constrained" for _, f in plan)
     r = next((p.layout.r for p, f in plan if p.layout.B or f == "fd_constrained"), 0)  # Σ's length
-    lines = [f"/* {first.name}.h: the dynamic model, {origin(first.graph)}.",
-             " * P = H q'' + q'^T C q' + h^G" + (" + B Sigma" if closed else "")
-             + "; arrays are row-major, 0-based: H[i*n+k], C[(i*n+k)*n+l] = C^(i+1)_(k+1)(l+1)"
-             + ", hG[i], tau[i], Cmat[i*n+k]" + (f", B[i*{r}+j]" if closed else "")
-             + (", qdd[i]" if any(f == "fd" for _, f in plan) else "")
-             + (", Minv[i*n+k]" if any(f == "minv" for _, f in plan) else "")
-             + (", sigma[j]" if reactions else "")
-             + "".join(f", {a}[i*{p.shape(a)[1]}+j]" for p, f in plan for a in p.ARRAYS.get(f, ())
-                       if a in p.layout.declared) + ".",
+    system = [line for p, f in plan if f == "eval" for line in system_lines(p.graph, " * ")]
+    lines = [f"/* {first.name}.h: the {'polynomial system' if system else 'dynamic model'}, {origin(first.graph)}.",
+             *(system or (
+                 " * P = H q'' + q'^T C q' + h^G" + (" + B Sigma" if closed else "")
+                 + "; arrays are row-major, 0-based: H[i*n+k], C[(i*n+k)*n+l] = C^(i+1)_(k+1)(l+1)"
+                 + ", hG[i], tau[i], Cmat[i*n+k]" + (f", B[i*{r}+j]" if closed else "")
+                 + (", qdd[i]" if any(f == "fd" for _, f in plan) else "")
+                 + (", Minv[i*n+k]" if any(f == "minv" for _, f in plan) else "")
+                 + (", sigma[j]" if reactions else "")
+                 + "".join(f", {a}[i*{p.shape(a)[1]}+j]" for p, f in plan for a in p.ARRAYS.get(f, ())
+                           if a in p.layout.declared) + ".",)),
              *_described(plan), *_divisions(plan), " */",
              f"#ifndef {first.guard}", f"#define {first.guard}", "",
              f"#define {first.dof_macro} {first.n}", f"#define {first.name.upper()}_NQ {first.nq}",
@@ -799,7 +801,8 @@ def c_source(plan: "list[tuple[CPrinter, str]]") -> str:
             helpers.append(_SINGLE.format(f="sin", v="s"))
         if "cg_cos(" in code:
             helpers.append(_SINGLE.format(f="cos", v="c"))
-    head = [f"/* {first.name}.c: the dynamic model, {origin(first.graph)}.",
+    system = any(f == "eval" for _, f in plan)
+    head = [f"/* {first.name}.c: the {'polynomial system' if system else 'dynamic model'}, {origin(first.graph)}.",
             *_described(plan),
             " * Costs are as compiler.counting counts; -DCALCGRAPH_LIBM_TRIG takes sin and cos from libm. */",
             f'#include "{first.name}.h"', "", "#include <float.h>", "#include <math.h>",

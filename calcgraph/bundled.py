@@ -4,7 +4,7 @@
 A name that is no existing path and has no directory part (``paper_6dof``, ``ur5.urdf``,
 ``orderings``) is looked up among the bundled examples: a mechanism in ``examples/`` or
 ``examples/robots/`` (with or without its ``.toml`` or ``.urdf`` suffix), a study in
-``examples/studies/``. So README's main job, ``calcgraph build paper_6dof --pipeline paper``,
+``examples/studies/``, a polynomial system in ``examples/systems/`` (``quickstart.poly``). So README's main job, ``calcgraph build paper_6dof --pipeline paper``,
 runs the same from a clone and from an installed wheel. A file of that name in the working
 directory comes first.
 """
@@ -16,7 +16,8 @@ from pathlib import Path
 MECHANISM_PLACES = ("", "robots")
 """Where bundled mechanisms lie, relative to the examples' folder."""
 STUDY_PLACES = ("studies",)
-SUFFIXES = {"mechanism": (".toml", ".urdf"), "study": (".toml",)}
+SYSTEM_PLACES = ("systems",)
+SUFFIXES = {"mechanism": (".toml", ".urdf"), "study": (".toml",), "system": (".poly",)}
 
 
 def folder() -> Path:
@@ -27,10 +28,11 @@ def folder() -> Path:
 
 
 def examples() -> dict[str, tuple[str, Path]]:
-    """Every bundled example: its name (the file's stem) → (``mechanism`` or ``study``, path)."""
+    """Every bundled example: its name (the file's stem) → (``mechanism``, ``study`` or
+    ``system``, path)."""
     out: dict[str, tuple[str, Path]] = {}
     root = folder()
-    for kind, places in (("mechanism", MECHANISM_PLACES), ("study", STUDY_PLACES)):
+    for kind, places in (("mechanism", MECHANISM_PLACES), ("study", STUDY_PLACES), ("system", SYSTEM_PLACES)):
         for place in places:
             for path in sorted((root / place).glob("*")):
                 if path.suffix in SUFFIXES[kind] and path.is_file():
@@ -40,7 +42,8 @@ def examples() -> dict[str, tuple[str, Path]]:
 
 def find(text: str | Path, kind: str = "mechanism") -> str | Path:
     """``text`` as it is where it names an existing path or has a directory part; else the
-    bundled example of that name and ``kind`` (``mechanism`` or ``study``), if there is one."""
+    bundled example of that name and ``kind`` (``mechanism``, ``study`` or ``system``), if there is
+    one."""
     name = str(text)
     try:
         if Path(name).exists() or Path(name).name != name or not name:

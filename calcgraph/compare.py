@@ -19,7 +19,7 @@ from calcgraph.compiler.files import max_input
 from calcgraph.compiler.pipeline import MAX_ORDERINGS, orderings
 
 from . import rows as capped
-from .api import is_model_file, load_model, model_name, resolve_pipeline
+from .api import is_model_file, is_system, load_model, model_name, resolve_pipeline
 from .options import MECHANISM_HELP, one_form
 
 
@@ -71,6 +71,10 @@ def cmd_compare(args: argparse.Namespace) -> int:
     capped.check_workers(args.jobs)
     if is_model_file(args.mechanism):  # bad input stops here, before any worker starts
         name = model_name(load_model(args.mechanism))
+    elif is_system(args.mechanism):
+        from .systems import load_system
+
+        name = model_name(load_system(args.mechanism))
     else:
         name = load_mechanism(args.mechanism, args.base, args.constraints).name
     if args.permute:

@@ -18,7 +18,7 @@ from calcgraph.compiler.errors import InputError
 from calcgraph.compiler.forms import FORMS, get_form
 from calcgraph.compiler.graph import CalculatingGraph, Func
 
-from .api import build, is_model_file, resolve_pipeline
+from .api import build, is_model_file, is_system, resolve_pipeline
 from .budget_options import add_budget_options, budget_of
 from .options import MECHANISM_HELP, add_quiet_option, progress_line
 from .choice import DEFAULT_SECONDS
@@ -78,7 +78,7 @@ def build_forms(mechanism, forms: list[str], pipelines: dict[str, str | None], *
     is built in the form it has); ``constraints``: a URDF's constraints file."""
     graphs = []
     for form in forms:
-        stored = is_model_file(mechanism)
+        stored = is_model_file(mechanism) or is_system(mechanism)
         result = build(mechanism, pipelines[form], form=None if stored and not form_given else form,
                        budget=budget, symbolic=symbolic, base=base, constraints=constraints)
         graphs.append(without_reaction(result.graph))
@@ -124,7 +124,8 @@ def cmd_emit(args: argparse.Namespace) -> int:
         if unknown or not functions:
             raise InputError(f"unknown function '{unknown[0] if unknown else ''}' (known: {', '.join(FUNCTIONS)})",
                              file="--functions")
-    by_hand = args.form is not None or args.pipeline is not None or is_model_file(args.mechanism)
+    by_hand = (args.form is not None or args.pipeline is not None or is_model_file(args.mechanism)
+               or is_system(args.mechanism))
     if by_hand and args.quick:
         raise InputError("--quick chooses the forms by itself; it takes no --form or --pipeline (nor a "
                          "stored model, which has its form)", file="--quick")

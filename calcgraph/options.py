@@ -14,8 +14,8 @@ FORM_HELP = ("the model form: closed (H, C, h^G; the default), closed-links (the
              "tau, inertia, gravity, coriolis, regressor, fd or fd-crba (forward dynamics q'') or minv (H^-1) "
              "(see calcgraph.compiler.forms)")
 PIPELINE_HELP = ("a named pipeline (paper, best, large, ...), a pipeline TOML file, or a one-line spec")
-MECHANISM_HELP = ("mechanism file (.toml or .urdf), a model database (.db), or the name of a bundled "
-                  "example (paper_6dof, ur5, ...: calcgraph examples)")
+MECHANISM_HELP = ("mechanism file (.toml or .urdf), a model database (.db), a polynomial system (.poly), or "
+                  "the name of a bundled example (paper_6dof, ur5, ...: calcgraph examples)")
 
 
 def one_form(text: str | None) -> str | None:
