@@ -100,6 +100,10 @@ def _factors(value: Iterable[tuple[str, int]]) -> tuple[tuple[str, int], ...]:
     return tuple(sorted((str(c), int(e)) for c, e in value))
 
 
+def _fraction(x: object) -> Fraction:
+    return x if type(x) is Fraction else Fraction(x)  # type: ignore[arg-type,return-value]
+
+
 @attrs.frozen
 class Addend:
     """One addend K·Π X_j^E_j of a formula (eq. (13)): a coefficient and (code, exponent) factors.
@@ -107,7 +111,7 @@ class Addend:
     The factors are kept sorted by code, so that equal addends compare equal.
     """
 
-    coef: Fraction = attrs.field(converter=Fraction)
+    coef: Fraction = attrs.field(converter=_fraction)
     factors: tuple[tuple[str, int], ...] = attrs.field(default=(), converter=_factors)
 
     @property
@@ -314,9 +318,16 @@ class CalculatingGraph:
 
     def add_formula(self, code: str, addends: Sequence[Addend]) -> Variable:
         """A type-3 variable computed by the formula ``addends`` (eq. (12))."""
-        self._add(Variable(code, VarType.FORMULA))
-        self.set_formula(code, addends)
-        return self[code]  # set_formula stores a new Variable
+        addends = tuple(addends)
+        g = self._g
+        for a in addends:
+            for factor, _ in a.factors:
+                if factor not in g:
+                    raise GraphError(f"formula of '{code}' uses unknown variable '{factor}'")
+        var = self._add(Variable(code, VarType.FORMULA, formula=addends))
+        g.add_edges_from((factor, code, ser, {"exponent": exp})
+                         for ser, a in enumerate(addends, start=1) for factor, exp in a.factors)
+        return var
 
     def set_formula(self, code: str, addends: Sequence[Addend]) -> None:
         """Replace the formula of a type-3 variable and its multiply connections."""
