@@ -3,7 +3,7 @@
 ``NAME_model(q, H, C, hG)`` fills row-major full arrays, H[i*n+k], C[(i*n+k)*n+l] (C^(i+1)_(k+1)(l+1),
 both halves) and hG[i]; ``NAME_inertia(q, H)`` fills H alone; ``NAME_tau(q, qd, qdd, tau)`` computes
 P = H q̈ + q̇ᵀ C q̇ + h^G (eq. (1)) straight from the graph's temporaries, without a C tensor; for a
-closed chain, ``NAME_closure(q, B)`` fills the n×6 matrix B (row-major). Every function is the
+loops and contacts, ``NAME_closure(q, B)`` fills the n×r matrix B (row-major, r the length of Σ). Every function is the
 shared walk of :func:`backends.base.program` over the outputs it needs.
 
 The arrays are filled two entries at a time, ``cg_store2(&C[2j], a, b)``: one 16-byte store with
@@ -41,7 +41,7 @@ from calcgraph.compiler.errors import GraphError
 from calcgraph.compiler.forms import form_of
 from calcgraph.compiler.graph import CalculatingGraph
 
-from ._code import FUNCTIONS, CodePrinter, Dependencies, Statement, lines_of, origin
+from ._code import FUNCTIONS, CodePrinter, Dependencies, Statement, lines_of, origin, system_lines
 from ._sincos import sincos_constants
 
 TABLE = 256
@@ -337,7 +337,7 @@ class CPrinter(CodePrinter):
     """C99: ``const double`` temporaries, row-major output arrays, restrict pointers."""
 
     reserved: ClassVar[frozenset[str]] = C99_KEYWORDS | MATH_H | frozenset(
-        "q qd qdd sigma k theta H C hG g tau Cmat B Y Yb Minv dtau_dq dtau_dqd dqdd_dq dqdd_dqd dhG_dq dH_dq dCmat_dq dCmat_dqd cg_sincos cg_sincos_libm cg_sincos2 cg_sincos2_libm cg_sincos4 cg_sin "
+        "q qd qdd sigma k theta x out H C hG g tau Cmat B Y Yb Minv dtau_dq dtau_dqd dqdd_dq dqdd_dqd dhG_dq dH_dq dCmat_dq dCmat_dqd cg_sincos cg_sincos_libm cg_sincos2 cg_sincos2_libm cg_sincos4 cg_sin "
         "cg_cos cg_table cg_store2 cg_w CG_INLINE CG_COLD CG_PART CG_RESTRICT CALCGRAPH_LIBM_TRIG "
         "CALCGRAPH_NO_SIMD".split())
     reserved_prefixes: ClassVar[tuple[str, ...]] = ("cg_", "CG_", "CALCGRAPH_")
@@ -379,6 +379,7 @@ class CPrinter(CodePrinter):
         "gravity": ("q", "g"), "coriolis": ("q", "qd", "Cmat"), "closure": ("q", "B"),
         "regressor": ("q", "qd", "qdd", "Y"), "base_regressor": ("q", "qd", "qdd", "Yb"),
         "fd": ("q", "qd", "tau", "qdd"), "minv": ("q", "Minv"),
+        "fd_constrained": ("q", "qd", "tau", "qdd", "sigma"), "eval": ("x", "out"),
         "tau_derivatives": ("q", "qd", "qdd", "dtau_dq", "dtau_dqd"),
         "fd_derivatives": ("q", "qd", "tau", "dqdd_dq", "dqdd_dqd", "Minv"),
         "gravity_derivatives": ("q", "dhG_dq"), "inertia_derivatives": ("q", "dH_dq"),
@@ -765,18 +766,25 @@ def c_header(plan: "list[tuple[CPrinter, str]]") -> str:
     """``NAME.h`` of the functions of ``plan``, (printer, function) each."""
     first, sym = plan[0][0], _symbolic(plan)
     closed = any(p.layout.B for p, _ in plan)
-    lines = [f"/* {first.name}.h: the dynamic model, {origin(first.graph)}.",
-             " * P = H q'' + q'^T C q' + h^G" + (" + B Sigma" if closed else "")
-             + "; arrays are row-major, 0-based: H[i*n+k], C[(i*n+k)*n+l] = C^(i+1)_(k+1)(l+1)"
-             + ", hG[i], tau[i], Cmat[i*n+k]" + (", B[i*6+j]" if closed else "")
-             + (", qdd[i]" if any(f == "fd" for _, f in plan) else "")
-             + (", Minv[i*n+k]" if any(f == "minv" for _, f in plan) else "")
-             + "".join(f", {a}[{_flat(p.shape(a))}]" for p, f in plan for a in p.ARRAYS.get(f, ())
-                       if a in p.layout.declared) + ".",
+    reactions = any(f == "fd_constrained" for _, f in plan)
+    r = next((p.layout.r for p, f in plan if p.layout.B or f == "fd_constrained"), 0)  # Σ's length
+    system = [line for p, f in plan if f == "eval" for line in system_lines(p.graph, " * ")]
+    lines = [f"/* {first.name}.h: the {'polynomial system' if system else 'dynamic model'}, {origin(first.graph)}.",
+             *(system or (
+                 " * P = H q'' + q'^T C q' + h^G" + (" + B Sigma" if closed else "")
+                 + "; arrays are row-major, 0-based: H[i*n+k], C[(i*n+k)*n+l] = C^(i+1)_(k+1)(l+1)"
+                 + ", hG[i], tau[i], Cmat[i*n+k]" + (f", B[i*{r}+j]" if closed else "")
+                 + (", qdd[i]" if any(f == "fd" for _, f in plan) else "")
+                 + (", Minv[i*n+k]" if any(f == "minv" for _, f in plan) else "")
+                 + (", sigma[j]" if reactions else "")
+                 + "".join(f", {a}[{_flat(p.shape(a))}]" for p, f in plan for a in p.ARRAYS.get(f, ())
+                           if a in p.layout.declared) + ".",)),
              *_described(plan), *_divisions(plan), " */",
              f"#ifndef {first.guard}", f"#define {first.guard}", "",
              f"#define {first.dof_macro} {first.n}", f"#define {first.name.upper()}_NQ {first.nq}",
-             f"#define {first.name.upper()}_NV {first.n}", *(sym.theta_header() if sym else []), "",
+             f"#define {first.name.upper()}_NV {first.n}",
+             *([f"#define {first.name.upper()}_NSIGMA {r}"] if closed or reactions else []),
+             *(sym.theta_header() if sym else []), "",
              "#ifdef __cplusplus", 'extern "C" {', "#endif", ""]
     lines += [p.signature(f) + ";" for p, f in plan]
     if sym is not None:
@@ -805,7 +813,8 @@ def c_source(plan: "list[tuple[CPrinter, str]]") -> str:
             helpers.append(_SINGLE.format(f="sin", v="s"))
         if "cg_cos(" in code:
             helpers.append(_SINGLE.format(f="cos", v="c"))
-    head = [f"/* {first.name}.c: the dynamic model, {origin(first.graph)}.",
+    system = any(f == "eval" for _, f in plan)
+    head = [f"/* {first.name}.c: the {'polynomial system' if system else 'dynamic model'}, {origin(first.graph)}.",
             *_described(plan),
             " * Costs are as compiler.counting counts; -DCALCGRAPH_LIBM_TRIG takes sin and cos from libm. */",
             f'#include "{first.name}.h"', "", "#include <float.h>", "#include <math.h>",

@@ -2,7 +2,7 @@
 
 ``model(Q)`` takes Q of shape (N, n) and returns H (N, n, n), C (N, n, n, n) and h^G (N, n);
 ``inertia(Q)`` returns H, ``gravity(Q)`` h^G, ``tau(Q, Qd, Qdd)`` P (N, n), ``coriolis(Q, Qd)`` the
-Coriolis matrices (N, n, n), and for a closed chain ``closure(Q)`` returns B (N, n, 6). Each takes ``out=``, the arrays of an earlier call for as many
+Coriolis matrices (N, n, n), and for a closed chain ``closure(Q)`` returns B (N, n, r), r the length of Σ. Each takes ``out=``, the arrays of an earlier call for as many
 configurations, to fill them again instead of new memory (at N = 100,000, C alone is 173 MB for a
 6-joint mechanism, and first-touching new memory costs more than computing it). The body is the
 Python target's, one array operation per operation of the graph, run over blocks of ``CHUNK``
@@ -41,6 +41,7 @@ class NumpyPrinter(PythonPrinter):
                                       "tau": "Q, Qd, Qdd, out=None", "coriolis": "Q, Qd, out=None",
                                       "regressor": "Q, Qd, Qdd, out=None", "base_regressor": "Q, Qd, Qdd, out=None",
                                       "fd": "Q, Qd, Tau, out=None", "minv": "Q, out=None",
+                                      "fd_constrained": "Q, Qd, Tau, out=None", "eval": "X, out=None",
                                       "tau_derivatives": "Q, Qd, Qdd, out=None", "fd_derivatives": "Q, Qd, Tau, out=None",
                                       "gravity_derivatives": "Q, out=None", "inertia_derivatives": "Q, out=None",
                                       "coriolis_derivatives": "Q, Qd, out=None"}
@@ -49,7 +50,7 @@ class NumpyPrinter(PythonPrinter):
                  "configurations Q (N, n).",
         "inertia": "H (N, n, n) at the configurations Q (N, n).",
         "gravity": "h^G (N, n) at the configurations Q (N, n).",
-        "closure": "B (N, n, 6) of the closed chain at the configurations Q (N, n).",
+        "closure": "B (N, n, r) of the loops and contacts (r reactions) at the configurations Q (N, n).",
         "tau": "P = H q'' + q'^T C q' + h^G (N, n) at the rows of Q, Qd = q' and Qdd = q''.",
         "coriolis": "The Coriolis matrices (N, n, n) at the rows of Q and Qd = q'.",
         "regressor": "The joint torque regressors Y (N, n, 10n) at the rows of Q, Qd = q' and Qdd = q'': "
@@ -60,6 +61,11 @@ class NumpyPrinter(PythonPrinter):
               "by pivots: where one is 0 the row is infinite or NaN (numpy warns).",
         "minv": "H^-1 (N, n, n) at the configurations Q (N, n). It divides by pivots: where one is 0 the "
                 "matrix is infinite or NaN (numpy warns).",
+        "fd_constrained": "Constrained forward dynamics: q'' (N, n) and the reactions Sigma (N, r) of the loops "
+                          "and contacts at the rows of Q, Qd = q' and Tau (H q'' + h + B Sigma = tau, "
+                          "J q'' + J' q' = 0). Where the closures are redundant the row is infinite or NaN "
+                          "(numpy warns).",
+        "eval": "The outputs (N, m) of the polynomial system at the rows of X (N, DOF).",
         "tau_derivatives": "dtau/dq and dtau/dqd (N, n, n) at the rows of Q, Qd = q' and Qdd = q'' (for a "
                            "floating base, dq along the tangent space, as Pinocchio's).",
         "fd_derivatives": "dqdd/dq, dqdd/dqd and dqdd/dtau = H^-1 (N, n, n) at the rows of Q, Qd = q' and Tau, "
@@ -73,7 +79,7 @@ class NumpyPrinter(PythonPrinter):
     docs = {k: v + "\n\n    out: what an earlier call returned for as many configurations, to be filled "
             "again in place.\n    " for k, v in docs.items()}
     # the scaffolding names start with "_", which no temporary does; these are the rest
-    reserved: ClassVar[frozenset[str]] = PythonPrinter.reserved | frozenset({"CHUNK", "Q", "Qd", "Qdd", "Tau"})
+    reserved: ClassVar[frozenset[str]] = PythonPrinter.reserved | frozenset({"CHUNK", "Q", "Qd", "Qdd", "Tau", "X"})
 
     def __init__(self, graph: CalculatingGraph, name: str | None = None, chunk: int = CHUNK):
         super().__init__(graph, name)
@@ -91,7 +97,7 @@ class NumpyPrinter(PythonPrinter):
         the constants k, one number each for every configuration."""
         if array in ("theta", "k"):
             return f"float({array}[{index}])"
-        return f"_q[_s:_e, {index}]" if array == "q" else f"_{array}T[{index}, _s:_e]"
+        return f"_q[_s:_e, {index}]" if array == self.input_array else f"_{array}T[{index}, _s:_e]"
 
     def trig(self, arg: str, sin: str | None, cos: str | None) -> list[str]:
         """``S, K = _sincos(x)`` where both are needed (one range reduction for the two; about 3
@@ -111,7 +117,7 @@ class NumpyPrinter(PythonPrinter):
         ``zero`` gives the rows never written, default :meth:`zero_rows`), the body per block."""
         zero = zero or {}
         ind = self.indent
-        assert inputs[0][0] == "q"
+        assert inputs[0][0] == self.input_array
         lines = [f"_q = _columns({inputs[0][1]}, {inputs[0][1]!r}, NQ, False)"]
         lines += [f"_{a}T = _columns({arg}, {arg!r}, NV)" for a, arg in inputs[1:]]
         lines.append("_N = _q.shape[0]")
@@ -127,7 +133,7 @@ class NumpyPrinter(PythonPrinter):
         """The rows of ``array`` that :meth:`stores` never writes (its entries equal to 0)."""
         return tuple(i for i, c in self.entries(array) if self.entry_value(c) == 0)
 
-    INPUT_ARGS: ClassVar[dict[str, str]] = {"q": "Q", "qd": "Qd", "qdd": "Qdd", "tau": "Tau"}
+    INPUT_ARGS: ClassVar[dict[str, str]] = {"q": "Q", "qd": "Qd", "qdd": "Qdd", "tau": "Tau", "x": "X"}
 
     def stores(self, array: str) -> list[str]:
         """``_H[1, _s:_e] = _H[6, _s:_e] = H_1_2``: the rows of each non-zero output."""

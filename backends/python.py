@@ -3,7 +3,7 @@
 ``model(q)`` returns ``(H, C, hG)`` as numpy arrays (C[i, k, l] = C^(i+1)_(k+1)(l+1)),
 ``inertia(q)`` returns H, ``gravity(q)`` h^G, ``tau(q, qd, qdd)`` P = H q̈ + q̇ᵀ C q̇ + h^G (from the
 form tau, or by eq. (1) over the closed form's temporaries), ``coriolis(q, qd)`` the Coriolis matrix
-(n×n), and for a closed chain ``closure(q)`` returns B (n×6). Each function is the shared walk of
+(n×n), and for loops and contacts ``closure(q)`` returns B (n×r, r the length of Σ). Each function is the shared walk of
 :func:`backends.base.program` over the graph of the form it comes from: one assignment per variable,
 in level order.
 """
@@ -18,7 +18,7 @@ from calcgraph.compiler.errors import GraphError
 from calcgraph.compiler.forms import form_of
 from calcgraph.compiler.graph import CalculatingGraph
 
-from ._code import FUNCTIONS, CodePrinter, lines_of, origin
+from ._code import FUNCTIONS, CodePrinter, lines_of, origin, system_lines
 
 PYTHON_RESERVED = frozenset(keyword.kwlist) | frozenset(keyword.softkwlist) | frozenset(dir(builtins))
 
@@ -28,7 +28,7 @@ class PythonPrinter(CodePrinter):
     numpy at the end."""
 
     reserved: ClassVar[frozenset[str]] = PYTHON_RESERVED | frozenset(
-        "np sin cos DOF NQ NV NTHETA NK THETA_NAMES q qd qdd tau k theta params".split())
+        "np sin cos DOF NQ NV NTHETA NK THETA_NAMES q qd qdd tau k theta params x".split())
     indent: ClassVar[str] = "    "
     sin_function: ClassVar[str] = "sin"
     cos_function: ClassVar[str] = "cos"
@@ -36,6 +36,7 @@ class PythonPrinter(CodePrinter):
     args: ClassVar[dict[str, str]] = {"model": "q", "inertia": "q", "gravity": "q", "closure": "q",
                                       "tau": "q, qd, qdd", "coriolis": "q, qd", "regressor": "q, qd, qdd",
                                       "base_regressor": "q, qd, qdd", "fd": "q, qd, tau", "minv": "q",
+                                      "fd_constrained": "q, qd, tau", "eval": "x",
                                       "tau_derivatives": "q, qd, qdd", "fd_derivatives": "q, qd, tau",
                                       "gravity_derivatives": "q", "inertia_derivatives": "q",
                                       "coriolis_derivatives": "q, qd"}
@@ -43,7 +44,7 @@ class PythonPrinter(CodePrinter):
         "model": "H (n, n), C (n, n, n) with C[i, k, l] = C^i_kl, and h^G (n,) at the configuration q.",
         "inertia": "H (n, n) at the configuration q.",
         "gravity": "h^G (n,) at the configuration q.",
-        "closure": "B (n, 6) of the closed chain at the configuration q.",
+        "closure": "B (n, r) of the loops and contacts (r reactions) at the configuration q.",
         "tau": "P = H q'' + q'^T C q' + h^G (n,) at q, q' = qd and q'' = qdd.",
         "coriolis": "The Coriolis matrix (n, n) at q and q' = qd (its product with qd is q'^T C q').",
         "regressor": "The joint torque regressor Y (n, 10n) at q, q' = qd and q'' = qdd: tau = Y theta, theta "
@@ -55,6 +56,12 @@ class PythonPrinter(CodePrinter):
               "target).",
         "minv": "H^-1 (n, n) at the configuration q. It divides by pivots: where one is 0 the result is "
                 "infinite or NaN (ZeroDivisionError in this target).",
+        "fd_constrained": "Constrained forward dynamics: q'' (n,) and the reactions Sigma (r,) of the loops and "
+                          "contacts at q, q' = qd and the joint forces tau (H q'' + h + B Sigma = tau, "
+                          "J q'' + J' q' = 0). It divides by pivots: where the closures are redundant the "
+                          "result is infinite or NaN (ZeroDivisionError in this target).",
+        "eval": "The outputs (m,) of the polynomial system at its inputs x (DOF,), in the order of the module's "
+                "docstring.",
         "tau_derivatives": "dtau/dq and dtau/dqd (n, n) at q, q' = qd and q'' = qdd: [i, k] the derivative of "
                            "tau_i (for a floating base, dq along the tangent space, as Pinocchio's).",
         "fd_derivatives": "dqdd/dq, dqdd/dqd (n, n) and dqdd/dtau = H^-1 (n, n) at q, q' = qd and the joint "
@@ -194,9 +201,13 @@ class PythonPrinter(CodePrinter):
             return (f"{f}() comes from the form {form_of(p.graph)} and costs {p.cost(f)}{per} (as "
                     f"compiler.counting counts){chosen}.")
 
-        head = [f'"""The dynamic model, {origin(self.graph)}.',
+        system = [line for p, f in plan if f == "eval" for line in system_lines(p.graph, "")]
+        what = "polynomial system" if system else "dynamic model"
+        head = [f'"""The {what}, {origin(self.graph)}.',
                 "",
-                "P = H q'' + q'^T C q' + h^G. " + ", ".join(f"{f}({p.arguments(f)})" for p, f in plan) + ".",
+                ("" if system else "P = H q'' + q'^T C q' + h^G. ") + ", ".join(f"{f}({p.arguments(f)})"
+                                                                            for p, f in plan) + ".",
+                *system,
                 *(said(p, f) for p, f in plan),
                 '"""', "", *self.imports, "", f"DOF = {self.n}", f"NQ = {self.nq}", f"NV = {self.n}",
                 *(sym.theta_lines() if sym else []), "", "", ""]

@@ -505,7 +505,7 @@ def prepare_robot(key: str, path: Path, pipeline: str, args, build: Path) -> dic
     columns = list(grouping_rules(mech).columns) if regressor else None
     quantities = [x for x in sx_dynamics.QUANTITIES if (x != "model" or any("model" in e["protos"] for e in emits))
                   and (x not in ("Y", "Yb") or regressor)
-                  and not (x in ("model", "fd", "dfd") and mech.floating)  # (no SX of these for a free-flyer yet)
+                  and not (x == "model" and mech.floating)  # (no Christoffel model of a free-flyer)
                   and (x not in ("dtau", "dfd") or any(_DERIVED[x] in e["protos"] for e in emits))]
     cas_dir = where / "casadi"
     cas_dir.mkdir()

@@ -13,6 +13,7 @@ The library, one call per step (README, "The library"):
     resolve_pipeline(text)         a pipeline from its name (paper, best, ...), file or spec
     from_pinocchio_q(mech, q)      calcgraph's q from Pinocchio's (continuous joints as cos, sin),
     to_pinocchio_q(mech, q)        and back
+    from_sympy(outputs, inputs)    a polynomial system's starting model (load reads a .poly file)
 
 For example::
 
@@ -40,6 +41,7 @@ del _emit_command
 from .api import (BuildResult, build, emit, evaluate, from_pinocchio_q, load, load_pipeline,  # noqa: E402,F401
                   open, report, resolve_pipeline, save, to_pinocchio_q)
 from .compiler.instruments import StageReport  # noqa: E402,F401
+from .systems import from_sympy  # noqa: E402,F401
 
-__all__ = ["build", "emit", "evaluate", "from_pinocchio_q", "load", "report", "resolve_pipeline", "save",
-           "to_pinocchio_q"]  # not open: a star import would hide the builtin; calcgraph.open is there all the same
+__all__ = ["build", "emit", "evaluate", "from_pinocchio_q", "from_sympy", "load", "report", "resolve_pipeline",
+           "save", "to_pinocchio_q"]  # not open: a star import would hide the builtin; calcgraph.open is there all the same

@@ -19,6 +19,7 @@ from calcgraph.compiler.mechanism import Mechanism, make_symbolic, with_base
 from calcgraph.compiler.loading import load_mechanism
 from calcgraph.compiler.pipeline import (PassManager, Pipeline, parse_pipeline, pipeline_from_toml,
                                          pipeline_text_from_toml)
+from calcgraph.compiler.system_file import is_system_file, load_system
 
 from .bundled import find
 
@@ -189,12 +190,28 @@ def dof(result: BuildResult) -> int:
     return result.graph.nq
 
 
+def is_system(source: object) -> bool:
+    """A polynomial system: a system file (``.poly``, :mod:`compiler.system_file`) or a starting
+    model given as a calculating graph (what :func:`calcgraph.from_sympy` returns), which
+    :func:`build` takes as a form's model."""
+    return is_system_file(source) or isinstance(source, CalculatingGraph)
+
+
 def load_source(mech: Mechanism | str | Path, symbolic: str | None = None,
-                base: str | None = None) -> Mechanism | Path:
-    """What :func:`build` forms: a stored model's path as it is, or the mechanism (read from its
-    file), with ``symbolic`` (``"inertial"`` or ``"all"``, :func:`compiler.mechanism.make_symbolic`)
-    its numbers of that kind made symbols, and ``base`` ("fixed" or "floating",
-    :func:`compiler.mechanism.with_base`) its base."""
+                base: str | None = None, constraints: str | Path | None = None) -> Mechanism | Path:
+    """What :func:`build` forms: a stored model's path as it is, a system's as it is, or the
+    mechanism (read from its file), with ``symbolic`` (``"inertial"`` or ``"all"``,
+    :func:`compiler.mechanism.make_symbolic`) its numbers of that kind made symbols, ``base``
+    ("fixed" or "floating", :func:`compiler.mechanism.with_base`) its base, and for a URDF the
+    loops and contacts of the constraints file ``constraints`` (:func:`compiler.loading.with_constraints`)."""
+    if is_system(mech):
+        where = ("--symbolic" if symbolic else "--base" if base is not None
+                 else "--constraints" if constraints is not None else None)
+        if where:
+            raise InputError(f"{where} applies to a mechanism file; a polynomial system declares its "
+                             "parameters and has no base or closures",
+                             file=where if isinstance(mech, CalculatingGraph) else str(mech))
+        return mech  # type: ignore[return-value]
     if is_model_file(mech):
         if symbolic:
             raise InputError("--symbolic applies to a mechanism file; a stored model keeps the "
@@ -202,15 +219,22 @@ def load_source(mech: Mechanism | str | Path, symbolic: str | None = None,
         if base is not None:
             raise InputError("--base applies to a mechanism file; a stored model is already formed "
                              "with its base", file=str(mech))
+        if constraints is not None:
+            raise InputError("--constraints applies to a URDF; a stored model is already formed "
+                             "with its loops and contacts", file=str(mech))
         return Path(mech)  # type: ignore[arg-type]
-    mechanism = with_base(mech, base) if isinstance(mech, Mechanism) else load_mechanism(find(mech), base)
+    if isinstance(mech, Mechanism) and constraints is not None:
+        raise InputError("a constraints file applies to a URDF file, not to a Mechanism object "
+                         "(give the mechanism its loops)", file="--constraints")
+    mechanism = with_base(mech, base) if isinstance(mech, Mechanism) else load_mechanism(find(mech), base, constraints)
     return make_symbolic(mechanism, symbolic) if symbolic else mechanism
 
 
 def build(mech: Mechanism | str | Path, pipeline: Pipeline | str | None = None, *,
           form: str | None = None, verify: bool = False, instruments: Sequence[object] = (),
           budget: Budget | None = None, symbolic: str | None = None,
-          only: Sequence[str] | None = None, base: str | None = None) -> BuildResult:
+          only: Sequence[str] | None = None, base: str | None = None,
+          constraints: str | Path | None = None) -> BuildResult:
     """Form the model of ``mech`` by ``form`` (default: closed; see :mod:`compiler.forms`) and run
     ``pipeline`` on it, recording every stage. ``mech`` may also be a stored model (a ``.db``
     file): then the pipeline continues from it, and ``form``, if given, must be the stored one.
@@ -219,19 +243,24 @@ def build(mech: Mechanism | str | Path, pipeline: Pipeline | str | None = None, 
     makes the mechanism's numbers of that kind symbols (see :func:`load_source`). With ``only``
     (variable codes), those quantities are the model's outputs, and the rest is dropped before
     the pipeline runs: the analytical expression of a desired quantity (section 2.2.3). ``base``
-    ("fixed" or "floating") is the mechanism's base (a URDF's is fixed unless it says otherwise)."""
+    ("fixed" or "floating") is the mechanism's base (a URDF's is fixed unless it says otherwise);
+    ``constraints`` a URDF's constraints file (its loops and contacts). A polynomial system
+    (:func:`is_system`) is its own starting model: no form, symbolic, base or constraints."""
     stored = is_model_file(mech)
-    if stored and (symbolic or base is not None):
-        load_source(mech, symbolic, base)  # refused: a stored model keeps its parameters and base
+    system = is_system(mech)
+    if (stored or system) and (symbolic or base is not None or constraints is not None):
+        load_source(mech, symbolic, base, constraints)  # refused: a stored model keeps its parameters and base
     if form is not None:
         get_form(form)  # an unknown form is refused before anything runs
+        if system:
+            raise InputError("a polynomial system is its own model: it has no forms", file="--form")
     if pipeline is None and stored:
         pipeline = Pipeline(())  # a stored model is used as it is, unless a pipeline is given
     elif pipeline is None:
         pipeline = default_pipeline(form, isinstance(mech, Mechanism) and mech.floating)
     if not isinstance(pipeline, Pipeline):
         pipeline = resolve_pipeline(pipeline)
-    if form is None and pipeline.form is not None and not stored:
+    if form is None and pipeline.form is not None and not stored and not system:
         form = pipeline.form  # the form the pipeline's file says it is made for (scale: closed-links)
     ins: list[object] = []
     if verify:
@@ -250,9 +279,15 @@ def build(mech: Mechanism | str | Path, pipeline: Pipeline | str | None = None, 
             mechanism = None
             report = StageReport("loaded", time.perf_counter() - t0)
             made_by = _continued(history, pipeline, report)
+        elif system:
+            meter.where = "reading the system"
+            graph = mech.copy() if isinstance(mech, CalculatingGraph) else load_system(find(mech, "system"))  # type: ignore[arg-type]
+            mechanism = None
+            report = StageReport("formed", time.perf_counter() - t0)
+            made_by = pipeline
         else:
             meter.where = "reading the mechanism"
-            mechanism = load_source(mech, symbolic, base)  # type: ignore[assignment]
+            mechanism = load_source(mech, symbolic, base, constraints)  # type: ignore[assignment]
             meter.where = "forming the model"
             t0 = time.perf_counter()
             graph = form_model(mechanism, form or DEFAULT_FORM)  # type: ignore[arg-type]
@@ -281,14 +316,20 @@ def _graph(model: Model) -> CalculatingGraph:
     raise TypeError(f"expected what calcgraph.build or calcgraph.open returned, not {type(model).__name__}")
 
 
-def load(path: str | Path, symbolic: str | None = None, base: str | None = None) -> Mechanism:
+def load(path: str | Path, symbolic: str | None = None, base: str | None = None,
+         constraints: str | Path | None = None) -> Mechanism | CalculatingGraph:
     """The mechanism of a file: a mechanism file (TOML) or a URDF file, checked (an InputError
     names the file, the element and the key of what is wrong); with ``symbolic`` (``"inertial"``
     or ``"all"``) its numbers of that kind as symbols; ``base`` ("fixed" or "floating") its base:
     a URDF's root link is fixed unless ``base="floating"`` makes it Pinocchio's free-flyer, and it
-    overrides a mechanism file's ``base`` key. A name such as ``"paper_6dof"``, where no such file
-    is, is the bundled example (:mod:`calcgraph.bundled`)."""
-    mechanism = load_mechanism(find(path), base)
+    overrides a mechanism file's ``base`` key; ``constraints`` a constraints file that gives a
+    URDF its loops and contacts (``[[loop]]`` and ``[[contact]]`` tables naming the URDF's links).
+    A name such as ``"paper_6dof"``, where no such file is, is the bundled example
+    (:mod:`calcgraph.bundled`). A system file (.poly) gives its model."""
+    if is_system_file(path):
+        load_source(path, symbolic, base, constraints)  # refused: a system declares its parameters, has no base
+        return load_system(find(path, "system"))
+    mechanism = load_mechanism(find(path), base, constraints)
     return make_symbolic(mechanism, symbolic) if symbolic else mechanism
 
 

@@ -5,8 +5,9 @@ The candidates are built in two rounds, within one generation budget:
 
 1. the recursive forms, each under its default pipeline (seconds): ``closed-links`` (H, C, h^G in
    link frames), ``tau``, ``inertia``, ``gravity``, ``coriolis``, ``fd``, ``fd-crba`` and ``minv``,
-   those that model the mechanism (a floating base has no closed form, a closed chain no
-   ``closed-links``);
+   and, for loops and contacts, ``fd-constrained``: those that model the mechanism (a floating base
+   has no closed form; a closed chain no ``closed-links``, and its forward dynamics is
+   ``fd-constrained``);
 2. unless ``quick``, while the budget lasts: the closed form under the ``auto`` pipeline (its
    passes stop within what is left and keep the cheapest model seen), then closed-links under
    ``scale``.
@@ -36,14 +37,17 @@ from calcgraph.compiler.mechanism import Mechanism
 from .api import build, default_pipeline, load_source
 from .targets import Plan, weighted
 
-DEFAULT_FUNCTIONS = ("model", "tau", "inertia", "gravity", "coriolis", "closure", "fd", "minv")
+DEFAULT_FUNCTIONS = ("model", "tau", "inertia", "gravity", "coriolis", "closure", "fd", "fd_constrained", "minv")
 """The functions emitted by default: derivatives, the regressor and the rest only when asked."""
 
-QUICK = ("closed-links", "tau", "inertia", "gravity", "coriolis", "fd", "fd-crba", "minv")
+QUICK = ("closed-links", "tau", "inertia", "gravity", "coriolis", "fd", "fd-crba", "minv", "fd-constrained")
 """Round 1: the recursive forms, each under its default pipeline."""
 
 SEARCH = (("closed", "auto"), ("closed-links", "scale"))
 """Round 2: (form, pipeline), in order, while the budget lasts."""
+
+OPEN_ONLY = ("closed-links", "fd", "fd-crba", "minv")
+"""The forms of open chains and trees only (a closed chain's forward dynamics is fd-constrained)."""
 
 DEFAULT_SECONDS = 60.0
 """The generation budget of the whole choice, ``--budget``'s default."""
@@ -72,7 +76,9 @@ def applies(form: str, mech: Mechanism) -> bool:
     f = FORMS.get(form)
     if f is None or (mech.floating and not f.floating):
         return False
-    return not (mech.loops and form == "closed-links")
+    if form == "fd-constrained":
+        return bool(mech.loops)
+    return not (mech.loops and form in OPEN_ONLY)
 
 
 def _build(source: Mechanism, form: str, pipeline: str | None, budget: Budget | None,
@@ -95,10 +101,10 @@ def _build(source: Mechanism, form: str, pipeline: str | None, budget: Budget | 
 
 def candidates(mechanism, *, seconds: float = DEFAULT_SECONDS, quick: bool = False,
                memory: int | None = None, symbolic: str | None = None, base: str | None = None,
-               progress: Progress | None = None) -> list[Candidate]:
-    """The candidates of both rounds for the mechanism (a path or a :class:`Mechanism`), within
-    ``seconds`` in all (and ``memory`` per build)."""
-    source = load_source(mechanism, symbolic, base)
+               constraints: str | None = None, progress: Progress | None = None) -> list[Candidate]:
+    """The candidates of both rounds for the mechanism (a path or a :class:`Mechanism`; a URDF's
+    loops and contacts from ``constraints``), within ``seconds`` in all (and ``memory`` per build)."""
+    source = load_source(mechanism, symbolic, base, constraints)
     if not isinstance(source, Mechanism):
         raise CalcgraphError("the choice of forms needs a mechanism, not a stored model (it is formed "
                              "already): give --form")

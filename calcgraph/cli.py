@@ -84,7 +84,8 @@ def cmd_build(args: argparse.Namespace) -> int:
         show(f"{form or 'model'}: forming")
     try:
         result = build(args.mechanism, args.pipeline, form=form, verify=args.verify, budget=budget_of(args),
-                       symbolic=args.symbolic, only=only, base=args.base, instruments=instruments)
+                       symbolic=args.symbolic, only=only, base=args.base, instruments=instruments,
+                       constraints=args.constraints)
     finally:
         if show is not None:
             show("")
@@ -139,13 +140,13 @@ def parameter_values(pairs: Sequence[str], files: Sequence[str], graph) -> dict[
 
 
 def cmd_eval(args: argparse.Namespace) -> int:
-    from calcgraph.compiler.evaluate import NAMES, Evaluator, check_configuration, input_size
+    from calcgraph.compiler.evaluate import NAMES, Evaluator, check_configuration, input_size, reactions
     from calcgraph.compiler.forms import form_of
 
     form = one_form(args.form)
     given = {"qd": args.qd, "qdd": args.qdd, "tau": args.tau, "sigma": args.sigma}
     result = build(args.mechanism, args.pipeline, form=form, budget=budget_of(args), symbolic=args.symbolic,
-                   base=args.base)
+                   base=args.base, constraints=args.constraints)
     if args.only is None:  # a partial model (build --only): its arrays, whole, or nothing
         check_whole_arrays(result.graph, str(args.mechanism))
     if args.pinocchio_q:
@@ -171,7 +172,10 @@ def cmd_eval(args: argparse.Namespace) -> int:
         inputs[name] = _parse_q(given[name], input_size(result.graph, func), f"--{name}")
     for name, text in given.items():  # an input the model does not need must still be well formed
         if text is not None and name not in inputs:
-            _parse_q(text, 6 if name == "sigma" else result.graph.nv, f"--{name}")
+            _parse_q(text, reactions(result.graph) if name == "sigma" else result.graph.nv, f"--{name}")
+    from calcgraph.compiler.forms.constrained import check_solvable
+
+    check_solvable(result.graph, q, inputs, params)  # redundant closures at this state: exit 2
     if args.only is not None:  # bottom-up navigation: the needed variables alone (section 2.2.3)
         values = {c: float(v[0]) for c, v in evaluator.outputs_at(q, **inputs).items()}
         doc = {"values": values, "evaluated": len(evaluator.order), "variables": len(result.graph.live())}
@@ -197,7 +201,7 @@ def cmd_print(args: argparse.Namespace) -> int:
     from calcgraph.backends.text import print_text
 
     result = build(args.mechanism, args.pipeline, form=one_form(args.form), budget=budget_of(args),
-                   symbolic=args.symbolic, base=args.base)
+                   symbolic=args.symbolic, base=args.base, constraints=args.constraints)
     text = with_partial_note(print_text(result.graph), result.graph)
     if args.output and args.output != "-":
         atomic_write(Path(args.output), text)
@@ -251,8 +255,9 @@ def make_parser() -> argparse.ArgumentParser:
                    help="--q is Pinocchio's configuration: a continuous joint as cos θ, sin θ")
     e.add_argument("--qd", help="joint velocities, for the forms tau and coriolis")
     e.add_argument("--qdd", help="joint accelerations, for the form tau")
-    e.add_argument("--tau", help="joint forces, for the forward dynamics forms fd and fd-crba")
-    e.add_argument("--sigma", help="the closing reaction R*, M* (6 numbers), for tau of a closed chain")
+    e.add_argument("--tau", help="joint forces, for the forward dynamics forms fd, fd-crba and fd-constrained")
+    e.add_argument("--sigma", help="the reactions of the loops and contacts (each loop's R*, then M*, "
+                   "in file order, loops first: as many numbers as B has columns), for tau")
     e.add_argument("--form", help=FORM_HELP)
     e.add_argument("--pipeline", help=PIPELINE_HELP)
     e.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",

@@ -99,7 +99,8 @@ def cmd_query(args: argparse.Namespace) -> int:
         raise InputError(f"'query {args.action}' takes a variable code, such as H_2_3", file="query")
     if args.action == "levels" and args.code:
         raise InputError("'query levels' takes no variable code", file="query")
-    graph = build(args.mechanism, args.pipeline, symbolic=args.symbolic, base=args.base).graph
+    graph = build(args.mechanism, args.pipeline, symbolic=args.symbolic, base=args.base,
+                  constraints=args.constraints).graph
     if args.action == "levels":
         doc = levels(graph)
     else:
@@ -117,7 +118,7 @@ def add_parser(sub: Any) -> None:
     q = sub.add_parser("query", help="navigate the model: what a quantity needs, what uses a "
                        "variable, the levels")
     q.add_argument("mechanism", help="a model database (.db), or a mechanism file (.toml, .urdf, or a "
-                   "bundled example's name) formed and reduced by --pipeline")
+                   "bundled example's name) or a polynomial system (.poly) formed and reduced by --pipeline")
     q.add_argument("action", choices=("needs", "uses", "levels"),
                    help="needs CODE: the variables it needs, level by level, and its cost; uses "
                    "CODE: the outputs that depend on it; levels: a histogram of the levels")

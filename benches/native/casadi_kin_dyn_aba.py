@@ -28,18 +28,7 @@ from casadi_kin_dyn import CasadiKinDyn  # first: it loads the libcasadi that it
 
 import casadi as ca  # noqa: E402
 
-
-def counts_of(f: ca.Function) -> dict:
-    counts = {"mult": 0, "add": 0, "sin": 0, "cos": 0, "other": 0}
-    for k in range(f.n_instructions()):
-        op = f.instruction_id(k)
-        key = {ca.OP_MUL: "mult", ca.OP_SQ: "mult", ca.OP_ADD: "add", ca.OP_SUB: "add", ca.OP_SIN: "sin",
-               ca.OP_COS: "cos"}.get(op)
-        if key is not None:
-            counts[key] += 1
-        elif op in (ca.OP_DIV, ca.OP_INV):
-            counts["other"] += 1
-    return counts
+from casadi_counts import instruction_counts  # noqa: E402
 
 
 def main() -> int:
@@ -80,7 +69,7 @@ def main() -> int:
                          {"cse": True})
         gen.add(fn)
         doc["functions"][what] = fn.name()
-        doc["counts"][what] = counts_of(fn)
+        doc["counts"][what] = instruction_counts(fn)
         doc["instructions"][what] = fn.n_instructions()
     gen.generate(out + os.sep)
     print(json.dumps(doc))
