@@ -8,6 +8,10 @@ The candidates are built in two rounds, within one generation budget:
    and, for loops and contacts, ``fd-constrained``: those that model the mechanism (a floating base
    has no closed form; a closed chain no ``closed-links``, and its forward dynamics is
    ``fd-constrained``);
+   and, for each derivative function asked for by ``--functions`` (open trees only), the
+   derivative forms that give it: ``tau-derivatives``; ``fd-implicit-derivatives``,
+   ``fd-crba-derivatives`` and ``fd-derivatives`` for ``fd_derivatives``; ``gravity-``,
+   ``inertia-`` and ``coriolis-derivatives``;
 2. unless ``quick``, while the budget lasts: the closed form under the ``auto`` pipeline (its
    passes stop within what is left and keep the cheapest model seen), then closed-links under
    ``scale``.
@@ -42,6 +46,13 @@ DEFAULT_FUNCTIONS = ("model", "tau", "inertia", "gravity", "coriolis", "closure"
 
 QUICK = ("closed-links", "tau", "inertia", "gravity", "coriolis", "fd", "fd-crba", "minv", "fd-constrained")
 """Round 1: the recursive forms, each under its default pipeline."""
+
+DERIVATIVES = {"tau_derivatives": ("tau-derivatives",),
+               "fd_derivatives": ("fd-implicit-derivatives", "fd-crba-derivatives", "fd-derivatives"),
+               "gravity_derivatives": ("gravity-derivatives",), "inertia_derivatives": ("inertia-derivatives",),
+               "coriolis_derivatives": ("coriolis-derivatives",)}
+"""The derivative forms that are candidates for each derivative function, when it is asked for
+(cheapest to form first: the articulated-body route of an arm takes longest, the budget may stop it)."""
 
 SEARCH = (("closed", "auto"), ("closed-links", "scale"))
 """Round 2: (form, pipeline), in order, while the budget lasts."""
@@ -78,6 +89,8 @@ def applies(form: str, mech: Mechanism) -> bool:
         return False
     if form == "fd-constrained":
         return bool(mech.loops)
+    if f.base is not None and mech.loops:  # a transformation: its derivatives are of open trees
+        return False
     return not (mech.loops and form in OPEN_ONLY)
 
 
@@ -101,9 +114,11 @@ def _build(source: Mechanism, form: str, pipeline: str | None, budget: Budget | 
 
 def candidates(mechanism, *, seconds: float = DEFAULT_SECONDS, quick: bool = False,
                memory: int | None = None, symbolic: str | None = None, base: str | None = None,
-               constraints: str | None = None, progress: Progress | None = None) -> list[Candidate]:
+               constraints: str | None = None, progress: Progress | None = None,
+               functions: Sequence[str] = ()) -> list[Candidate]:
     """The candidates of both rounds for the mechanism (a path or a :class:`Mechanism`; a URDF's
-    loops and contacts from ``constraints``), within ``seconds`` in all (and ``memory`` per build)."""
+    loops and contacts from ``constraints``; the derivative forms of the derivative ``functions``),
+    within ``seconds`` in all (and ``memory`` per build)."""
     source = load_source(mechanism, symbolic, base, constraints)
     if not isinstance(source, Mechanism):
         raise CalcgraphError("the choice of forms needs a mechanism, not a stored model (it is formed "
@@ -111,7 +126,8 @@ def candidates(mechanism, *, seconds: float = DEFAULT_SECONDS, quick: bool = Fal
     start = time.perf_counter()
     left = lambda: seconds - (time.perf_counter() - start)  # noqa: E731
     out = []
-    for form in QUICK:
+    derived = [form for f in functions for form in DERIVATIVES.get(f, ())]
+    for form in dict.fromkeys([*QUICK, *derived]):
         if applies(form, source):
             if left() <= 0:
                 out.append(Candidate(form, "default", None, 0.0, "the budget was spent before it"))

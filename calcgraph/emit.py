@@ -95,7 +95,7 @@ def chosen_plan(mechanism, functions: list[str] | None, *, seconds: float, quick
         raise InputError("the code of a symbolic model comes from one form (its constants k): give --form",
                          file="--symbolic")
     cands = choice.candidates(mechanism, seconds=seconds, quick=quick, memory=budget.memory, base=base,
-                              constraints=constraints, progress=progress)
+                              constraints=constraints, progress=progress, functions=functions or ())
     steps, costs = choice.choose(cands, functions)
     missing = [f for f in functions or () if f not in costs]
     if missing:

@@ -1,7 +1,7 @@
 """Derivatives as transformations (compiler/derivatives.py, compiler/forms/transformations.py):
 ∂τ/∂(q, q̇) against Pinocchio's computeRNEADerivatives and ∂q̈/∂(q, q̇, τ) against
 computeABADerivatives at random states (paper robot, UR5, Panda, a random tree with prismatic
-joints; the floating-base Solo 12 and HyQ for τ, along the tangent space), ∂h^G/∂q against
+joints; the floating-base Solo 12 and HyQ, along the tangent space), ∂h^G/∂q against
 computeGeneralizedGravityDerivatives; ∂H/∂q and ∂C(q, q̇)/∂(q, q̇) against central differences of
 Pinocchio's crba and computeCoriolisMatrix through pinocchio.integrate; the two modes against each
 other on random graphs; central differences of the project's own emitted functions; the passes,
@@ -127,6 +127,17 @@ def test_floating_tau_derivatives_match_pinocchio_along_the_tangent_space(floati
     Q, V, A = _states(mech, 1, 5)
     fd = _central(lambda q: ref.rnea(q, V[0], A[0]), Q[0], ref, mech.nv)
     assert relative(fd, ref.rnea_derivatives(Q[0], V[0], A[0])[0]) <= 1e-7
+
+
+@pytest.mark.parametrize("form", FD_FORMS)
+def test_floating_fd_derivatives_match_pinocchio_along_the_tangent_space(floating, form):
+    """∂q̈/∂q (columns along pinocchio.integrate), ∂q̈/∂q̇ and H⁻¹ of a free-flyer against
+    computeABADerivatives: the three routes on Solo 12, the implicit one (what emit chooses) on HyQ."""
+    name, mech, ref = floating
+    if name == "hyq" and form != "fd-implicit-derivatives":
+        pytest.skip("each route is checked on Solo 12; HyQ checks the implicit one")
+    arr = _check(name, mech, form, ("dqdd_dq", "dqdd_dqd", "Minv"), ref.aba_derivatives, 3, 10, third="tau")
+    assert np.all(arr["dqdd_dq"][:, :, :3] == 0)
 
 
 def test_floating_gravity_derivatives_match_pinocchio(floating):
@@ -311,3 +322,34 @@ def test_the_c_derivatives_are_central_differences_of_the_c_dynamics(emitted):
                 fd = np.stack([(call(Q[t] + dq[j], V[t] + dv[j], A[t] + da[j])
                                 - call(Q[t] - dq[j], V[t] - dv[j], A[t] - da[j])) / (2 * step) for j in range(n)], axis=-1)
                 assert relative(got[k], fd) <= 1e-6, (d, k)
+
+
+def test_emit_without_a_form_chooses_the_derivatives_asked_for(paper_path, tmp_path, capsys):
+    """--functions tau_derivatives,fd_derivatives without --form: the derivative forms are
+    candidates, the cheapest route of each is emitted and named in the header, and its code agrees
+    with Pinocchio; not asked for, no derivative is emitted."""
+    assert main(["emit", str(paper_path), "--functions", "tau_derivatives,fd_derivatives", "--quick",
+                 "--target", "python", "-o", str(tmp_path)]) == 0
+    capsys.readouterr()
+    (source,) = tmp_path.glob("*.py")
+    text = source.read_text()
+    assert "from the form tau-derivatives" in text and "fd-crba-derivatives (derivatives)" in text
+    module = import_target({source.name: text}, tmp_path / "import")
+    _, ref = ROBOTS["paper"]()
+    Q, V, A = _states(load_mechanism(paper_path), 1, 11)
+    for got, want in zip((*module.tau_derivatives(Q[0], V[0], A[0]), *module.fd_derivatives(Q[0], V[0], A[0])),
+                         (*ref.rnea_derivatives(Q[0], V[0], A[0]), *ref.aba_derivatives(Q[0], V[0], A[0]))):
+        assert relative(np.asarray(got), want) <= TOL
+    plain = tmp_path / "plain"
+    plain.mkdir()
+    assert main(["emit", str(paper_path), "--quick", "--target", "python", "-o", str(plain)]) == 0
+    assert "derivatives" not in next(plain.glob("*.py")).read_text()
+
+
+def test_derivatives_of_a_closed_chain_are_not_chosen(tmp_path, capsys):
+    five_bar = Path(__file__).resolve().parent.parent / "examples" / "five_bar.toml"
+    assert main(["emit", str(five_bar), "--functions", "tau_derivatives", "--quick", "--target", "c",
+                 "-o", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "--functions" in err and "'tau_derivatives' is given by no form" in err and len(err.strip().splitlines()) == 1
+    assert not any(tmp_path.iterdir())
