@@ -11,7 +11,8 @@ The candidates are built in two rounds, within one generation budget:
    and, for each derivative function asked for by ``--functions`` (open trees only), the
    derivative forms that give it: ``tau-derivatives``; ``fd-implicit-derivatives``,
    ``fd-crba-derivatives`` and ``fd-derivatives`` for ``fd_derivatives``; ``gravity-``,
-   ``inertia-`` and ``coriolis-derivatives``;
+   ``inertia-`` and ``coriolis-derivatives``; with ``--functions``, the forms whose outputs are
+   the arrays of a function asked for are built first, the others while the budget lasts;
 2. unless ``quick``, while the budget lasts: the closed form under the ``auto`` pipeline (its
    passes stop within what is left and keep the cheapest model seen), then closed-links under
    ``scale``.
@@ -30,7 +31,7 @@ from typing import Callable, Sequence
 
 import attrs
 
-from calcgraph.backends import CodePrinter
+from calcgraph.backends import FUNCTIONS, CodePrinter
 from calcgraph.compiler.budget import Budget, BudgetExceeded
 from calcgraph.compiler.errors import CalcgraphError
 from calcgraph.compiler.forms import FORMS
@@ -127,7 +128,9 @@ def candidates(mechanism, *, seconds: float = DEFAULT_SECONDS, quick: bool = Fal
     left = lambda: seconds - (time.perf_counter() - start)  # noqa: E731
     out = []
     derived = [form for f in functions for form in DERIVATIVES.get(f, ())]
-    for form in dict.fromkeys([*QUICK, *derived]):
+    arrays = {a for f in functions for a in FUNCTIONS[f].arrays}
+    forms = list(dict.fromkeys([*QUICK, *derived]))
+    for form in sorted(forms, key=lambda f: not set(FORMS[f].gives) & arrays):  # the asked-for first
         if applies(form, source):
             if left() <= 0:
                 out.append(Candidate(form, "default", None, 0.0, "the budget was spent before it"))
