@@ -20,11 +20,12 @@ For each robot:
   table's "via" column says which function each row calls;
 * CasADi's C: the SX dynamics of ``benches/native/sx_dynamics.py`` (Newton–Euler for τ, h^G, c and
   c + h^G; the composite-rigid-body algorithm for H; ½ ∂c/∂q̇ for the Coriolis matrix, and
-  ½ ∂²c/∂q̇² for the Christoffel symbols of the model; the articulated-body algorithm for q̈), built from the same calcgraph Mechanism,
+  ½ ∂²c/∂q̇² for the Christoffel symbols of the model; the articulated-body algorithm for q̈; CasADi's Jacobians of these for ``NAME_tau_derivatives`` and
+  ``NAME_fd_derivatives``, along the tangent space for a free-flyer), built from the same calcgraph Mechanism,
   ``casadi.Function`` with ``cse``, then ``CodeGenerator``;
 * Pinocchio: the wheel's ``libpinocchio_default`` (``rnea``, ``crba``,
   ``computeGeneralizedGravity``, ``nonLinearEffects``, ``computeCoriolisMatrix``, ``aba``,
-  ``computeMinverse``), called from
+  ``computeMinverse``, ``computeRNEADerivatives``, ``computeABADerivatives``), called from
   ``benches/native/pinocchio_impl.cpp``; the model is ``pinocchio.buildModelFromUrdf`` of a URDF
   file (the independent reference), or for a mechanism file the model of ``tests/reference.py``.
 
