@@ -252,6 +252,9 @@ def build(mech: Mechanism | str | Path, pipeline: Pipeline | str | None = None, 
     if pipeline is None and stored:
         pipeline = Pipeline(())  # a stored model is used as it is, unless a pipeline is given
     elif pipeline is None:
+        if not system and not isinstance(mech, Mechanism):  # its base decides the default pipeline
+            mech = load_source(mech, symbolic, base, constraints)
+            symbolic = base = constraints = None  # applied
         pipeline = default_pipeline(form, isinstance(mech, Mechanism) and mech.floating)
     if not isinstance(pipeline, Pipeline):
         pipeline = resolve_pipeline(pipeline)

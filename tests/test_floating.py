@@ -300,3 +300,14 @@ def test_floating_default_pipeline():
         for t in range(2):
             theirs = {"H": ref.H, "hG": ref.hG}[key](Q[t]) if key != "tau" else ref.rnea(Q[t], V[t], A[t])
             close(arr[t], theirs, f"{form} under its default pipeline")
+
+
+def test_floating_default_pipeline_of_a_file_given_floating_on_the_command_line(tmp_path):
+    """A URDF is fixed until ``--base floating`` makes it floating: the default pipeline follows the
+    base given, not the file's (it was chosen before the file was read, and was recursive's)."""
+    from calcgraph.api import build
+
+    urdf = FIXTURES / "solo12.urdf"
+    floating = build(urdf, form="inertia", base="floating")
+    assert str(floating.pipeline) == str(build(urdf, "floating", form="inertia", base="floating").pipeline)
+    assert str(build(urdf, form="inertia").pipeline) == str(build(urdf, "recursive", form="inertia").pipeline)
