@@ -4,7 +4,7 @@ does without ``--form`` (issue 27).
 The candidates are built in two rounds, within one generation budget:
 
 1. the recursive forms, each under its default pipeline (seconds): ``closed-links`` (H, C, h^G in
-   link frames), ``tau``, ``inertia``, ``gravity``, ``coriolis``, ``fd``, ``fd-crba`` and ``minv``,
+   link frames), ``tau``, ``inertia``, ``gravity``, ``fd``, ``fd-crba``, ``minv`` and ``coriolis``,
    and, for loops and contacts, ``fd-constrained``: those that model the mechanism (a floating base
    has no closed form; a closed chain no ``closed-links``, and its forward dynamics is
    ``fd-constrained``);
@@ -40,8 +40,9 @@ from .targets import Plan, weighted
 DEFAULT_FUNCTIONS = ("model", "tau", "inertia", "gravity", "coriolis", "closure", "fd", "fd_constrained", "minv")
 """The functions emitted by default: derivatives, the regressor and the rest only when asked."""
 
-QUICK = ("closed-links", "tau", "inertia", "gravity", "coriolis", "fd", "fd-crba", "minv", "fd-constrained")
-"""Round 1: the recursive forms, each under its default pipeline."""
+QUICK = ("closed-links", "tau", "inertia", "gravity", "fd", "fd-crba", "minv", "fd-constrained", "coriolis")
+"""Round 1: the recursive forms, each under its default pipeline; coriolis, the dearest to reduce
+(tens of seconds for a floating quadruped), last, so that it spends what the others leave."""
 
 SEARCH = (("closed", "auto"), ("closed-links", "scale"))
 """Round 2: (form, pipeline), in order, while the budget lasts."""
