@@ -25,9 +25,9 @@ from calcgraph.compiler.forms import form_model
 from calcgraph.compiler.identification import exact_values
 from calcgraph.compiler.mechanism import BaseBody
 from calcgraph.compiler.random_mechanisms import random_mechanism
-from calcgraph.passes.zero_one import ZeroOne
 from reference import PinocchioReference
 from test_floating import ROBOTS, random_floating, states
+from test_forward_dynamics import formed, relative
 from test_real_robots import FIXTURES
 
 FD = ("fd", "fd-crba")
@@ -35,21 +35,10 @@ TOL = 1e-9
 CHECKED = ("solo12", "anymal_b", "hyq", "talos", "tree", "chain", "tree-wide")
 
 
-def _formed(mech, form):
-    g = form_model(mech, form)
-    ZeroOne().run(g)
-    g.verify()
-    return g
-
-
-def _relative(got, want):
-    return float(np.max(np.abs(got - want)) / max(1.0, float(np.max(np.abs(want)))))
-
-
 @pytest.fixture(scope="module", params=CHECKED)
 def robot(request):
     mech, ref = ROBOTS[request.param]()
-    return request.param, mech, ref, {f: _formed(mech, f) for f in (*FD, "minv")}
+    return request.param, mech, ref, {f: formed(mech, f) for f in (*FD, "minv")}
 
 
 def test_floating_forward_dynamics_and_the_inverse_inertia_match_pinocchio(robot):
@@ -61,11 +50,11 @@ def test_floating_forward_dynamics_and_the_inverse_inertia_match_pinocchio(robot
         qdd = model_arrays(graphs[form], Q, qd=V, tau=T)["qdd"]
         assert qdd.shape == (len(Q), mech.nv)
         for t in range(len(Q)):
-            err = _relative(qdd[t], ref.aba(Q[t], V[t], T[t]))
+            err = relative(qdd[t], ref.aba(Q[t], V[t], T[t]))
             assert err <= TOL, f"{name} {form}: {err:.2e}"
     Minv = model_arrays(graphs["minv"], Q)["Minv"]
     for t in range(len(Q)):
-        err = _relative(Minv[t], ref.minverse(Q[t]))
+        err = relative(Minv[t], ref.minverse(Q[t]))
         assert err <= TOL, f"{name} minv: {err:.2e}"
 
 
@@ -75,11 +64,11 @@ def test_floating_forward_dynamics_inverts_the_projects_own_floating_forms(name)
     the form inertia (its base block and rows included)."""
     mech, _ = ROBOTS[name]()
     Q, V, T = states(mech, 3, seed=12)
-    H = model_arrays(_formed(mech, "inertia"), Q)["H"]
-    Minv = model_arrays(_formed(mech, "minv"), Q)["Minv"]
-    tau = _formed(mech, "tau")
+    H = model_arrays(formed(mech, "inertia"), Q)["H"]
+    Minv = model_arrays(formed(mech, "minv"), Q)["Minv"]
+    tau = formed(mech, "tau")
     for form in FD:
-        qdd = model_arrays(_formed(mech, form), Q, qd=V, tau=T)["qdd"]
+        qdd = model_arrays(formed(mech, form), Q, qd=V, tau=T)["qdd"]
         back = model_arrays(tau, Q, qd=V, qdd=qdd)["tau"]
         np.testing.assert_allclose(back, T, rtol=0, atol=1e-9 * max(1.0, np.abs(T).max()), err_msg=f"{name} {form}")
     for t in range(len(Q)):
@@ -142,7 +131,7 @@ def test_floating_near_singular_states_keep_the_relative_bound(case):
         q[k] = float(x)
     for k, (s, c) in sc.items():
         q[k] = np.arctan2(float(s), float(c))
-    H = model_arrays(_formed(mech, "inertia"), q)["H"][0]
+    H = model_arrays(formed(mech, "inertia"), q)["H"][0]
     bound = 8 * mech.nv * np.linalg.cond(H) * np.finfo(float).eps
     for form in FD:
         for pipeline in ("zero-one", "zero-one,cse,trig"):
@@ -186,10 +175,10 @@ def test_eval_prints_qdd_of_length_nv_and_refuses_bad_lengths(capsys):
                  "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert set(doc) == {"qdd"} and len(doc["qdd"]) == mech.nv == 18
-    assert _relative(np.array(doc["qdd"]), ref.aba(Q[0], V[0], T[0])) <= TOL
+    assert relative(np.array(doc["qdd"]), ref.aba(Q[0], V[0], T[0])) <= TOL
     assert main([*head, "--form", "minv", f"--q={_text(Q[0])}", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
-    assert np.array(doc["Minv"]).shape == (18, 18) and _relative(np.array(doc["Minv"]), ref.minverse(Q[0])) <= TOL
+    assert np.array(doc["Minv"]).shape == (18, 18) and relative(np.array(doc["Minv"]), ref.minverse(Q[0])) <= TOL
     for bad, words in (([f"--q={_text(Q[0])}", f"--qd={_text(V[0])}", f"--tau={_text(T[0][6:])}"], "--tau: expected 18"),
                        ([f"--q={_text(Q[0])}", f"--qd={_text(V[0][6:])}", f"--tau={_text(T[0])}"], "--qd: expected 18"),
                        ([f"--q={_text(Q[0][7:])}", f"--qd={_text(V[0])}", f"--tau={_text(T[0])}"], "--q: expected 19"),
@@ -235,9 +224,9 @@ def test_the_code_targets_give_floating_fd_and_minv(tmp_path):
         c[f"{name}_fd"](*(a.ctypes.data_as(P) for a in args), qdd.ctypes.data_as(P))
         c[f"{name}_minv"](args[0].ctypes.data_as(P), minv.ctypes.data_as(P))
         for got in (qdd, py.fd(Q[t], V[t], T[t]), batch_fd[t]):
-            assert _relative(got, want) <= TOL
+            assert relative(got, want) <= TOL
         for got in (minv.reshape(mech.nv, mech.nv), py.minv(Q[t]), batch_minv[t]):
-            assert _relative(got, want_minv) <= TOL
+            assert relative(got, want_minv) <= TOL
     from calcgraph.backends._code import CodePrinter
     from calcgraph.emit import build_forms, plan
 

@@ -30,21 +30,23 @@ ROBOTS = robots()
 TOL = 1e-9
 
 
-def _formed(mech, form):
+def formed(mech, form):
+    """The starting graph of ``form`` after zero-one, verified."""
     g = form_model(mech, form)
     ZeroOne().run(g)
     g.verify()
     return g
 
 
-def _relative(got, want):
+def relative(got, want):
+    """The largest difference relative to max(1, max |want|)."""
     return float(np.max(np.abs(got - want)) / max(1.0, float(np.max(np.abs(want)))))
 
 
 @pytest.fixture(scope="module", params=sorted(ROBOTS))
 def robot(request):
     mech, ref = ROBOTS[request.param]()
-    return request.param, mech, ref, {f: _formed(mech, f) for f in (*FD, "minv", "tau", "inertia")}
+    return request.param, mech, ref, {f: formed(mech, f) for f in (*FD, "minv", "tau", "inertia")}
 
 
 def test_forward_dynamics_and_the_inverse_inertia_match_pinocchio(robot):
@@ -53,10 +55,10 @@ def test_forward_dynamics_and_the_inverse_inertia_match_pinocchio(robot):
     for form in FD:
         qdd = model_arrays(graphs[form], Q, qd=V, tau=T)["qdd"]
         for t in range(len(Q)):
-            assert _relative(qdd[t], ref.aba(Q[t], V[t], T[t])) <= TOL, f"{name} {form} at q={Q[t]}"
+            assert relative(qdd[t], ref.aba(Q[t], V[t], T[t])) <= TOL, f"{name} {form} at q={Q[t]}"
     Minv = model_arrays(graphs["minv"], Q)["Minv"]
     for t in range(len(Q)):
-        assert _relative(Minv[t], ref.minverse(Q[t])) <= TOL, f"{name} minv at q={Q[t]}"
+        assert relative(Minv[t], ref.minverse(Q[t])) <= TOL, f"{name} minv at q={Q[t]}"
 
 
 def test_forward_dynamics_inverts_the_projects_own_inverse_dynamics(robot):
@@ -82,7 +84,7 @@ def test_the_recursive_pipeline_keeps_forward_dynamics(form, paper_path):
     arrays = model_arrays(result.graph, Q, qd=V, tau=T)
     for t in range(len(Q)):
         want = ref.minverse(Q[t]) if form == "minv" else ref.aba(Q[t], V[t], T[t])
-        assert _relative(arrays["Minv" if form == "minv" else "qdd"][t], want) <= TOL
+        assert relative(arrays["Minv" if form == "minv" else "qdd"][t], want) <= TOL
 
 
 def _point(t):
@@ -114,7 +116,7 @@ def test_near_singular_states_keep_the_relative_bound(case, root, paper_path):
     qd = [F(k, 2) for k in (1, -2, 3, 2, -1, 4, 2)][:mech.n]
     tau = [F(3), F(-2), F(1), F(1, 2), F(-1, 3), F(1, 5), F(1, 7)][:mech.n]
     q = np.array([np.arctan2(float(s), float(c)) for s, c in (sc[i] for i in range(mech.n))])
-    H = model_arrays(_formed(mech, "inertia"), q)["H"][0]
+    H = model_arrays(formed(mech, "inertia"), q)["H"][0]
     bound = 8 * mech.n * np.linalg.cond(H) * np.finfo(float).eps
     for form in FD:
         for pipeline in ("zero-one", "zero-one,cse,trig"):
@@ -241,9 +243,9 @@ def test_the_code_targets_give_fd_and_minv(tmp_path):
         minv = np.zeros(mech.n * mech.n)
         lib[f"{name}_minv"](np.ascontiguousarray(Q[t]).ctypes.data_as(P), minv.ctypes.data_as(P))
         for got in (_call_fd(lib, f"{name}_fd", Q[t], V[t], T[t]), py.fd(Q[t], V[t], T[t]), batch_fd[t]):
-            assert _relative(got, want) <= TOL
+            assert relative(got, want) <= TOL
         for got in (minv.reshape(mech.n, mech.n), py.minv(Q[t]), batch_minv[t]):
-            assert _relative(got, want_minv) <= TOL
+            assert relative(got, want_minv) <= TOL
 
 
 def _write(mech, path):
@@ -262,10 +264,10 @@ def test_eval_prints_qdd_and_minv_and_refuses_bad_torques(paper_path, capsys):
     assert main(["eval", str(paper_path), "--form", "fd", *fast, f"--q={text(q)}", f"--qd={text(qd)}",
                  f"--tau={text(tau)}", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
-    assert set(doc) == {"qdd"} and _relative(np.array(doc["qdd"]), ref.aba(np.array(q), np.array(qd), np.array(tau))) <= TOL
+    assert set(doc) == {"qdd"} and relative(np.array(doc["qdd"]), ref.aba(np.array(q), np.array(qd), np.array(tau))) <= TOL
     assert main(["eval", str(paper_path), "--form", "minv", *fast, f"--q={text(q)}", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
-    assert set(doc) == {"Minv"} and _relative(np.array(doc["Minv"]), ref.minverse(np.array(q))) <= TOL
+    assert set(doc) == {"Minv"} and relative(np.array(doc["Minv"]), ref.minverse(np.array(q))) <= TOL
     for bad, words in (([f"--tau={text(tau[:4])}"], "--tau: expected 6"), ([], "--tau: the form 'fd' needs tau"),
                        (["--tau=1,2,x,4,5,6"], "--tau: 'x' is not a number")):
         assert main(["eval", str(paper_path), "--form", "fd", *fast, f"--q={text(q)}", f"--qd={text(qd)}", *bad]) == 2
