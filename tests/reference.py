@@ -322,22 +322,6 @@ def robots() -> dict:
             "ur5": urdf("ur5.urdf"), "panda": urdf("panda_arm.urdf"), "solo12": urdf("solo12.urdf")}
 
 
-def zero_one_formed(mech, form: str):
-    """The graph of ``form`` of ``mech`` after zero-one, verified."""
-    from calcgraph.compiler.forms import form_model
-    from calcgraph.passes.zero_one import ZeroOne
-
-    g = form_model(mech, form)
-    ZeroOne().run(g)
-    g.verify()
-    return g
-
-
-def relative(got, want) -> float:
-    """The largest difference of ``got`` from ``want``, relative to max(1, max |want|)."""
-    return float(np.max(np.abs(got - want)) / max(1.0, float(np.max(np.abs(want)))))
-
-
 def random_states(n: int, samples: int = 6, seed: int = 3):
     """``samples`` random (q, q̇, q̈) of an n-joint mechanism, as three (samples, n) arrays."""
     rng = np.random.default_rng(seed)

@@ -28,9 +28,10 @@ from calcgraph.compiler.loading import load_mechanism
 from calcgraph.emit import emit_files, plan
 from graphs import random_graphs
 from hypothesis import given, settings
-from reference import relative, robots, zero_one_formed
+from reference import robots
 from test_backends import compile_c, import_target
 from test_floating import ROBOTS as FLOATING
+from test_forward_dynamics import formed, relative
 
 ROBOTS = robots()
 FIXTURES = Path(__file__).resolve().parent / "fixtures"
@@ -60,7 +61,7 @@ def _check(name, mech, form, keys, reference, samples, seed, third="qdd"):
     """The arrays ``keys`` of ``form`` against ``reference(q, q̇, third)`` at random states; the
     derivative graph's arrays."""
     Q, V, X = _states(mech, samples, seed)
-    arr = model_arrays(zero_one_formed(mech, form), Q, qd=V, **{third: X})
+    arr = model_arrays(formed(mech, form), Q, qd=V, **{third: X})
     for t in range(len(Q)):
         for key, want in zip(keys, reference(Q[t], V[t], X[t])):
             assert relative(arr[key][t], want) <= TOL, f"{name} {form} {key} at q={Q[t]}"
@@ -98,8 +99,8 @@ def _central(f, q, ref, n, h=1e-6):
 def test_inertia_and_coriolis_derivatives_against_central_differences_of_pinocchio():
     mech, ref = ROBOTS["tree"]()
     n = mech.nv
-    dH = zero_one_formed(mech, "inertia-derivatives")
-    dC = zero_one_formed(mech, "coriolis-derivatives")
+    dH = formed(mech, "inertia-derivatives")
+    dC = formed(mech, "coriolis-derivatives")
     Q, V, _ = _states(mech, 3, 4)
     for t in range(len(Q)):
         got = model_arrays(dH, Q[t])["dH_dq"][0]
@@ -193,7 +194,7 @@ def test_derivatives_are_central_differences_of_the_graph(g):
             assert np.all(np.abs(got[nm[i, j]] - fd) <= 1e-5 * np.maximum(1, np.abs(fd)))
 
 
-def test_a_derivative_not_asked_for_is_notzero_one_formed(paper_path):
+def test_a_derivative_not_asked_for_is_not_formed(paper_path):
     g = form_model(load_mechanism(paper_path), "tau")
     xs = g.inputs(Func.COORDINATE)[:2]
     outs = list(g.outputs)[:2]
@@ -213,10 +214,10 @@ def test_the_forms_and_their_arguments():
 def test_tau_wrt_qdd_is_h_and_a_subset_of_kinds(paper_path):
     mech = load_mechanism(paper_path)
     Q, V, A = _states(mech, 3, 6)
-    H = model_arrays(zero_one_formed(mech, "inertia"), Q)["H"]
-    arr = model_arrays(zero_one_formed(mech, "tau-derivatives:tau/qdd+q"), Q, qd=V, qdd=A)
+    H = model_arrays(formed(mech, "inertia"), Q)["H"]
+    arr = model_arrays(formed(mech, "tau-derivatives:tau/qdd+q"), Q, qd=V, qdd=A)
     np.testing.assert_allclose(arr["H"], H, rtol=0, atol=1e-12)
-    full = model_arrays(zero_one_formed(mech, "tau-derivatives"), Q, qd=V, qdd=A)
+    full = model_arrays(formed(mech, "tau-derivatives"), Q, qd=V, qdd=A)
     np.testing.assert_allclose(arr["dtau_dq"], full["dtau_dq"], rtol=0, atol=1e-12)
     assert "dtau_dqd" not in arr
 
