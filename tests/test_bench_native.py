@@ -46,7 +46,15 @@ def reference(ref: PinocchioReference, q, qd, qdd) -> dict[str, np.ndarray]:
     return {"tau": ref.rnea(q, qd, qdd), "H": H.ravel(), "hG": ref.hG(q), "nle": ref.rnea(q, qd, zero),
             "c": c, "Cmat": np.einsum("ikl,l->ik", C, qd).ravel(),
             "model": np.concatenate([H.ravel(), C.ravel(), ref.hG(q)]), "Y": Y.ravel(),
-            "Yb": Y[:, columns].ravel(), "fd": ref.aba(q, qd, qdd)}  # (fd takes qdd as the joint forces)
+            "Yb": Y[:, columns].ravel(), "fd": ref.aba(q, qd, qdd),  # (fd takes qdd as the joint forces)
+            **derivatives(ref, q, qd, qdd)}
+
+
+def derivatives(ref: PinocchioReference, q, qd, qdd) -> dict[str, np.ndarray]:
+    """The SX Jacobians' references: computeRNEADerivatives and computeABADerivatives (qdd as the
+    joint forces), row-major, each matrix after the other."""
+    return {"dtau": np.concatenate([m.ravel() for m in ref.rnea_derivatives(q, qd, qdd)]),
+            "dfd": np.concatenate([m.ravel() for m in ref.aba_derivatives(q, qd, qdd)])}
 
 
 @pytest.mark.parametrize("mech", [
@@ -71,8 +79,9 @@ def test_sx_dynamics_match_pinocchio(mech):
 
 def test_sx_dynamics_of_a_floating_base_match_pinocchio():
     """The free-flyer's SX Newton-Euler, CRBA, gravity, c, Coriolis matrix (Pinocchio's, with the
-    base columns' ½ H (v × e_k)), regressor and articulated-body algorithm equal Pinocchio's at
-    random unit quaternions."""
+    base columns' ½ H (v × e_k)), regressor, articulated-body algorithm and the Jacobians of
+    Newton-Euler and of the articulated-body algorithm along the tangent space equal Pinocchio's
+    at random unit quaternions."""
     from test_floating import random_floating, states
 
     mech = random_floating(21, 5, tree=True, prismatic=0.3, rotated=True)
@@ -84,7 +93,7 @@ def test_sx_dynamics_of_a_floating_base_match_pinocchio():
     for q, v, a in zip(Q, V, A):
         expected = {"tau": ref.rnea(q, v, a), "H": ref.H(q).ravel(), "hG": ref.hG(q), "nle": ref.nle(q, v),
                     "c": ref.nle(q, v) - ref.hG(q), "Cmat": ref.coriolis_matrix(q, v).ravel(),
-                    "Y": ref.torque_regressor(q, v, a).ravel(), "fd": ref.aba(q, v, a)}
+                    "Y": ref.torque_regressor(q, v, a).ravel(), "fd": ref.aba(q, v, a), **derivatives(ref, q, v, a)}
         for what, f in fs.items():
             got = np.array(f(q, v, a)).ravel()
             assert got.shape == expected[what].shape, what

@@ -122,13 +122,17 @@ def mechanism_for(form: str, mech):
 
 def test_the_registry_names_each_form_and_its_outputs():
     assert list(FORMS) == ["closed", "tau", "inertia", "gravity", "coriolis", "regressor", "closed-links", "fd",
-                           "fd-crba", "minv", "fd-constrained"]
+                           "fd-crba", "minv", "fd-constrained", "tau-derivatives", "gravity-derivatives",
+                           "inertia-derivatives", "coriolis-derivatives", "fd-derivatives", "fd-crba-derivatives",
+                           "fd-implicit-derivatives"]
     for name, form in FORMS.items():
         mech = mechanism_for(name, random_mechanism(2, 3))
         graph = form.form(mech)
         assert form_of(graph) == name == graph.meta["form"]
         kinds = {code.rsplit("_", 1)[0].rstrip("_0123456789") for code in graph.outputs}
-        assert {k.split("_")[0] for k in kinds} == set(form.outputs(mech)), name
+        if form.base is None:
+            kinds = {k.split("_")[0] for k in kinds}
+        assert kinds == set(form.outputs(mech)), name  # a transformation's: dtau_dq, ...
     with pytest.raises(InputError, match="unknown form 'newton'"):
         get_form("newton")
 

@@ -58,7 +58,8 @@ def test_print_a_form(paper_path, capsys):
 
 
 @pytest.mark.parametrize("args, option, message", [
-    (["build", "--form", "newton"], "--form", "unknown form 'newton' (known: closed, tau, inertia, gravity, coriolis, regressor, closed-links, fd, fd-crba, minv, fd-constrained)"),
+    (["build", "--form", "newton"], "--form", "unknown form 'newton' (known: closed, tau, inertia, gravity, coriolis, regressor, closed-links, fd, fd-crba, minv, fd-constrained, tau-derivatives, "
+     "gravity-derivatives, inertia-derivatives, coriolis-derivatives, fd-derivatives, fd-crba-derivatives, fd-implicit-derivatives)"),
     (["build", "--form", "tau,inertia"], "--form", "one form"),
     (["eval", f"--q={_csv(Q)}", "--form", "tau", f"--qd={_csv(QD[:5])}", f"--qdd={_csv(QDD)}"],
      "--qd", "expected 6 comma-separated numbers"),
