@@ -230,17 +230,12 @@ def build(mech: Mechanism | str | Path, pipeline: Pipeline | str | None = None, 
           budget: Budget | None = None, symbolic: str | None = None,
           only: Sequence[str] | None = None, base: str | None = None,
           constraints: str | Path | None = None) -> BuildResult:
-    """Form the model of ``mech`` by ``form`` (default: closed; see :mod:`compiler.forms`) and run
-    ``pipeline`` on it, recording every stage. ``mech`` may also be a stored model (a ``.db``
-    file): then the pipeline continues from it, and ``form``, if given, must be the stored one.
-    ``budget`` overrides the limits it sets of the pipeline's budget (see
-    :mod:`calcgraph.compiler.budget`); the budget covers reading, forming and the passes. ``symbolic``
-    makes the mechanism's numbers of that kind symbols (see :func:`load_source`). With ``only``
-    (variable codes), those quantities are the model's outputs, and the rest is dropped before
-    the pipeline runs: the analytical expression of a desired quantity (section 2.2.3). ``base``
-    ("fixed" or "floating") is the mechanism's base (a URDF's is fixed unless it says otherwise);
-    ``constraints`` a URDF's constraints file (its loops and contacts). A polynomial system
-    (:func:`is_system`) is its own starting model: no form, symbolic, base or constraints."""
+    """Form the model of ``mech`` (a mechanism, its file, a stored ``.db`` model to continue, or a
+    polynomial system) by ``form`` (default: closed, :mod:`compiler.forms`) and run ``pipeline``
+    on it, recording every stage, within ``budget`` (:mod:`calcgraph.compiler.budget`: reading,
+    forming and the passes). ``symbolic``, ``base`` and ``constraints`` as :func:`load_source`
+    takes them; ``only`` (variable codes) keeps those outputs alone, the analytical expression of
+    a desired quantity (section 2.2.3)."""
     stored = is_model_file(mech)
     system = is_system(mech)
     if (stored or system) and (symbolic or base is not None or constraints is not None):
@@ -316,14 +311,11 @@ def _graph(model: Model) -> CalculatingGraph:
 
 def load(path: str | Path, symbolic: str | None = None, base: str | None = None,
          constraints: str | Path | None = None) -> Mechanism | CalculatingGraph:
-    """The mechanism of a file: a mechanism file (TOML) or a URDF file, checked (an InputError
-    names the file, the element and the key of what is wrong); with ``symbolic`` (``"inertial"``
-    or ``"all"``) its numbers of that kind as symbols; ``base`` ("fixed" or "floating") its base:
-    a URDF's root link is fixed unless ``base="floating"`` makes it Pinocchio's free-flyer, and it
-    overrides a mechanism file's ``base`` key; ``constraints`` a constraints file that gives a
-    URDF its loops and contacts (``[[loop]]`` and ``[[contact]]`` tables naming the URDF's links).
-    A name such as ``"paper_6dof"``, where no such file is, is the bundled example
-    (:mod:`calcgraph.bundled`). A system file (.poly) gives its model."""
+    """The mechanism of a TOML or URDF file, checked (an InputError names the file, element and
+    key), or a .poly file's system; ``symbolic`` (``"inertial"`` or ``"all"``) makes numbers of that
+    kind symbols, ``base`` ("fixed" or "floating", Pinocchio's free-flyer) overrides the file's, and
+    ``constraints`` gives a URDF its ``[[loop]]`` and ``[[contact]]`` tables. A name such as
+    ``"paper_6dof"``, where no such file is, is the bundled example (:mod:`calcgraph.bundled`)."""
     if is_system_file(path):
         load_source(path, symbolic, base, constraints)  # refused: a system declares its parameters, has no base
         return load_system(find(path, "system"))
