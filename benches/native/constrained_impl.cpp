@@ -8,9 +8,8 @@
 //
 // The file, one item per line:
 //   gravity gx gy gz
-//   parent TYPE ax ay az  R00 ... R22  px py pz  m cx cy cz  I00 ... I22     (a joint, as pinocchio_impl.cpp)
+//   parent TYPE ax ay az  R00 ... R22  px py pz  m cx cy cz  I00 ... I22     (a joint, as model_file.h reads it)
 //   contact3d j1 R00 ... R22 px py pz  j2 R00 ... R22 px py pz               (CONTACT_3D, LOCAL_WORLD_ALIGNED)
-// TYPE is also FF, the free-flyer (Pinocchio's JointModelFreeFlyer; its axis is ignored).
 
 #include <pinocchio/multibody.hpp>
 #include <pinocchio/algorithm/constrained-dynamics.hpp>
@@ -22,6 +21,8 @@
 #include <string>
 #include <vector>
 
+#include "model_file.h"
+
 namespace {
 
 using Models = std::vector<pinocchio::RigidConstraintModel>;  // the allocator the library instantiates
@@ -32,17 +33,6 @@ pinocchio::Data *g_data = nullptr;
 Models g_constraints;
 Datas *g_datas = nullptr;
 Eigen::VectorXd g_q, g_v, g_tau;
-
-pinocchio::SE3 placement(std::istringstream &s)
-{
-    Eigen::Matrix3d R;
-    Eigen::Vector3d p;
-    for (int r = 0; r < 3; ++r)
-        for (int k = 0; k < 3; ++k)
-            s >> R(r, k);
-    s >> p[0] >> p[1] >> p[2];
-    return pinocchio::SE3(R, p);
-}
 
 }  // namespace
 
@@ -67,9 +57,9 @@ extern "C" int pinc_load(const char *path, char *error, int size)
         if (word == "contact3d") {
             int j1, j2;
             s >> j1;
-            const pinocchio::SE3 p1 = placement(s);
+            const pinocchio::SE3 p1 = model_file::placement(s);
             s >> j2;
-            const pinocchio::SE3 p2 = placement(s);
+            const pinocchio::SE3 p2 = model_file::placement(s);
             if (!s) {
                 std::snprintf(error, (size_t)size, "%s: malformed line: %s", path, line.c_str());
                 return -1;
@@ -78,37 +68,8 @@ extern "C" int pinc_load(const char *path, char *error, int size)
                                        (pinocchio::JointIndex)j2, p2, pinocchio::LOCAL_WORLD_ALIGNED);
             continue;
         }
-        const int parent = std::stoi(word);
-        std::string type;
-        Eigen::Vector3d axis, c;
-        double m;
-        Eigen::Matrix3d I;
-        s >> type >> axis[0] >> axis[1] >> axis[2];
-        const pinocchio::SE3 M = placement(s);
-        s >> m >> c[0] >> c[1] >> c[2];
-        for (int r = 0; r < 3; ++r)
-            for (int k = 0; k < 3; ++k)
-                s >> I(r, k);
-        if (!s || parent < 0 || parent > count) {
-            std::snprintf(error, (size_t)size, "%s: malformed line: %s", path, line.c_str());
+        if (!model_file::add_joint(g_model, std::stoi(word), s, count, path, line, error, size))
             return -1;
-        }
-        pinocchio::JointModel jm;
-        if (type == "FF") jm = pinocchio::JointModelFreeFlyer();
-        else if (type == "RX") jm = pinocchio::JointModelRX();
-        else if (type == "RY") jm = pinocchio::JointModelRY();
-        else if (type == "RZ") jm = pinocchio::JointModelRZ();
-        else if (type == "RU") jm = pinocchio::JointModelRevoluteUnaligned(axis);
-        else if (type == "PX") jm = pinocchio::JointModelPX();
-        else if (type == "PY") jm = pinocchio::JointModelPY();
-        else if (type == "PZ") jm = pinocchio::JointModelPZ();
-        else if (type == "PU") jm = pinocchio::JointModelPrismaticUnaligned(axis);
-        else {
-            std::snprintf(error, (size_t)size, "%s: unknown joint type %s", path, type.c_str());
-            return -1;
-        }
-        const pinocchio::JointIndex j = g_model.addJoint((pinocchio::JointIndex)parent, jm, M, "j" + std::to_string(++count));
-        g_model.appendBodyToJoint(j, pinocchio::Inertia(m, c, I), pinocchio::SE3::Identity());
     }
     g_model.gravity.linear(g);
     g_data = new pinocchio::Data(g_model);  // never freed: one model per process

@@ -7,12 +7,8 @@
 // compiled with other flags in other objects and never touches an Eigen object.
 //
 // The model is read from a small text file that bench_native.py writes from a pinocchio.Model
-// (pin.buildModelFromUrdf for a URDF robot): one line per joint, in Pinocchio's order,
-//   parent TYPE ax ay az  R00 R01 R02 R10 ... R22  px py pz  m cx cy cz  I00 I01 ... I22
-// TYPE is RX, RY, RZ, RU (revolute, unaligned axis), PX, PY, PZ, PU or FF (the free-flyer of a
-// floating base, the first joint only; its axis ignored); R, p the joint placement in
-// the parent joint's frame; m, c, I the body's mass, centre of mass and inertia about it. An
-// optional line "base_columns j1 j2 ..." lists the columns of the joint torque regressor that the
+// (pin.buildModelFromUrdf for a URDF robot): one line per joint, in Pinocchio's order, as
+// model_file.h reads it, and a line "gravity gx gy gz". An optional line "base_columns j1 j2 ..." lists the columns of the joint torque regressor that the
 // base regressor keeps.
 
 #include <pinocchio/multibody.hpp>
@@ -31,6 +27,7 @@
 #include <vector>
 
 #include "bench.h"
+#include "model_file.h"
 
 namespace {
 
@@ -52,8 +49,7 @@ void copy_out(const Eigen::VectorXd &v, double *out)
     std::memcpy(out, v.data(), sizeof(double) * (size_t)g_n);
 }
 
-// The model of `path` into `model` (gravity from the file, or zero), or -1 with a message. Joints
-// are added as the generic JointModel, whose addJoint the library instantiates.
+// The model of `path` into `model` (gravity from the file, or zero), or -1 with a message.
 int build(const char *path, pinocchio::Model &model, bool gravity, char *error, int size)
 {
     std::ifstream in(path);
@@ -78,40 +74,8 @@ int build(const char *path, pinocchio::Model &model, bool gravity, char *error, 
                 g_columns.push_back(c);
             continue;
         }
-        const int parent = std::stoi(word);
-        std::string type;
-        Eigen::Vector3d axis, p, c;
-        Eigen::Matrix3d R, I;
-        double m;
-        s >> type >> axis[0] >> axis[1] >> axis[2];
-        for (int r = 0; r < 3; ++r)
-            for (int k = 0; k < 3; ++k)
-                s >> R(r, k);
-        s >> p[0] >> p[1] >> p[2] >> m >> c[0] >> c[1] >> c[2];
-        for (int r = 0; r < 3; ++r)
-            for (int k = 0; k < 3; ++k)
-                s >> I(r, k);
-        if (!s || parent < 0 || parent > count) {
-            std::snprintf(error, (size_t)size, "%s: malformed line: %s", path, line.c_str());
+        if (!model_file::add_joint(model, std::stoi(word), s, count, path, line, error, size))
             return -1;
-        }
-        pinocchio::JointModel jm;
-        if (type == "RX") jm = pinocchio::JointModelRX();
-        else if (type == "RY") jm = pinocchio::JointModelRY();
-        else if (type == "RZ") jm = pinocchio::JointModelRZ();
-        else if (type == "RU") jm = pinocchio::JointModelRevoluteUnaligned(axis);
-        else if (type == "PX") jm = pinocchio::JointModelPX();
-        else if (type == "PY") jm = pinocchio::JointModelPY();
-        else if (type == "PZ") jm = pinocchio::JointModelPZ();
-        else if (type == "PU") jm = pinocchio::JointModelPrismaticUnaligned(axis);
-        else if (type == "FF" && count == 0) jm = pinocchio::JointModelFreeFlyer();
-        else {
-            std::snprintf(error, (size_t)size, "%s: unknown joint type %s", path, type.c_str());
-            return -1;
-        }
-        const pinocchio::JointIndex j = model.addJoint((pinocchio::JointIndex)parent, jm,
-                                                       pinocchio::SE3(R, p), "j" + std::to_string(++count));
-        model.appendBodyToJoint(j, pinocchio::Inertia(m, c, I), pinocchio::SE3::Identity());
     }
     model.gravity.linear(gravity ? g : Eigen::Vector3d::Zero());
     const bool free_flyer = model.njoints > 1 && model.joints[1].shortname() == "JointModelFreeFlyer";
