@@ -184,14 +184,21 @@ def test_derivatives_are_central_differences_of_the_graph(g):
     q = np.random.default_rng(1).uniform(0.5, 1.5, (2, len(xs)))
     got = Evaluator(h).outputs_at(q)
     f = Evaluator(g)
-    step = 1e-6
     for j in range(len(xs)):
-        e = np.zeros(len(xs))
-        e[j] = step
-        plus, minus = f.outputs_at(q + e), f.outputs_at(q - e)
+        fd, noise = {}, {}
+        for step in (1e-6, 1e-5):
+            e = np.zeros(len(xs))
+            e[j] = step
+            plus, minus = f.outputs_at(q + e), f.outputs_at(q - e)
+            for o in outs:  # the difference quotient, and its rounding: eps |f| / step
+                fd[o, step] = (plus[o] - minus[o]) / (2 * step)
+                noise[o, step] = 64 * np.finfo(float).eps * np.maximum(np.abs(plus[o]), np.abs(minus[o])) / step
         for i, o in enumerate(outs):
-            fd = (plus[o] - minus[o]) / (2 * step)
-            assert np.all(np.abs(got[nm[i, j]] - fd) <= 1e-5 * np.maximum(1, np.abs(fd)))
+            ref, tol = fd[o, 1e-6], 1e-5 * np.maximum(1, np.abs(fd[o, 1e-6])) + noise[o, 1e-6]
+            # the random graphs reach values near 1e29, whose derivatives a difference quotient
+            # cannot resolve: only where two steps agree is it a reference
+            sound = np.abs(fd[o, 1e-5] - ref) <= tol + noise[o, 1e-5]
+            assert np.all(np.abs(got[nm[i, j]] - ref)[sound] <= tol[sound])
 
 
 def test_a_derivative_not_asked_for_is_not_formed(paper_path):
